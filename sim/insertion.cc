@@ -149,6 +149,10 @@ InsertionResult RunInsertion(const Scenario& s, const Workcell& w, const TrialTr
           res.max_untracked_penetration_m = pen;
           res.untracked_sigma_m = sigma;
           res.untracked_time_s = t;
+          const NeedleTissue::Tip tip = contact.tip_state();
+          res.untracked_tip = tip == NeedleTissue::Tip::kOutside     ? "outside"
+                              : tip == NeedleTissue::Tip::kIndenting ? "indenting"
+                                                                     : "inside";
         }
       }
       res.finite = res.finite && contact.Force_T().allFinite();

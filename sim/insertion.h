@@ -50,6 +50,7 @@ struct InsertionResult {
   double max_force_n = 0.0;
   double max_untracked_penetration_m = 0.0;  // NeedleTissue::UntrackedPenetration, worst over the stitch
   double untracked_sigma_m = 0.0, untracked_time_s = 0.0;  // where on the needle and when
+  std::string untracked_tip;                // the tip's state then: outside, indenting, inside
   bool finite = true;                       // no NaN or infinity anywhere
   double wall_time_s = 0.0;
 };

@@ -59,14 +59,8 @@ bool NeedleTissue::InsideRest(const Eigen::Vector3d& X) const {
 
 Eigen::Vector3d NeedleTissue::DisplacementAt(const Eigen::Vector3d& X) const {
   if (!params_.deformable) return Eigen::Vector3d::Zero();
-  // evaluate inside the block: clamp onto it
-  const Eigen::Vector3d& s = tissue_->size_T();
-  Eigen::Vector3d Xc = X;
-  Xc.x() = std::clamp(Xc.x(), -0.5 * s.x() + 1e-9, 0.5 * s.x() - 1e-9);
-  Xc.z() = std::clamp(Xc.z(), -0.5 * s.z() + 1e-9, 0.5 * s.z() - 1e-9);
-  Xc.y() = std::clamp(Xc.y(), -s.y() + 1e-9, tissue_->wound().TopHeight(Xc.x(), Xc.z()) - 1e-12);
-  const GridPoint gp = LocatePoint(tissue_->grid(), Xc);
-  if (gp.hex < 0) return Eigen::Vector3d::Zero();
+  // evaluate on the block: outside it, at the nearest mesh point in X's column
+  const GridPoint gp = LocatePoint(tissue_->grid(), X, true);
   if (track_.empty() || withdrawn_) return InterpolateAt(tissue_->grid(), gp, tissue_->displacement());
   Eigen::Vector3d u = Eigen::Vector3d::Zero();
   for (const Point& p : track_) u += InterpolateAt(tissue_->grid(), gp, p.G) * p.f;
@@ -74,10 +68,39 @@ Eigen::Vector3d NeedleTissue::DisplacementAt(const Eigen::Vector3d& X) const {
 }
 
 Eigen::Vector3d NeedleTissue::RestPointAt(const Eigen::Vector3d& p) const {
-  Eigen::Vector3d X = p;
-  if (!params_.deformable) return X;
-  for (int it = 0; it < 8; ++it) X = p - DisplacementAt(X);
-  return X;
+  if (!params_.deformable) return p;
+  // Newton on X + u(X) = p (near a load |∇u| exceeds 1, where the plain
+  // fixed-point iteration X = p − u(X) does not converge), from two starts:
+  // p − u(p), and the rest point of the nearest point the needle holds
+  // shifted by its offset (right where the field is steepest, at the tip)
+  const double h = 1e-6;
+  auto newton = [&](Eigen::Vector3d X, double* residual) {
+    for (int it = 0; it < 20; ++it) {
+      const Eigen::Vector3d u = DisplacementAt(X);
+      const Eigen::Vector3d r = X + u - p;
+      *residual = r.norm();
+      if (*residual < 1e-9) break;
+      Eigen::Matrix3d J = Eigen::Matrix3d::Identity();
+      for (int a = 0; a < 3; ++a) J.col(a) += (DisplacementAt(X + h * Eigen::Vector3d::Unit(a)) - u) / h;
+      Eigen::Vector3d step = J.partialPivLu().solve(r);
+      if (!step.allFinite()) step = r;
+      // at most 0.5 mm a step: the field is only piecewise smooth
+      const double n = step.norm();
+      if (n > 0.5e-3) step *= 0.5e-3 / n;
+      X -= step;
+    }
+    *residual = (X + DisplacementAt(X) - p).norm();
+    return X;
+  };
+  double r1 = 0.0;
+  Eigen::Vector3d X = newton(p - DisplacementAt(p), &r1);
+  if (r1 < 1e-7 || track_.empty() || withdrawn_) return X;
+  const Point* nearest = &track_.front();
+  for (const Point& q : track_)
+    if ((q.x_T - p).squaredNorm() < (nearest->x_T - p).squaredNorm()) nearest = &q;
+  double r2 = 0.0;
+  const Eigen::Vector3d X2 = newton(nearest->X_T + (p - nearest->x_T), &r2);
+  return r2 < r1 ? X2 : X;
 }
 
 Eigen::Vector3d NeedleTissue::SurfaceNormal_T(const Eigen::Vector3d& X) const {
@@ -110,6 +133,7 @@ double NeedleTissue::ProjectOntoNeedle(const Eigen::Vector3d& x, double sigma) c
 bool NeedleTissue::AddPoint(const Eigen::Vector3d& X, double sigma, bool suture) {
   Point p;
   p.X_T = X;
+  p.x_T = X;  // until the next solve
   p.sigma = sigma;
   if (params_.deformable) {
     // the mesh's faceted surface lies within a chord of the true one (more on
@@ -175,12 +199,38 @@ void NeedleTissue::SolveForces() {
   std::vector<Eigen::Matrix3d> S(static_cast<size_t>(m) * m);
   for (int k = 0; k < m; ++k)
     for (int j = 0; j < m; ++j) S[k * m + j] = Flex(track_[k], track_[j]);
+  auto position = [&](int k, const auto& force_of) {
+    Eigen::Vector3d x = track_[k].X_T;
+    for (int j = 0; j < m; ++j) x += S[k * m + j] * force_of(j);
+    return x;
+  };
+  // body points: which centreline point each lies against, at the new pose
+  for (int k = 0; k < m; ++k) {
+    Point& p = track_[k];
+    if (p.body) p.sigma = ProjectOntoNeedle(position(k, [&](int j) { return track_[j].f; }), p.sigma);
+  }
+  std::vector<char> pressed(m, 0);
+  for (int k = 0; k < m; ++k) pressed[k] = track_[k].pressed;
   Eigen::VectorXd f(3 * m);
-  for (int pass = 0; pass < 4; ++pass) {
+  for (int pass = 0; pass < 8; ++pass) {
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * m, 3 * m);
     Eigen::VectorXd b = Eigen::VectorXd::Zero(3 * m);
     for (int k = 0; k < m; ++k) {
       const Point& p = track_[k];
+      if (p.body) {
+        // pressed: at the centreline's level along n, no force across n; else free
+        Eigen::Vector3d e1, e2;
+        Normals(p.n_T, &e1, &e2);
+        if (!pressed[k]) {
+          A.block<3, 3>(3 * k, 3 * k).setIdentity();
+          continue;
+        }
+        for (int j = 0; j < m; ++j) A.block<1, 3>(3 * k, 3 * j) = p.n_T.transpose() * S[k * m + j];
+        b[3 * k] = p.n_T.dot(Centreline_T(p.sigma) - p.X_T);
+        A.block<1, 3>(3 * k + 1, 3 * k) = e1.transpose();
+        A.block<1, 3>(3 * k + 2, 3 * k) = e2.transpose();
+        continue;
+      }
       Eigen::Matrix3d R;  // rows: the directions the point's three equations act along
       Eigen::Vector3d target;
       if (p.contact) {  // the patch moves with the tip
@@ -210,8 +260,22 @@ void NeedleTissue::SolveForces() {
     f = A.partialPivLu().solve(b);
     bool changed = false;
     for (int k = 0; k < m; ++k) {
-      if (track_[k].contact) continue;
-      const double ft = Tangent_T(track_[k].sigma).dot(f.segment<3>(3 * k));
+      const Point& p = track_[k];
+      if (p.contact) continue;
+      if (p.body) {
+        // one-sided: a pressed point that would pull lets go; a free one the
+        // needle has come into is pressed
+        if (pressed[k] && p.n_T.dot(f.segment<3>(3 * k)) > 0.0) {
+          pressed[k] = 0;
+          changed = true;
+        } else if (!pressed[k] &&
+                   p.n_T.dot(position(k, [&](int j) { return f.segment<3>(3 * j); }) - Centreline_T(p.sigma)) > 0.0) {
+          pressed[k] = 1;
+          changed = true;
+        }
+        continue;
+      }
+      const double ft = Tangent_T(p.sigma).dot(f.segment<3>(3 * k));
       if (slip_sign[k] == 0.0 && std::abs(ft) > f_max) {
         slip_sign[k] = ft > 0.0 ? 1.0 : -1.0;
         changed = true;
@@ -223,14 +287,62 @@ void NeedleTissue::SolveForces() {
     track_[k].f = f.segment<3>(3 * k);
     track_[k].slipping = slip_sign[k] != 0.0;
     track_[k].slip_sign = slip_sign[k];
+    track_[k].pressed = pressed[k];
   }
+  for (int k = 0; k < m; ++k) track_[k].x_T = position(k, [&](int j) { return track_[j].f; });
   // slipping points: where along the needle they now are
   for (int k = 0; k < m; ++k) {
-    if (slip_sign[k] == 0.0) continue;
     Point& p = track_[k];
-    const Eigen::Vector3d x = p.X_T + DisplacementAt(p.X_T);
-    p.sigma = ProjectOntoNeedle(x, p.sigma);
+    if (slip_sign[k] != 0.0 && !p.body) p.sigma = ProjectOntoNeedle(p.x_T, p.sigma);
   }
+}
+
+bool NeedleTissue::AddBodyContacts() {
+  const double spacing = params_.track_spacing_m;
+  const double near = spacing + needle_.width_m;
+  // body points the needle has left behind (off its ends, or clear of it) go
+  {
+    std::vector<Point> kept;
+    for (auto& p : track_) {
+      if (p.body && !p.pressed &&
+          (p.sigma < spacing || p.sigma > needle_.arc_length_m || -p.n_T.dot(p.x_T - Centreline_T(p.sigma)) > near))
+        continue;
+      kept.push_back(std::move(p));
+    }
+    track_ = std::move(kept);
+  }
+  // new ones: one every track spacing along the body, clear of the track
+  // and the indenting patch (the tissue there is held on the needle already)
+  std::vector<Eigen::Vector3d> holding, bodies;
+  for (const Point& p : track_) (p.body ? bodies : holding).push_back(p.x_T);
+  holding.push_back(Centreline_T(0.0));
+  bool added = false;
+  const WoundShape& w = tissue_->wound();
+  auto nearest = [](const std::vector<Eigen::Vector3d>& v, const Eigen::Vector3d& c) {
+    double d = INFINITY;
+    for (const auto& x : v) d = std::min(d, (x - c).norm());
+    return d;
+  };
+  for (double sigma = 2.0 * spacing; sigma <= needle_.arc_length_m; sigma += 0.5 * spacing) {
+    const Eigen::Vector3d c = Centreline_T(sigma);
+    if (c.y() > w.TopHeight(c.x(), c.z()) + 1e-3) continue;  // well above the tissue
+    if (nearest(holding, c) < near || nearest(bodies, c) < spacing) continue;
+    const Eigen::Vector3d X = RestPointAt(c);
+    if (!InsideRest(X)) continue;
+    // the surface point over it, along the surface's normal
+    Eigen::Vector3d Xs(X.x(), w.TopHeight(X.x(), X.z()), X.z());
+    const Eigen::Vector3d n = SurfaceNormal_T(Xs);
+    Xs = BoundaryBetween(X, X + n * ((Xs - X).dot(n) + 1e-4));
+    if (!AddPoint(Xs, sigma, false)) continue;
+    Point& p = track_.back();
+    p.body = true;
+    p.pressed = true;
+    p.n_T = SurfaceNormal_T(Xs);
+    p.x_T = Xs;
+    bodies.push_back(c);
+    added = true;
+  }
+  return added;
 }
 
 void NeedleTissue::Update(const Pose& X_TN, double t) {
@@ -245,6 +357,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
       if (p.sigma <= length || p.contact) kept.push_back(std::move(p));
     track_ = std::move(kept);
     SolveForces();
+    if (params_.body_contact && AddBodyContacts()) SolveForces();
   } else {
     // rigid: points stay where they were made; σ follows the needle's advance
     for (Point& p : track_) p.sigma = ProjectOntoNeedle(p.X_T, p.sigma);
@@ -348,19 +461,26 @@ std::vector<Eigen::Vector3d> NeedleTissue::Suture_T() const {
 
 double NeedleTissue::UntrackedPenetration(double* sigma_at_worst) const {
   if (withdrawn_) return 0.0;
-  std::vector<Eigen::Vector3d> track_now;
-  for (const Eigen::Vector3d& X : suture_rest_) track_now.push_back(X + DisplacementAt(X));
+  std::vector<Eigen::Vector3d> held;  // where the tissue is held on the needle's path
+  for (const Eigen::Vector3d& X : suture_rest_) held.push_back(X + DisplacementAt(X));
+  for (const Point& p : track_)
+    if (p.contact) held.push_back(p.x_T);
+  // while indenting, the tip sits on the surface it pushes: that is the puncture model
+  if (state_ == Tip::kIndenting) held.push_back(Centreline_T(0.0));
   const double allowed = params_.track_spacing_m + needle_.width_m;
+  const WoundShape& w = tissue_->wound();
   double worst = 0.0;
   for (double sigma = 0.0; sigma <= needle_.arc_length_m; sigma += 0.1e-3) {
     const Eigen::Vector3d c = Centreline_T(sigma);
-    if (!InsideRest(RestPointAt(c))) continue;
     double nearest = INFINITY;
-    for (const auto& p : track_now) nearest = std::min(nearest, (p - c).norm());
-    // while indenting, the tip sits on the surface it pushes: that is the puncture model
-    if (state_ == Tip::kIndenting) nearest = std::min(nearest, (c - Centreline_T(0.0)).norm());
-    if (nearest - allowed > worst) {
-      worst = nearest - allowed;
+    for (const auto& p : held) nearest = std::min(nearest, (p - c).norm());
+    if (nearest <= allowed) continue;
+    const Eigen::Vector3d X = RestPointAt(c);
+    if (!InsideRest(X)) continue;
+    const Eigen::Vector3d top(X.x(), w.TopHeight(X.x(), X.z()), X.z());
+    const double depth = (top.y() - X.y()) * SurfaceNormal_T(top).y();
+    if (depth > worst) {
+      worst = depth;
       if (sigma_at_worst) *sigma_at_worst = sigma;
     }
   }

@@ -13,6 +13,11 @@
 // top surface), and in again at the next puncture.  Every crossing's
 // material point is recorded.  Withdrawal releases the track; the tissue
 // relaxes to the scenario's residual fraction of its deformation.
+// Wherever the needle's body (not its tip) comes into the deformed tissue
+// away from the points that hold it — the curved body behind an indenting
+// tip reaching the undented surface beside the dimple — it presses the
+// surface: frictionless one-sided contacts at the surface points above it,
+// held at the centreline's level while they push and let go when they pull.
 //
 // Rigid mode (errors.tissue_deformation off): no deformation; the crossings
 // are the geometric intersections of the tip's path with the rest surface.
@@ -33,6 +38,7 @@ struct NeedleTissueParams {
   double friction_n_per_m = 20.0;
   double track_spacing_m = 0.2e-3;
   bool deformable = true;
+  bool body_contact = true;  // the body presses the surface it comes down on (off: passes into it)
 };
 
 struct Crossing {
@@ -70,9 +76,11 @@ class NeedleTissue {
   // the largest |displacement| over the track and contact points (m)
   double MaxTrackDisplacement() const;
   // How deep the needle is in tissue it has not made a track through: over
-  // centreline samples inside the deformed tissue, the largest distance to
-  // the nearest track point beyond one track spacing plus the needle's
-  // width (0 when the needle lies only in its own track, or outside).
+  // centreline samples inside the deformed tissue and farther than one
+  // track spacing plus the needle's width from every track point (and from
+  // the indenting patch), the largest depth of the sample's material point
+  // below the rest surface, along the surface's normal (0 when the needle
+  // lies only in its own track, on the surface, or outside).
   double UntrackedPenetration(double* sigma_at_worst = nullptr) const;
   // writes the current deformation into the tissue (for pictures); costs a
   // product over the whole mesh, so it is not done on every update
@@ -87,9 +95,15 @@ class NeedleTissue {
     bool slipping = false;
     double slip_sign = 0.0;   // direction of the friction force along the needle while slipping
     bool contact = false;     // part of the indenting patch under the tip
+    // a surface point the needle's body lies on (frictionless, one-sided):
+    // held at the centreline's level along its rest normal while pressed
+    bool body = false;
+    bool pressed = false;
+    Eigen::Vector3d n_T = Eigen::Vector3d::Zero();  // rest outward normal of a body point
     Eigen::Vector3d offset_T = Eigen::Vector3d::Zero();  // from the patch's centre, rest
     Eigen::MatrixXd G;        // (ndof x 3) displacement fields of unit forces along x, y, z at the point
     Eigen::Vector3d f = Eigen::Vector3d::Zero();  // force on the tissue at the point, T
+    Eigen::Vector3d x_T = Eigen::Vector3d::Zero();  // where it is now (after the last solve), T
   };
   Eigen::Vector3d Centreline_T(double sigma) const;   // c(σ) in T at the current pose
   Eigen::Vector3d Tangent_T(double sigma) const;      // direction of travel at σ, T
@@ -98,6 +112,9 @@ class NeedleTissue {
   bool StartContact(const Eigen::Vector3d& X_T);  // the indenting patch around a surface point
   void DropContact(bool keep_centre);
   void SolveForces();
+  // body points where the centreline lies in the deformed tissue away from
+  // every point that holds it (track, patch, body): the body presses the surface
+  bool AddBodyContacts();
   void UpdateField();
   Eigen::Vector3d SurfaceNormal_T(const Eigen::Vector3d& X_T) const;
   Eigen::Vector3d BoundaryBetween(const Eigen::Vector3d& inside, const Eigen::Vector3d& outside) const;

@@ -92,7 +92,12 @@ Eigen::Vector3d RestPosition(const HexGrid& grid, const GridPoint& p) {
   return X;
 }
 
-GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X) {
+GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X_in, bool clamp) {
+  Eigen::Vector3d X = X_in;
+  if (clamp) {
+    X.x() = std::clamp(X.x(), grid.x_nodes.front(), grid.x_nodes.back());
+    X.z() = std::clamp(X.z(), grid.z_nodes.front(), grid.z_nodes.back());
+  }
   // Columns are vertical lines, so x depends on ξ alone and z on ζ alone;
   // y blends the column heights bilinearly in (ξ, ζ) and linearly in η: the
   // inverse is closed-form.
@@ -112,6 +117,7 @@ GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X) {
            w01 * grid.X_T[grid.Node(i, k + 1, j)].y() + w11 * grid.X_T[grid.Node(i + 1, k + 1, j)].y();
   };
   double below = height(0);
+  if (clamp) X.y() = std::clamp(X.y(), below, height(grid.ny - 1));
   if (X.y() < below) return {};
   for (int j = 0; j + 1 < grid.ny; ++j) {
     const double above = height(j + 1);

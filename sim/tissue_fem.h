@@ -35,8 +35,10 @@ struct GridPoint {
 // Trilinear shape functions at ξ, corner order of HexGrid.
 std::array<double, 8> HexShape(const Eigen::Vector3d& xi);
 // The hex and natural coordinates of a rest position X_T; hex = −1 if it is
-// outside the block.
-GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X_T);
+// outside the block.  With clamp, a point outside is taken to the block's
+// nearest point in its vertical column (x and z clamped first), so that a
+// field evaluated there is continuous across the mesh's faceted surface.
+GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X_T, bool clamp = false);
 // Rest position of a grid point.
 Eigen::Vector3d RestPosition(const HexGrid& grid, const GridPoint& p);
 

@@ -23,6 +23,7 @@ namespace {
 struct Args {
   CommonArgs common;
   int count = 10;
+  int start = 0;
   bool randomize = true;
 };
 
@@ -30,14 +31,14 @@ void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const std::string dir = PrepareOutDir(a.common, "insertions", base);
   std::ofstream csv(dir + "/insertions.csv");
-  csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m";
+  csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m,untracked_sigma_m,untracked_time_s,untracked_tip";
   const char* names[] = {"right_bite", "right_exit", "left_bite", "left_exit"};
   for (const char* n : names) csv << ",moved_" << n << "_m,vs_rigid_" << n << "_m";
   csv << "\n" << std::setprecision(9);
   std::vector<double> moved[4], vs_rigid[4], walls;
   int ok = 0, finite = 0;
   Progress progress("insertions", a.count);
-  for (int i = 0; i < a.count; ++i) {
+  for (int i = a.start; i < a.start + a.count; ++i) {
     const Scenario s = a.randomize ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
     const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
     const sim::TrialTruth truth = sim::SampleTruth(s, w);
@@ -63,7 +64,8 @@ void Run(const Args& a) {
     csv << i << ',' << s.seed << ',' << s.wound.shape << ',' << s.wound.width_m << ',' << s.wound.depth_m << ','
         << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ',' << r.ok << ',' << r.finite
         << ",\"" << msg << "\"," << r.wall_time_s << ',' << r.depth_fraction << ',' << r.crossings.size() << ','
-        << r.max_track_displacement_m << ',' << r.max_force_n << ',' << r.max_untracked_penetration_m;
+        << r.max_track_displacement_m << ',' << r.max_force_n << ',' << r.max_untracked_penetration_m
+        << ',' << r.untracked_sigma_m << ',' << r.untracked_time_s << ',' << r.untracked_tip;
     for (int k = 0; k < 4; ++k) {
       const bool have = r.ok && rr.ok;
       const double mv = have ? (r.p_O_crossing[k] - r.p_O_relaxed[k]).norm() : NAN;
@@ -72,7 +74,7 @@ void Run(const Args& a) {
       csv << ',' << mv << ',' << vr;
     }
     csv << "\n" << std::flush;
-    progress.Update(i + 1);
+    progress.Update(i - a.start + 1);
   }
   progress.Finish();
   auto stats = [](const std::vector<double>& v) {
@@ -106,6 +108,8 @@ const Register reg{{"insertions", "Run many scripted stitches (random wounds, ti
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
                       sub->add_option("--count", a->count, "number of stitches")->capture_default_str()->check(CLI::Range(1, 100000));
+                      sub->add_option("--start", a->start, "index of the first stitch (to rerun trial i of a study: --start i --count 1)")
+                          ->capture_default_str()->check(CLI::NonNegativeNumber);
                       sub->add_flag("!--fixed", a->randomize, "use the scenario's wound and tilt for every stitch (only the seed varies)");
                       sub->callback([a] { Run(*a); });
                     }}};
