@@ -404,19 +404,39 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
         SolveForces();  // the field with the centre held on the needle, the ring let go
         last_point_rest_ = contact_rest_;
         prev_tip_rest_ = contact_rest_;
-        // the tissue springs back along the needle: the tip is now deeper in it
-        // than the puncture point; lay the track over that stretch at once
-        const Eigen::Vector3d X_tip = RestPointAt(tip);
-        if (InsideRest(X_tip)) {
-          const double gap = (X_tip - contact_rest_).norm();
-          const int n_fill = static_cast<int>(gap / params_.track_spacing_m);
-          for (int i = 1; i <= n_fill; ++i) {
-            const Eigen::Vector3d X = contact_rest_ + (X_tip - contact_rest_) * (static_cast<double>(i) / n_fill);
-            if (InsideRest(X) && AddPoint(X, 0.0)) last_point_rest_ = X;
+        // the tissue springs back along the needle (the puncture point slides
+        // up it): lay the track at once along the needle from there to the
+        // tip, over the material now lying on it; a tip that dragged the
+        // dimple across a wall is already out on the far side
+        double sigma_entry = 0.0;
+        for (const Point& p : track_)
+          if (!p.body && (p.X_T - contact_rest_).norm() < 1e-12) sigma_entry = p.sigma;
+        Eigen::Vector3d last_inside = contact_rest_;
+        bool out = false;
+        Eigen::Vector3d X_out = Eigen::Vector3d::Zero();
+        for (double sigma = sigma_entry - params_.track_spacing_m; sigma > 0.0 && !out;
+             sigma -= params_.track_spacing_m) {
+          const Eigen::Vector3d X = RestPointAt(Centreline_T(sigma));
+          if (!InsideRest(X)) {
+            out = true;
+            X_out = X;
+          } else if (AddPoint(X, sigma)) {
+            last_inside = X;
           }
-          if (n_fill > 0) SolveForces();
-          prev_tip_rest_ = X_tip;
         }
+        const Eigen::Vector3d X_tip = RestPointAt(tip);
+        if (!out && !InsideRest(X_tip)) {
+          out = true;
+          X_out = X_tip;
+        }
+        if (out) {
+          const Eigen::Vector3d Xs = BoundaryBetween(last_inside, X_out);
+          crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
+          state_ = Tip::kOutside;
+        }
+        last_point_rest_ = last_inside;
+        prev_tip_rest_ = X_tip;
+        SolveForces();
       }
       break;
     }
