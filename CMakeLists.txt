@@ -26,6 +26,8 @@ find_package(mujoco REQUIRED)
 find_package(CLI11 REQUIRED)
 find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
+pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
+find_package(PNG REQUIRED)
 
 # Source directory baked into the binaries so that the default paths of the
 # models and scenarios resolve from any working directory.
@@ -41,9 +43,12 @@ add_library(octsuture_core
   src/scenario.cc
   src/workcell.cc
   src/progress.cc
+  src/oct_processor.cc
+  src/oct_io.cc
 )
 target_include_directories(octsuture_core PUBLIC include)
-target_link_libraries(octsuture_core PUBLIC Eigen3::Eigen PRIVATE PkgConfig::URDFDOM yaml-cpp)
+target_link_libraries(octsuture_core PUBLIC Eigen3::Eigen Threads::Threads
+                      PRIVATE PkgConfig::URDFDOM yaml-cpp PkgConfig::FFTW3F PNG::PNG nlohmann_json::nlohmann_json)
 target_compile_options(octsuture_core PRIVATE ${OCTSUTURE_WARNINGS})
 target_compile_definitions(octsuture_core PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUTURE_SOURCE_DIR}")
 
@@ -62,11 +67,11 @@ add_library(octsuture_sim
   sim/sim_arm.cc
   sim/needle_tissue.cc
   sim/insertion.cc
+  sim/oct_sim.cc
 )
 target_include_directories(octsuture_sim PUBLIC sim)
 find_library(OSMESA_LIBRARY OSMesa REQUIRED)
-find_package(PNG REQUIRED)
-target_link_libraries(octsuture_sim PUBLIC octsuture_core mujoco::mujoco PRIVATE ${OSMESA_LIBRARY} PNG::PNG)
+target_link_libraries(octsuture_sim PUBLIC octsuture_core mujoco::mujoco PRIVATE ${OSMESA_LIBRARY} PNG::PNG PkgConfig::FFTW3F)
 if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
   # supernodal Cholesky for the tissue's stiffness; Eigen's own LDLᵀ otherwise
   target_include_directories(octsuture_sim PRIVATE ${CHOLMOD_INCLUDE_DIR})
@@ -91,6 +96,7 @@ add_executable(octsuture
   src/cli/cmd_needle_model.cc
   src/cli/cmd_render.cc
   src/cli/cmd_insertions.cc
+  src/cli/cmd_scan.cc
 )
 target_link_libraries(octsuture PRIVATE octsuture_core octsuture_sim octsuture_hil CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(octsuture PRIVATE ${OCTSUTURE_WARNINGS})

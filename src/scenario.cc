@@ -133,6 +133,36 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("oct.placement_error.angle_rad", s.oct.placement_error.angle_rad, Between(0.0, 0.5),
            "half-width of the uniform scanner angle error (rad)");
   f.BoxP("oct.head_O", s.oct.head_O, "scanner head, a box in O");
+  auto& sw = s.oct.sweep;
+  f.Int("oct.sweep.k_samples", sw.k_samples, 16, 1 << 16, "samples per sweep (at least twice oct.samples[1])");
+  vis.Real("oct.sweep.centre_wavelength_m", sw.centre_wavelength_m, Between(400e-9, 2000e-9), "centre wavelength of the swept source (m)");
+  vis.Real("oct.sweep.source_fwhm_m", sw.source_fwhm_m, Between(1e-9, 500e-9), "FWHM of the Gaussian source spectrum, in wavelength (m)");
+  vis.Real("oct.sweep.nonlinearity", sw.nonlinearity, Between(-0.2, 0.2), "quadratic departure of the sweep from linear in k, in units of its span");
+  vis.Real("oct.sweep.rolloff_6db_m", sw.rolloff_6db_m, Between(1e-4, 1.0), "optical delay where the fringe power has fallen 6 dB (m)");
+  f.Int("oct.sweep.adc_bits", sw.adc_bits, 8, 16, "digitizer resolution (bits)");
+  vis.Real("oct.sweep.adc_offset_counts", sw.adc_offset_counts, Between(0.0, 65535.0), "fringe centre in ADC counts");
+  vis.Real("oct.sweep.dc_residual_counts", sw.dc_residual_counts, Between(0.0, 65535.0), "reference DC left after balanced detection (counts)");
+  vis.Real("oct.sweep.fringe_counts", sw.fringe_counts, Between(0.0, 1e9), "fringe amplitude of a unit-reflectance sample (counts)");
+  vis.Real("oct.sweep.thermal_noise_counts", sw.thermal_noise_counts, Between(0.0, 1e4), "thermal noise rms per sample (counts)");
+  vis.Real("oct.sweep.shot_noise_counts", sw.shot_noise_counts, Between(0.0, 1e4), "shot noise rms per sample at the spectrum's peak (counts)");
+  auto& op = s.oct.optics;
+  vis.Choice("oct.optics.geometry", op.geometry, {"telecentric", "fan"}, "beam geometry of the scan");
+  vis.Real("oct.optics.fan_pivot_m", op.fan_pivot_m, Between(1e-3, 1.0), "fan geometry: scan pivot above the zero-delay plane (m)");
+  vis.Real("oct.optics.beam_start_m", op.beam_start_m, Between(0.0, 0.5), "objective exit above the zero-delay plane (m)");
+  vis.Real("oct.optics.numerical_aperture", op.numerical_aperture, Between(1e-3, 0.5), "numerical aperture of the objective");
+  vis.Real("oct.optics.metal_reflectance", op.metal_reflectance, Between(0.0, 1.0), "specular reflectance of the needle and driver");
+  vis.Real("oct.optics.metal_diffuse", op.metal_diffuse, Between(0.0, 1.0), "collected diffuse fraction from metal at normal incidence");
+  vis.Real("oct.optics.surface_reflectance", op.surface_reflectance, Between(0.0, 1.0), "collected fraction from a tissue surface at normal incidence");
+  vis.Real("oct.optics.backscatter_per_m", op.backscatter_per_m, Between(0.0, 1e3), "collected backscatter per metre of tissue of backscatter 1 (1/m)");
+  vis.Real("oct.optics.suture_reflectance", op.suture_reflectance, Between(0.0, 1.0), "collected fraction from the suture's surface");
+  vis.Real("oct.optics.suture_attenuation_per_m", op.suture_attenuation_per_m, Between(0.0, 1e7), "attenuation inside the suture (1/m)");
+  auto& pr = s.oct.processing;
+  vis.Choice("oct.processing.background", pr.background, {"bscan_mean", "none"}, "background subtracted from every spectrum");
+  vis.Choice("oct.processing.window", pr.window, {"hann", "none"}, "spectral window before the FFT");
+  vis.Real("oct.processing.dispersion_a2", pr.dispersion_a2, Between(-1e3, 1e3), "dispersion compensation phase a2·u² (rad)");
+  f.Int("oct.processing.crop_start", pr.crop_start, 0, 1 << 15, "first depth bin kept");
+  vis.Real("oct.processing.db_min", pr.db_min, Between(-100.0, 300.0), "dB mapped to 0 in 8-bit images");
+  vis.Real("oct.processing.db_max", pr.db_max, Between(-100.0, 300.0), "dB mapped to 255 in 8-bit images");
 
   f.BoxP("scene.table", s.scene.table, "table, a box in L");
   f.BoxP("scene.stage", s.scene.stage, "stage under the tissue, a box in L");
@@ -423,6 +453,10 @@ void Validate(const Scenario& s, const std::string& file) {
     fail("wound.width_m", "the wound (with wound.offset_m) must stay 1 mm inside the tissue block's sides");
   if (!(s.tissue.mesh.fine_spacing_m <= s.tissue.mesh.coarse_spacing_m))
     fail("tissue.mesh.fine_spacing_m", "must not exceed tissue.mesh.coarse_spacing_m");
+  if (!(s.oct.sweep.k_samples >= 2 * (s.oct.samples.y() + s.oct.processing.crop_start)))
+    fail("oct.sweep.k_samples", "must be at least twice oct.samples[1] + oct.processing.crop_start (the positive depth bins)");
+  if (!(s.oct.processing.db_max > s.oct.processing.db_min))
+    fail("oct.processing.db_max", "must exceed oct.processing.db_min");
   if (s.tissue.material == "porcine_skin" &&
       !(s.materials.porcine_skin.epidermis_thickness_m < 0.5 * s.wound.depth_m))
     fail("materials.porcine_skin.epidermis_thickness_m", "must be under half the wound depth");

@@ -76,6 +76,43 @@ struct Scenario {
     } placement_error;
     // the scanner head (objective and housing) as a box in O
     BoxParam head_O{{5.0e-3, -0.085, 5.0e-3}, {0.0, 0.0, 0.0}, {0.07, 0.11, 0.07}};
+    // The swept source and detection.  The depth pixel is
+    // field_of_view_m[1] / samples[1]; the sweep's wavenumber span follows
+    // from it (Δk = π / pixel) and k_samples (≥ 2 samples[1]).
+    struct Sweep {
+      int k_samples = 2688;                  // samples per sweep (1344 depth bins, 1327 kept)
+      double centre_wavelength_m = 1060e-9;
+      double source_fwhm_m = 48e-9;          // Gaussian source spectrum, FWHM in wavelength
+      double nonlinearity = 0.0;             // k(t) = k_lin(t) + nonlinearity·Δk·(u² − 1/3), u ∈ [−1, 1]
+      double rolloff_6db_m = 4.0e-3;         // optical delay at which the fringe power has fallen 6 dB
+      int adc_bits = 12;
+      double adc_offset_counts = 2048.0;     // balanced detection centres the fringe on mid-scale
+      double dc_residual_counts = 150.0;     // reference-arm DC left by imperfect balancing, at the spectrum's peak
+      double fringe_counts = 4.0e4;          // fringe amplitude of a unit-reflectance sample at zero delay
+      double thermal_noise_counts = 2.0;     // rms per sample
+      double shot_noise_counts = 2.0;        // rms per sample at the spectrum's peak (∝ √spectrum)
+    } sweep;
+    // What the beam meets (the tissue's own optics are under materials).
+    struct Optics {
+      std::string geometry = "telecentric";  // telecentric | fan
+      double fan_pivot_m = 0.05;             // fan: scan pivot above the zero-delay plane
+      double beam_start_m = 0.03;            // the objective's exit above the zero-delay plane y_O = 0
+      double numerical_aperture = 0.05;      // specular returns within about this angle are collected
+      double metal_reflectance = 0.6;        // polished steel near 1 µm
+      double metal_diffuse = 1.0e-3;         // collected fraction from the metal's roughness, × cos θ
+      double surface_reflectance = 1.0e-4;   // collected fraction from a tissue surface, × cos θ
+      double backscatter_per_m = 0.1;        // collected backscatter per metre of tissue, for backscatter 1
+      double suture_reflectance = 2.0e-4;    // collected fraction from the suture's surface
+      double suture_attenuation_per_m = 2.0e4;
+    } optics;
+    // The A-scan processor (the same code for simulated and real spectra).
+    struct Processing {
+      std::string background = "bscan_mean";  // bscan_mean | none
+      std::string window = "hann";             // hann | none
+      double dispersion_a2 = 0.0;              // phase a2·u² over the sweep (u ∈ [−1, 1]), rad
+      int crop_start = 0;                      // first depth bin kept
+      double db_min = 55.0, db_max = 115.0;    // mapped to 0 and 255
+    } processing;
   } oct;
 
   struct Scene {  // boxes in L

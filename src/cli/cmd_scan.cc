@@ -1,0 +1,142 @@
+// octsuture scan: synthetic OCT of the simulated world (or the replay of a
+// recorded raw-spectra file) through the A-scan processor: NRRD volume,
+// B-scan and projection PNGs, optionally the raw spectra.
+#include <CLI/CLI.hpp>
+
+#include <chrono>
+#include <cstdio>
+#include <filesystem>
+#include <iostream>
+
+#include "common.h"
+#include "oct_sim.h"
+#include "octsuture/ik.h"
+#include "octsuture/oct.h"
+#include "octsuture/progress.h"
+#include "octsuture/workcell.h"
+#include "scene.h"
+#include "tissue.h"
+#include "truth.h"
+
+namespace octsuture::cli {
+namespace {
+
+struct Args {
+  CommonArgs common;
+  std::string pattern = "volume";
+  std::string pose = "over-wound";
+  double tip_height_m = -1.0e-3;
+  std::vector<double> bscan;   // x, z, angle, length
+  std::vector<double> region;  // x0, x1, z0, z1
+  int ascans = 0, bscans = 0;
+  bool reduced = false, raw = false;
+  std::string replay;
+};
+
+void Run(const Args& a) {
+  const Scenario s = LoadFromArgs(a.common);
+  const std::string dir = PrepareOutDir(a.common, "scan", s);
+  const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
+  const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
+  ScanPattern pattern = ScanPattern::Volume(s.oct);
+  if (a.reduced) pattern.ascans /= 4, pattern.bscans /= 4;
+  if (a.pattern == "bscan") {
+    const std::vector<double> b = a.bscan.empty() ? std::vector<double>{0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), 0.0, s.oct.field_of_view_m.x()} : a.bscan;
+    pattern = ScanPattern::Bscan(b[0], b[1], b[2], b[3], a.ascans > 0 ? a.ascans : s.oct.samples.x());
+  } else if (a.pattern == "region") {
+    if (a.region.size() != 4) throw std::runtime_error("--pattern region needs --region X0 X1 Z0 Z1 (m, in O)");
+    pattern = ScanPattern::Region(a.region[0], a.region[1], a.region[2], a.region[3], a.ascans > 0 ? a.ascans : 200,
+                                  a.bscans > 0 ? a.bscans : 200);
+  } else {
+    if (a.ascans > 0) pattern.ascans = a.ascans;
+    if (a.bscans > 0) pattern.bscans = a.bscans;
+  }
+  std::unique_ptr<OctScanner> scanner;
+  // the simulated world (kept alive while the scanner images it)
+  std::unique_ptr<sim::Tissue> tissue;
+  std::unique_ptr<sim::Scene> scene;
+  if (!a.replay.empty()) {
+    auto replay = std::make_unique<RawReplayScanner>(a.replay);
+    pattern = replay->pattern();
+    scanner = std::move(replay);
+    std::cout << "replaying " << a.replay << ": " << pattern.Describe() << "\n";
+  } else {
+    const sim::TrialTruth truth = sim::SampleTruth(s, w);
+    const Pose X_WT = w.X_LW.inverse() * sim::TissueFrameInBench(s);
+    tissue = std::make_unique<sim::Tissue>(s, X_WT);
+    sim::SceneOptions so;
+    so.has_true_X_WO = true;
+    so.true_X_WO = truth.X_WO;
+    scene = std::make_unique<sim::Scene>(s, w, truth.X_EN, *tissue, so);
+    JointVector q = s.robot.q_home_rad;
+    if (a.pose == "over-wound") {
+      Pose X_ON = w.NominalX_ON(s);
+      X_ON.translation().y() = s.oct.field_of_view_m.y() * 0.35 + a.tip_height_m;
+      const IkSummary ik = SolveIk(w.robot, w.tool_link, truth.X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
+      if (!ik.converged) throw std::runtime_error("scan: the over-wound pose is out of reach: " + ik.message);
+    }
+    scene->SetJointPositions(q);
+    scanner = std::make_unique<sim::SimOctScanner>(s, *scene, *tissue, truth.X_WO);
+    std::cout << "scanning the simulated world (" << a.pose << "): " << pattern.Describe() << "\n";
+  }
+  std::unique_ptr<RawWriter> raw;
+  if (a.raw) raw = std::make_unique<RawWriter>(dir + "/spectra.octraw", scanner->sweep(), pattern);
+  // record the raw spectra on the way through, if asked
+  struct Tee : OctScanner {
+    OctScanner* inner;
+    RawWriter* raw;
+    const SweepModel& sweep() const override { return inner->sweep(); }
+    void Acquire(const ScanPattern& p, const RawSink& sink) override {
+      inner->Acquire(p, [&](int b, const std::uint16_t* sp, int n) {
+        if (raw) raw->Write(b, sp, n);
+        sink(b, sp, n);
+      });
+    }
+  } tee;
+  tee.inner = scanner.get();
+  tee.raw = raw.get();
+  Progress progress("scan", pattern.bscans);
+  const auto t0 = std::chrono::steady_clock::now();
+  const Volume8 v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+  progress.Finish();
+  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  if (raw) raw->Close();
+  std::cout << pattern.ascans * pattern.bscans << " A-scans in " << wall << " s ("
+            << pattern.ascans * pattern.bscans / wall << " A-scans/s)\n";
+  if (pattern.kind != ScanPattern::Kind::kBscan) {
+    WriteNrrd(dir + "/volume.nrrd", v);
+    const auto mip = DepthMip(v);
+    WritePngGray(dir + "/mip.png", mip.data(), v.bscans, v.ascans);
+    std::cout << "wrote " << dir << "/volume.nrrd (" << v.depth << " x " << v.ascans << " x " << v.bscans << ") and mip.png\n";
+  }
+  const int mid = v.bscans / 2;
+  const auto img = BscanImage(v, mid);
+  WritePngGray(dir + "/bscan.png", img.data(), v.depth, v.ascans);
+  std::cout << "wrote " << dir << "/bscan.png (B-scan " << mid << ")";
+  if (raw) std::cout << " and spectra.octraw";
+  std::cout << "\n";
+}
+
+const Register reg{{"scan", "Synthetic OCT of the simulated world (or --replay of raw spectra): NRRD, B-scan and MIP PNGs",
+                    [](CLI::App* sub) {
+                      auto a = std::make_shared<Args>();
+                      AddCommonOptions(sub, &a->common);
+                      sub->add_option("--pattern", a->pattern, "volume, bscan or region")->capture_default_str()
+                          ->check(CLI::IsMember({"volume", "bscan", "region"}));
+                      sub->add_option("--pose", a->pose, "robot pose: home, or over-wound (needle tip over the wound)")
+                          ->capture_default_str()->check(CLI::IsMember({"home", "over-wound"}));
+                      sub->add_option("--tip-height", a->tip_height_m, "over-wound: tip height relative to 35 % of the depth range (m, + is deeper)")
+                          ->capture_default_str();
+                      sub->add_option("--bscan", a->bscan, "bscan: X Z ANGLE LENGTH (m, m, rad, m in O; default: across the middle)")
+                          ->expected(4);
+                      sub->add_option("--region", a->region, "region: X0 X1 Z0 Z1 (m in O)")->expected(4);
+                      sub->add_option("--ascans", a->ascans, "A-scans per B-scan (default: the scenario's)")->check(CLI::PositiveNumber);
+                      sub->add_option("--bscans", a->bscans, "B-scans (volume, region)")->check(CLI::PositiveNumber);
+                      sub->add_flag("--reduced", a->reduced, "volume at a quarter of the lateral sampling in each direction");
+                      sub->add_flag("--raw", a->raw, "also write the raw spectra (spectra.octraw)");
+                      sub->add_option("--replay", a->replay, "process a recorded spectra.octraw instead of scanning");
+                      sub->callback([a] { Run(*a); });
+                    }}};
+
+}  // namespace
+}  // namespace octsuture::cli

@@ -1,0 +1,247 @@
+#include <algorithm>
+#include <cmath>
+#include <cstring>
+#include <numbers>
+#include <sstream>
+#include <stdexcept>
+#include <thread>
+
+#include <fftw3.h>
+
+#include "octsuture/oct.h"
+
+namespace octsuture {
+
+SweepModel SweepModel::FromScenario(const Scenario::Oct& oct) {
+  SweepModel m;
+  m.k_samples = oct.sweep.k_samples;
+  m.depth_pixel_m = oct.field_of_view_m.y() / oct.samples.y();
+  m.k_centre_rad_m = 2.0 * std::numbers::pi / oct.sweep.centre_wavelength_m;
+  m.k_step_rad_m = std::numbers::pi / (m.depth_pixel_m * m.k_samples);
+  m.nonlinearity = oct.sweep.nonlinearity;
+  const double lc = oct.sweep.centre_wavelength_m;
+  m.source_fwhm_k_rad_m = 2.0 * std::numbers::pi * oct.sweep.source_fwhm_m / (lc * lc);
+  m.adc_bits = oct.sweep.adc_bits;
+  return m;
+}
+
+double SweepModel::k(int n) const {
+  const double half = 0.5 * k_samples;
+  const double u = (n - half) / half;
+  return k_linear(n) + nonlinearity * (k_step_rad_m * k_samples) * (u * u - 1.0 / 3.0);
+}
+
+double SweepModel::Envelope(int n) const {
+  const double dk = k(n) - k_centre_rad_m;
+  return std::exp(-4.0 * std::numbers::ln2 * dk * dk / (source_fwhm_k_rad_m * source_fwhm_k_rad_m));
+}
+
+double SweepModel::AxialResolution_m() const { return 4.0 * std::numbers::ln2 / source_fwhm_k_rad_m; }
+
+ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
+  ProcessorConfig c;
+  c.subtract_bscan_mean = oct.processing.background == "bscan_mean";
+  c.hann_window = oct.processing.window == "hann";
+  c.dispersion_a2 = oct.processing.dispersion_a2;
+  c.crop_start = oct.processing.crop_start;
+  c.depth_samples = oct.samples.y();
+  c.db_min = oct.processing.db_min;
+  c.db_max = oct.processing.db_max;
+  return c;
+}
+
+namespace {
+
+// 10 log10(x) for x > 0, to about 1e-4 dB: exponent from the float's bits,
+// mantissa through a polynomial for log2 on [1, 2)
+inline float FastDb(float x) {
+  if (!(x > 1e-30f)) return -300.0f;
+  std::uint32_t bits;
+  std::memcpy(&bits, &x, 4);
+  const int e = static_cast<int>((bits >> 23) & 0xff) - 127;
+  bits = (bits & 0x007fffffu) | 0x3f800000u;
+  float m;
+  std::memcpy(&m, &bits, 4);
+  // log2(1 + t) = Σ (−1)^(j+1) t^j / (j ln 2), t = m − 1; for m ≥ 1.5 through
+  // log2(m) = 1 − log2(1 + s), s = 2/m − 1 ≤ 1/3, so that the series stays short
+  static constexpr float c[10] = {1.44269504f, -0.72134752f, 0.48089835f, -0.36067376f, 0.28853901f,
+                                  -0.24044917f, 0.20609929f, -0.18033688f, 0.16029945f, -0.14426950f};
+  auto series = [](float t) {
+    float acc = c[9];
+    for (int j = 8; j >= 0; --j) acc = c[j] + t * acc;
+    return t * acc;
+  };
+  const float t = m - 1.0f;
+  const float l2 = t < 0.5f ? series(t) : 1.0f - series(2.0f / m - 1.0f);
+  return 3.01029996f * (static_cast<float>(e) + l2);
+}
+
+}  // namespace
+
+struct AscanProcessor::Impl {
+  int n = 0, bins = 0;
+  std::vector<float> window;        // per sample, after resampling
+  std::vector<float> background;    // per sample
+  // resampling to linear k: for each output sample, the source index and weight
+  std::vector<int> src;
+  std::vector<float> w1;
+  std::vector<std::complex<float>> dispersion;  // per sample (when a2 ≠ 0)
+  fftwf_plan plan_r2c = nullptr, plan_c2c = nullptr;
+  struct Scratch {
+    float* in = nullptr;
+    fftwf_complex* cin = nullptr;
+    fftwf_complex* out = nullptr;
+    std::vector<float> lin;
+  };
+  std::vector<Scratch> scratch;
+  ~Impl() {
+    for (auto& s : scratch) {
+      fftwf_free(s.in);
+      fftwf_free(s.cin);
+      fftwf_free(s.out);
+    }
+    if (plan_r2c) fftwf_destroy_plan(plan_r2c);
+    if (plan_c2c) fftwf_destroy_plan(plan_c2c);
+  }
+};
+
+AscanProcessor::AscanProcessor(const SweepModel& sweep, const ProcessorConfig& config)
+    : sweep_(sweep), config_(config), impl_(std::make_unique<Impl>()) {
+  Impl& I = *impl_;
+  I.n = sweep.k_samples;
+  I.bins = I.n / 2;
+  if (I.n < 16) throw std::invalid_argument("A-scan processor: k_samples must be at least 16");
+  if (config_.depth_samples <= 0 || config_.crop_start < 0 || config_.crop_start + config_.depth_samples > I.bins + 1)
+    throw std::invalid_argument("A-scan processor: crop_start + depth_samples must lie within the " +
+                                std::to_string(I.bins) + " positive depth bins");
+  if (config_.threads < 1) config_.threads = 1;
+  I.window.assign(I.n, 1.0f);
+  if (config_.hann_window)
+    for (int i = 0; i < I.n; ++i)
+      I.window[i] = static_cast<float>(0.5 - 0.5 * std::cos(2.0 * std::numbers::pi * (i + 0.5) / I.n));
+  if (!sweep.linear()) {
+    // sample i of the linear grid lies between measured samples src, src+1
+    I.src.resize(I.n);
+    I.w1.resize(I.n);
+    int j = 0;
+    for (int i = 0; i < I.n; ++i) {
+      const double k = sweep.k_linear(i);
+      while (j + 2 < I.n && sweep.k(j + 1) < k) ++j;
+      const double k0 = sweep.k(j), k1 = sweep.k(j + 1);
+      I.src[i] = j;
+      I.w1[i] = static_cast<float>(std::clamp((k - k0) / (k1 - k0), -1.0, 2.0));
+    }
+  }
+  if (config_.dispersion_a2 != 0.0) {
+    I.dispersion.resize(I.n);
+    for (int i = 0; i < I.n; ++i) {
+      const double u = (i - 0.5 * I.n) / (0.5 * I.n);
+      I.dispersion[i] = std::polar(1.0f, static_cast<float>(-config_.dispersion_a2 * u * u));
+    }
+  }
+  I.scratch.resize(config_.threads);
+  for (auto& s : I.scratch) {
+    s.in = fftwf_alloc_real(I.n);
+    s.cin = fftwf_alloc_complex(I.n);
+    s.out = fftwf_alloc_complex(I.n);
+    s.lin.resize(I.n);
+  }
+  // FFTW's planner is not thread-safe: plan once here, execute with new arrays
+  I.plan_r2c = fftwf_plan_dft_r2c_1d(I.n, I.scratch[0].in, I.scratch[0].out, FFTW_MEASURE);
+  if (!I.dispersion.empty())
+    I.plan_c2c = fftwf_plan_dft_1d(I.n, I.scratch[0].cin, I.scratch[0].out, FFTW_FORWARD, FFTW_MEASURE);
+  I.background.assign(I.n, 0.0f);
+}
+
+AscanProcessor::~AscanProcessor() = default;
+
+template <class Out>
+void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
+  Impl& I = *impl_;
+  const int n = I.n;
+  // background: the B-scan's mean spectrum (the reference arm's DC and
+  // anything common to every A-scan), or the ADC's mid-scale
+  if (config_.subtract_bscan_mean) {
+    std::vector<double> acc(n, 0.0);
+    for (int a = 0; a < ascans; ++a) {
+      const std::uint16_t* s = spectra + static_cast<size_t>(a) * n;
+      for (int i = 0; i < n; ++i) acc[i] += s[i];
+    }
+    for (int i = 0; i < n; ++i) I.background[i] = static_cast<float>(acc[i] / std::max(ascans, 1));
+  } else {
+    std::fill(I.background.begin(), I.background.end(), static_cast<float>(1 << (sweep_.adc_bits - 1)));
+  }
+  const int depth = config_.depth_samples, c0 = config_.crop_start;
+  const int threads = std::min(config_.threads, std::max(ascans, 1));
+  auto work = [&](int t) {
+    Impl::Scratch& s = I.scratch[t];
+    for (int a = t; a < ascans; a += threads) {
+      const std::uint16_t* raw = spectra + static_cast<size_t>(a) * n;
+      float* x = I.src.empty() ? s.in : s.lin.data();
+      for (int i = 0; i < n; ++i) x[i] = static_cast<float>(raw[i]) - I.background[i];
+      if (!I.src.empty())
+        for (int i = 0; i < n; ++i) {
+          const int j = I.src[i];
+          s.in[i] = x[j] + I.w1[i] * (x[j + 1] - x[j]);
+        }
+      if (I.dispersion.empty()) {
+        for (int i = 0; i < n; ++i) s.in[i] *= I.window[i];
+        fftwf_execute_dft_r2c(I.plan_r2c, s.in, s.out);
+      } else {
+        for (int i = 0; i < n; ++i) {
+          const std::complex<float> c = I.dispersion[i] * (s.in[i] * I.window[i]);
+          s.cin[i][0] = c.real();
+          s.cin[i][1] = c.imag();
+        }
+        fftwf_execute_dft(I.plan_c2c, s.cin, s.out);
+      }
+      Out* o = out + static_cast<size_t>(a) * depth;
+      for (int d = 0; d < depth; ++d) {
+        const float re = s.out[c0 + d][0], im = s.out[c0 + d][1];
+        const float db = FastDb(re * re + im * im);
+        if constexpr (std::is_same_v<Out, float>) {
+          o[d] = db;
+        } else {
+          const float v = (db - static_cast<float>(config_.db_min)) * (255.0f / static_cast<float>(config_.db_max - config_.db_min));
+          o[d] = static_cast<std::uint8_t>(std::clamp(v + 0.5f, 0.0f, 255.0f));
+        }
+      }
+    }
+  };
+  if (threads == 1) {
+    work(0);
+  } else {
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
+    work(0);
+    for (auto& th : pool) th.join();
+  }
+}
+
+void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out) { Run(spectra, ascans, out); }
+void AscanProcessor::ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db) { Run(spectra, ascans, out_db); }
+
+Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config, const Pose& X_WO,
+                   const std::function<void(int, int)>& progress) {
+  Volume8 v;
+  v.depth = config.depth_samples;
+  v.ascans = pattern.ascans;
+  v.bscans = pattern.bscans;
+  v.depth_pixel_m = scanner.sweep().depth_pixel_m;
+  v.pattern = pattern;
+  v.X_WO = X_WO;
+  v.voxels.assign(static_cast<size_t>(v.depth) * v.ascans * v.bscans, 0);
+  AscanProcessor proc(scanner.sweep(), config);
+  int done = 0;
+  scanner.Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans) {
+    if (b < 0 || b >= v.bscans || ascans != v.ascans)
+      throw std::runtime_error("scan: the scanner delivered B-scan " + std::to_string(b) + " with " +
+                               std::to_string(ascans) + " A-scans; the pattern has " + std::to_string(v.bscans) +
+                               " B-scans of " + std::to_string(v.ascans));
+    proc.Process(spectra, ascans, v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth);
+    if (progress) progress(++done, v.bscans);
+  });
+  return v;
+}
+
+}  // namespace octsuture

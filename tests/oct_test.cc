@@ -1,0 +1,244 @@
+// Synthetic OCT physics through the A-scan processor: a mirror's peak
+// position, width and roll-off, the conjugate image, saturation, speckle;
+// the raw-spectra file format.
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <filesystem>
+#include <numeric>
+
+#include <gtest/gtest.h>
+
+#include "oct_sim.h"
+#include "octsuture/oct.h"
+
+namespace octsuture::sim {
+namespace {
+
+constexpr double kWidthTol = 0.10;       // acceptance: axial resolution within ±10 %
+constexpr double kRolloffTol_db = 0.5;   // peak height against the configured roll-off
+constexpr double kSpeckleTol = 0.10;     // acceptance: contrast 1 ± 0.1
+
+struct Chain {
+  Scenario s;
+  SweepModel sweep;
+  std::unique_ptr<SpectrumSynthesizer> synth;
+  std::unique_ptr<SpectrumSynthesizer::Scratch> scratch;
+  ProcessorConfig pc;
+  explicit Chain(bool window = false, bool bscan_mean = false, double nonlinearity = 0.0) {
+    s.oct.sweep.nonlinearity = nonlinearity;
+    sweep = SweepModel::FromScenario(s.oct);
+    synth = std::make_unique<SpectrumSynthesizer>(sweep, s.oct.sweep);
+    scratch = synth->NewScratch();
+    pc = ProcessorConfig::FromScenario(s.oct);
+    pc.hann_window = window;
+    pc.subtract_bscan_mean = bscan_mean;
+    pc.threads = 1;
+  }
+  // one A-scan per event list, processed to dB
+  std::vector<std::vector<float>> Run(const std::vector<BeamEvents>& evs, std::vector<std::uint16_t>* raw_out = nullptr) {
+    const int n = sweep.k_samples;
+    std::vector<std::uint16_t> raw(evs.size() * n);
+    for (size_t a = 0; a < evs.size(); ++a) synth->Synthesize(evs[a], 1000 + a, *scratch, raw.data() + a * n);
+    AscanProcessor proc(sweep, pc);
+    std::vector<float> db(evs.size() * pc.depth_samples);
+    proc.ProcessDb(raw.data(), static_cast<int>(evs.size()), db.data());
+    if (raw_out) *raw_out = raw;
+    std::vector<std::vector<float>> out(evs.size());
+    for (size_t a = 0; a < evs.size(); ++a) out[a].assign(db.begin() + a * pc.depth_samples, db.begin() + (a + 1) * pc.depth_samples);
+    return out;
+  }
+};
+
+BeamEvents Mirror(double z, double amplitude) {
+  BeamEvents e;
+  e.reflectors.push_back({z, amplitude});
+  return e;
+}
+
+int PeakNear(const std::vector<float>& db, int around, int half) {
+  int best = std::max(0, around - half);
+  for (int i = std::max(0, around - half); i <= std::min(static_cast<int>(db.size()) - 1, around + half); ++i)
+    if (db[i] > db[best]) best = i;
+  return best;
+}
+
+// full width at half maximum of the amplitude around a peak (bins): the
+// Gaussian through ln|A| at the peak's sample and its two neighbours, which
+// is exact for a Gaussian wherever the peak falls between samples (with
+// under two samples per FWHM, straight-line interpolation between samples
+// would overstate the width by up to a quarter)
+double Fwhm(const std::vector<float>& db, int peak) {
+  const double l = std::log(10.0) / 20.0;
+  const double ym = db[peak - 1] * l, y0 = db[peak] * l, yp = db[peak + 1] * l;
+  const double a = 0.5 * (ym + yp) - y0;  // y = c + b x + a x²
+  return std::sqrt(-4.0 * std::log(2.0) / a);
+}
+
+TEST(OctPhysics, MirrorPeakSitsAtItsDepthWithTheTheoreticalWidth) {
+  Chain c;
+  const double dz = c.sweep.depth_pixel_m;
+  for (double z : {0.8e-3, 2.0137e-3, 3.5e-3}) {
+    const auto db = c.Run({Mirror(z, 300.0)})[0];
+    const int expected = static_cast<int>(std::lround(z / dz));
+    const int peak = PeakNear(db, expected, 20);
+    EXPECT_LE(std::abs(peak - z / dz), 1.0) << "z = " << z;
+    const double width_m = Fwhm(db, peak) * dz;
+    EXPECT_NEAR(width_m / c.sweep.AxialResolution_m(), 1.0, kWidthTol)
+        << "z = " << z << ": FWHM " << width_m * 1e6 << " um vs theory " << c.sweep.AxialResolution_m() * 1e6 << " um";
+  }
+}
+
+TEST(OctPhysics, NonLinearSweepIsResampledToTheSameResolution) {
+  Chain c(false, false, 0.02);
+  const double z = 2.5e-3, dz = c.sweep.depth_pixel_m;
+  const auto db = c.Run({Mirror(z, 300.0)})[0];
+  const int peak = PeakNear(db, static_cast<int>(z / dz), 20);
+  EXPECT_LE(std::abs(peak - z / dz), 1.0);
+  EXPECT_NEAR(Fwhm(db, peak) * dz / c.sweep.AxialResolution_m(), 1.0, kWidthTol);
+}
+
+TEST(OctPhysics, PeakFallsWithDepthAsTheRolloff) {
+  Chain c;
+  const double dz = c.sweep.depth_pixel_m;
+  const int bins[] = {100, 400, 700, 1000, 1250};
+  std::vector<double> height;
+  for (int m : bins) {
+    const auto db = c.Run({Mirror(m * dz, 300.0)})[0];
+    height.push_back(db[PeakNear(db, m, 2)]);
+  }
+  for (size_t i = 1; i < height.size(); ++i) {
+    const double expected = 20.0 * std::log10(c.synth->Rolloff(bins[i] * dz) / c.synth->Rolloff(bins[0] * dz));
+    EXPECT_NEAR(height[i] - height[0], expected, kRolloffTol_db) << "bin " << bins[i];
+  }
+  // the configured 6 dB point
+  EXPECT_NEAR(20.0 * std::log10(c.synth->Rolloff(c.s.oct.sweep.rolloff_6db_m)), -6.02, 0.01);
+}
+
+TEST(OctPhysics, ReflectorBeyondZeroDelayAppearsAtItsMirroredDepth) {
+  Chain c;
+  const double dz = c.sweep.depth_pixel_m, z = 1.5e-3;
+  const auto runs = c.Run({Mirror(-z, 300.0), Mirror(z, 300.0)});
+  const int m = static_cast<int>(std::lround(z / dz));
+  const int p_minus = PeakNear(runs[0], m, 20), p_plus = PeakNear(runs[1], m, 20);
+  EXPECT_LE(std::abs(p_minus - z / dz), 1.0);
+  EXPECT_NEAR(runs[0][p_minus], runs[1][p_plus], 0.5);  // as bright as its twin in front of zero delay
+}
+
+TEST(OctPhysics, OverBrightSpecularClipsTheAdcAndDrawsASaturationLine) {
+  Chain c(true, true);
+  const double dz = c.sweep.depth_pixel_m, z = 1.0e-3;
+  const int ascans = 200;
+  std::vector<BeamEvents> evs(ascans);
+  // tissue everywhere: a homogeneous scatterer from 0.5 mm on
+  for (auto& e : evs) {
+    BeamEvents::Scatter sc;
+    sc.delay0_m = 0.5e-3;
+    sc.delay1_m = 6.0e-3;
+    sc.group_index = 1.4;
+    sc.amp0 = 20.0;
+    sc.mu_t_per_m = 200.0;
+    sc.p0_T = Eigen::Vector3d(12.5e-6 * static_cast<double>(&e - evs.data()), 0.0, 0.0);
+    sc.dir_T = -Eigen::Vector3d::UnitY();
+    e.scatters.push_back(sc);
+  }
+  // a polished needle face square to the beam in A-scans 95..104
+  for (int a = 95; a < 105; ++a) evs[a].reflectors.push_back({z, 3.0e4});
+  std::vector<std::uint16_t> raw;
+  const auto db = c.Run(evs, &raw);
+  const int n = c.sweep.k_samples;
+  const int full = (1 << c.sweep.adc_bits) - 1;
+  int clipped = 0;
+  for (int i = 0; i < n; ++i) clipped += raw[100 * n + i] == 0 || raw[100 * n + i] == full;
+  EXPECT_GT(clipped, n / 10) << "the specular A-scan must clip the ADC";
+  const int m = static_cast<int>(std::lround(z / dz));
+  // the line: in A-scans nowhere near the needle, out to both edges of the
+  // B-scan, the needle's depth stands out from the tissue around it
+  for (int a : {0, 30, 60, 140, 170, ascans - 1}) {
+    std::vector<float> around;
+    for (int d = m - 40; d <= m + 40; ++d)
+      if (std::abs(d - m) > 6) around.push_back(db[a][d]);
+    std::nth_element(around.begin(), around.begin() + around.size() / 2, around.end());
+    const float line = *std::max_element(db[a].begin() + m - 2, db[a].begin() + m + 3);
+    EXPECT_GT(line - around[around.size() / 2], 10.0) << "A-scan " << a;
+  }
+  // and clipping is not linear: the clipped A-scan has a harmonic at three
+  // times the delay (symmetric clipping: odd harmonics) that the others lack
+  auto peak3 = [&](int a) { return *std::max_element(db[a].begin() + 3 * m - 3, db[a].begin() + 3 * m + 4); };
+  EXPECT_GT(peak3(100) - peak3(0), 10.0);
+}
+
+TEST(OctPhysics, SpeckleIsFullyDeveloped) {
+  Chain c(true, true);
+  const int ascans = 400;
+  std::vector<BeamEvents> evs(ascans);
+  for (int a = 0; a < ascans; ++a) {
+    BeamEvents::Scatter sc;
+    sc.delay0_m = 0.3e-3;
+    sc.delay1_m = 3.0e-3;
+    sc.group_index = 1.41;
+    sc.amp0 = 20.0;
+    sc.mu_t_per_m = 0.0;
+    sc.p0_T = Eigen::Vector3d(a * 12.5e-6, 0.0, 0.0);  // the B-scan's lateral spacing
+    sc.dir_T = -Eigen::Vector3d::UnitY();
+    evs[a].scatters.push_back(sc);
+  }
+  const auto db = c.Run(evs);
+  // intensity over a depth window, normalised by its depth profile (roll-off)
+  const int d0 = 150, d1 = 250;
+  std::vector<double> mean_at(d1 - d0, 0.0);
+  for (const auto& a : db)
+    for (int d = d0; d < d1; ++d) mean_at[d - d0] += std::pow(10.0, a[d] / 10.0) / ascans;
+  double s1 = 0, s2 = 0;
+  int cnt = 0;
+  for (const auto& a : db)
+    for (int d = d0; d < d1; ++d) {
+      const double i = std::pow(10.0, a[d] / 10.0) / mean_at[d - d0];
+      s1 += i, s2 += i * i, ++cnt;
+    }
+  const double mean = s1 / cnt, sd = std::sqrt(s2 / cnt - mean * mean);
+  EXPECT_NEAR(sd / mean, 1.0, kSpeckleTol);
+}
+
+TEST(OctRaw, FileRoundTripsAndRejectsBadInput) {
+  Chain c;
+  const auto dir = std::filesystem::temp_directory_path() / "octsuture_oct_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "t.octraw").string();
+  const ScanPattern p = ScanPattern::Region(1e-3, 2e-3, 1e-3, 2e-3, 3, 2);
+  std::vector<std::uint16_t> b0(3 * c.sweep.k_samples), b1(b0.size());
+  for (size_t i = 0; i < b0.size(); ++i) b0[i] = static_cast<std::uint16_t>(i % 4096), b1[i] = static_cast<std::uint16_t>((7 * i) % 4096);
+  {
+    RawWriter w(path, c.sweep, p);
+    w.Write(0, b0.data(), 3);
+    w.Write(1, b1.data(), 3);
+    w.Close();
+  }
+  RawReplayScanner r(path);
+  EXPECT_EQ(r.sweep().k_samples, c.sweep.k_samples);
+  EXPECT_DOUBLE_EQ(r.sweep().depth_pixel_m, c.sweep.depth_pixel_m);
+  int seen = 0;
+  r.Acquire(p, [&](int b, const std::uint16_t* sp, int n) {
+    ASSERT_EQ(n, 3);
+    EXPECT_TRUE(std::equal(sp, sp + b0.size(), (b == 0 ? b0 : b1).begin()));
+    ++seen;
+  });
+  EXPECT_EQ(seen, 2);
+  // a different pattern, a truncated file, a foreign file: clear errors
+  EXPECT_THROW(r.Acquire(ScanPattern::Region(0, 1e-3, 0, 1e-3, 3, 2), [](int, const std::uint16_t*, int) {}), std::runtime_error);
+  std::filesystem::resize_file(path, std::filesystem::file_size(path) - 100);
+  try {
+    RawReplayScanner(path).Acquire(p, [](int, const std::uint16_t*, int) {});
+    ADD_FAILURE() << "truncated file accepted";
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("truncated at B-scan 1"), std::string::npos) << e.what();
+  }
+  const std::string junk = (dir / "junk.octraw").string();
+  std::FILE* f = std::fopen(junk.c_str(), "wb");
+  std::fputs("NRRD0004\n", f);
+  std::fclose(f);
+  EXPECT_THROW(RawReplayScanner{junk}, std::runtime_error);
+}
+
+}  // namespace
+}  // namespace octsuture::sim
