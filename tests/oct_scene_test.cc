@@ -1,0 +1,172 @@
+// Synthetic OCT of the simulated world: shadow under the needle, optical
+// depth stretched by the tissue's group index, and one code path for live
+// and recorded spectra.
+#include <algorithm>
+#include <cmath>
+#include <filesystem>
+
+#include <gtest/gtest.h>
+
+#include "oct_sim.h"
+#include "octsuture/ik.h"
+#include "octsuture/oct.h"
+#include "octsuture/workcell.h"
+#include "scene.h"
+#include "tissue.h"
+#include "truth.h"
+
+namespace octsuture::sim {
+namespace {
+
+constexpr double kNeedleDepth_m = 1.0e-3;   // the tip segment's axis below the surface
+constexpr double kDepthTol_px = 2.0;        // peaks located to within two depth pixels
+constexpr double kShadowExcess_db = 2.0;     // under the needle: within this of the noise floor
+constexpr double kTissueAboveFloor_db = 8.0;  // beside it, the tissue at the same depths stands above it
+
+struct World {
+  Scenario s;
+  Workcell w;
+  TrialTruth truth;
+  Tissue tissue;
+  Scene scene;
+  Eigen::Vector2d lateral;  // where the beam meets the needle's tip segment, O
+  double y_surface_O = 0.0;
+  static Scenario Make() {
+    Scenario s;
+    s.errors.grasp = false;
+    s.oct.placement_error.position_m = 0.0;
+    s.oct.placement_error.angle_rad = 0.0;
+    s.tissue.mesh.fine_spacing_m = 0.5e-3;
+    s.tissue.material = "phantom";
+    return s;
+  }
+  World()
+      : s(Make()), w(Workcell::FromScenario(s, "(test)")), truth(SampleTruth(s, w)),
+        tissue(s, w.X_LW.inverse() * TissueFrameInBench(s)), scene(s, w, truth.X_EN, tissue, Options(truth)) {
+    // beside the wound, on the flat
+    lateral = Eigen::Vector2d(0.5 * s.oct.field_of_view_m.x() + s.wound.width_m, 0.5 * s.oct.field_of_view_m.z());
+    y_surface_O = SurfaceDepthO(lateral);
+  }
+  static SceneOptions Options(const TrialTruth& t) {
+    SceneOptions o;
+    o.has_true_X_WO = true;
+    o.true_X_WO = t.X_WO;
+    return o;
+  }
+  // where the vertical beam at `lat` meets the rest surface (y_O), by bisection
+  double SurfaceDepthO(const Eigen::Vector2d& lat) const {
+    const Pose X_TO = tissue.X_WT().inverse() * truth.X_WO;
+    auto inside = [&](double y) {
+      const Eigen::Vector3d p = X_TO * Eigen::Vector3d(lat.x(), y, lat.y());
+      return p.y() < tissue.wound().TopHeight(p.x(), p.z());
+    };
+    double a = 0.0, b = s.oct.field_of_view_m.y();
+    for (int i = 0; i < 60; ++i) ((inside(0.5 * (a + b))) ? b : a) = 0.5 * (a + b);
+    return 0.5 * (a + b);
+  }
+  // the needle's tip segment level, pointing along x_O, its axis kNeedleDepth_m
+  // under the surface at `lateral`, the body curving up out of the tissue
+  void PoseNeedle() {
+    Pose X_ON = Pose::Identity();
+    X_ON.linear().col(0) = Eigen::Vector3d::UnitX();
+    X_ON.linear().col(1) = -Eigen::Vector3d::UnitY();
+    X_ON.linear().col(2) = -Eigen::Vector3d::UnitZ();
+    const double L = s.needle.tip_length_m;
+    X_ON.translation() = Eigen::Vector3d(lateral.x() - 0.5 * L, y_surface_O + kNeedleDepth_m, lateral.y());
+    JointVector q;
+    const IkSummary ik = SolveIk(w.robot, w.tool_link, truth.X_EN, truth.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
+    ASSERT_TRUE(ik.converged) << ik.message;
+    scene.SetJointPositions(q);
+  }
+};
+
+TEST(OctScene, NoTissueSignalBelowTheNeedleAndDepthStretchedByTheGroupIndex) {
+  World world;
+  ASSERT_NO_FATAL_FAILURE(world.PoseNeedle());
+  SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
+  // the beam's own account: metal, then nothing
+  const BeamEvents ev = scanner.Trace(world.lateral);
+  ASSERT_TRUE(ev.shadowed_by_metal);
+  for (const auto& sc : ev.scatters) EXPECT_LE(sc.delay1_m, ev.metal_delay_m + 1e-12);
+  // a B-scan across the needle (along z_O, on the flat beside the wound), 25 um spacing
+  const int n = 401, mid = n / 2;
+  const ScanPattern p = ScanPattern::Bscan(world.lateral.x(), world.lateral.y(), 0.5 * M_PI, 10e-3, n);
+  ProcessorConfig pc = ProcessorConfig::FromScenario(world.s.oct);
+  const Volume8 v = ScanVolume(scanner, p, pc, world.w.X_WO);
+  const double dz = v.depth_pixel_m;
+  // the surface and the needle's top in the middle A-scan
+  auto peak_in = [&](int a, int d0, int d1) {
+    int best = d0;
+    for (int d = d0; d < d1; ++d)
+      if (v.at(d, a, 0) > v.at(best, a, 0)) best = d;
+    return best;
+  };
+  // (past the first bins: a clipped A-scan's lost mean lands at zero delay)
+  const int surf = peak_in(mid, 20, static_cast<int>((world.y_surface_O + 0.2e-3) / dz));
+  EXPECT_NEAR(surf, world.y_surface_O / dz, kDepthTol_px);
+  const int metal = peak_in(mid, surf + 20, v.depth);
+  const double n_g = world.s.materials.phantom.group_index;
+  const double geometric = kNeedleDepth_m - 0.25 * world.s.needle.width_m;  // to the tip capsule's top
+  EXPECT_NEAR((metal - surf) * dz, n_g * geometric, kDepthTol_px * dz)
+      << "optical depth " << (metal - surf) * dz * 1e3 << " mm, geometric " << geometric * 1e3 << " mm";
+  // under the needle: no tissue; 1 mm to the side, tissue at the same depths.
+  // (The middle A-scan meets the needle's top square on: its specular return
+  // clips the ADC and streaks the whole A-scan — the saturation artefact —
+  // so the shadow is read 75 um off the ridge, where the metal's return is
+  // diffuse.)
+  const double per_level = (pc.db_max - pc.db_min) / 255.0;
+  auto mean_db = [&](int a, int d0, int d1) {
+    double sum = 0;
+    for (int d = d0; d < d1; ++d) sum += v.at(d, a, 0);
+    return sum / (d1 - d0) * per_level;
+  };
+  const int d0 = metal + 30, d1 = std::min(v.depth, metal + 200);
+  ASSERT_GT(d1 - d0, 50);
+  for (int a : {mid - 3, mid + 3}) {
+    const double floor_db = mean_db(a, 50, surf - 30);  // the air above the tissue: noise alone
+    EXPECT_LT(mean_db(a, d0, d1) - floor_db, kShadowExcess_db) << "A-scan " << a << " under the needle";
+    EXPECT_GT(mean_db(0, d0, d1) - floor_db, kTissueAboveFloor_db) << "tissue beside the needle, at the same depths";
+  }
+}
+
+TEST(OctScene, RecordedSpectraReplayToTheSameVolume) {
+  World world;
+  SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
+  const ScanPattern p = ScanPattern::Region(3e-3, 6e-3, 4e-3, 5e-3, 30, 4);
+  const ProcessorConfig pc = ProcessorConfig::FromScenario(world.s.oct);
+  const std::string path = (std::filesystem::temp_directory_path() / "octsuture_replay_test.octraw").string();
+  RawWriter raw(path, scanner.sweep(), p);
+  struct Recording : OctScanner {
+    OctScanner* inner = nullptr;
+    RawWriter* raw = nullptr;
+    const SweepModel& sweep() const override { return inner->sweep(); }
+    void Acquire(const ScanPattern& pat, const RawSink& sink) override {
+      inner->Acquire(pat, [&](int b, const std::uint16_t* sp, int n) {
+        raw->Write(b, sp, n);
+        sink(b, sp, n);
+      });
+    }
+  } rec;
+  rec.inner = &scanner;
+  rec.raw = &raw;
+  const Volume8 live = ScanVolume(rec, p, pc, world.w.X_WO);
+  raw.Close();
+  RawReplayScanner replay(path);
+  const Volume8 again = ScanVolume(replay, p, pc, world.w.X_WO);
+  ASSERT_EQ(live.voxels.size(), again.voxels.size());
+  EXPECT_TRUE(live.voxels == again.voxels);
+  // and the volume is not empty: the tissue is in it
+  EXPECT_GT(*std::max_element(live.voxels.begin(), live.voxels.end()), 100);
+  // NRRD round trip
+  const std::string nrrd = (std::filesystem::temp_directory_path() / "octsuture_replay_test.nrrd").string();
+  WriteNrrd(nrrd, live);
+  const Volume8 back = ReadNrrd(nrrd);
+  EXPECT_EQ(back.depth, live.depth);
+  EXPECT_EQ(back.ascans, live.ascans);
+  EXPECT_EQ(back.bscans, live.bscans);
+  EXPECT_TRUE(back.voxels == live.voxels);
+  EXPECT_LT((back.X_WO.matrix() - live.X_WO.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+}  // namespace
+}  // namespace octsuture::sim
