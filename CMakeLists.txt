@@ -47,6 +47,8 @@ add_library(octsuture_core
   src/oct_io.cc
 )
 target_include_directories(octsuture_core PUBLIC include)
+# float selects in the OCT's inner loops vectorise only without trapping-math
+set_source_files_properties(src/oct_processor.cc sim/oct_sim.cc PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
 target_link_libraries(octsuture_core PUBLIC Eigen3::Eigen Threads::Threads
                       PRIVATE PkgConfig::URDFDOM yaml-cpp PkgConfig::FFTW3F PNG::PNG nlohmann_json::nlohmann_json)
 target_compile_options(octsuture_core PRIVATE ${OCTSUTURE_WARNINGS})
@@ -123,4 +125,6 @@ if(OCTSUTURE_BUILD_BENCHMARKS)
   octsuture_benchmark(collision_benchmark src/collision_benchmark.cc)
   octsuture_benchmark(insertion_benchmark sim/insertion_benchmark.cc)
   target_link_libraries(insertion_benchmark PRIVATE octsuture_sim)
+  octsuture_benchmark(oct_benchmark sim/oct_benchmark.cc)
+  target_link_libraries(oct_benchmark PRIVATE octsuture_sim)
 endif()

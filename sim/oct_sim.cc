@@ -24,7 +24,7 @@ std::uint64_t SplitMix(std::uint64_t x) {
 
 // tables of standard normal numbers and of circular complex Gaussian
 // numbers (E|c|² = 1), filled once from a fixed seed
-constexpr int kTable = 1 << 16;
+constexpr int kTable = 1 << 12;  // small enough to stay in cache: these lookups are per bin and per sample
 struct Tables {
   std::vector<float> normal;
   std::vector<std::complex<float>> speckle;
@@ -47,14 +47,14 @@ const Tables& T() {
 }
 
 // speckle of the material at p (T, m): one complex amplitude per 3 µm cell
-inline std::complex<float> SpeckleAt(const Eigen::Vector3d& p) {
+inline std::complex<float> SpeckleAt(const std::complex<float>* table, const Eigen::Vector3d& p) {
   const double cell = 3e-6;
   const auto ix = static_cast<std::int64_t>(std::floor(p.x() / cell));
   const auto iy = static_cast<std::int64_t>(std::floor(p.y() / cell));
   const auto iz = static_cast<std::int64_t>(std::floor(p.z() / cell));
   const std::uint64_t h = SplitMix(static_cast<std::uint64_t>(ix) * 0x9E3779B1ULL ^ static_cast<std::uint64_t>(iy) * 0x85EBCA77ULL ^
                                    static_cast<std::uint64_t>(iz) * 0xC2B2AE3DULL);
-  return T().speckle[h & (kTable - 1)];
+  return table[h & (kTable - 1)];
 }
 
 double Fresnel(double cos_i, double n1, double n2) {
@@ -103,6 +103,10 @@ SpectrumSynthesizer::SpectrumSynthesizer(const SweepModel& sweep, const Scenario
     envelope_[i] = sweep.Envelope(i);
     shot_sigma_[i] = std::hypot(p.thermal_noise_counts, p.shot_noise_counts * std::sqrt(envelope_[i]));
   }
+  envelope_f_.assign(envelope_.begin(), envelope_.end());
+  shot_sigma_f_.assign(shot_sigma_.begin(), shot_sigma_.end());
+  rolloff_bin_.resize(n / 2 + 1);
+  for (int m = 0; m <= n / 2; ++m) rolloff_bin_[m] = static_cast<float>(Rolloff(m * sweep.depth_pixel_m));
   auto s = NewScratch();
   plans_->c2r = fftwf_plan_dft_c2r_1d(n, reinterpret_cast<fftwf_complex*>(s->B), s->x, FFTW_MEASURE | FFTW_DESTROY_INPUT);
   if (!sweep.linear()) plans_->c2r2 = fftwf_plan_dft_c2r_1d(2 * n, reinterpret_cast<fftwf_complex*>(s->B), s->x, FFTW_MEASURE | FFTW_DESTROY_INPUT);
@@ -133,16 +137,20 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   fftwf_complex* B = reinterpret_cast<fftwf_complex*>(s.B);
   std::memset(B, 0, sizeof(fftwf_complex) * static_cast<size_t>(nb));
   bool any_scatter = false;
+  const std::complex<float>* speckle = T().speckle.data();
   // scattering: one speckle amplitude per depth bin; a delay −z folds onto +z
   // with the conjugate phase (the real interferogram cannot tell them apart)
   for (const auto& sc : ev.scatters) {
     const int m0 = static_cast<int>(std::ceil(sc.delay0_m / dz)), m1 = static_cast<int>(std::floor(sc.delay1_m / dz));
-    for (int m = m0; m <= m1; ++m) {
-      const double z = m * dz;
-      if (std::abs(z) >= z_max) continue;  // the digitizer's anti-aliasing filter
-      const double s_geo = (z - sc.delay0_m) / sc.group_index;
-      const double a = sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo) * Rolloff(std::abs(z));
-      const std::complex<float> c = static_cast<float>(a) * SpeckleAt(sc.p0_T + sc.dir_T * s_geo);
+    const int lo = std::max(m0, -(bins - 1)), hi = std::min(m1, bins - 1);  // the digitizer's anti-aliasing filter
+    if (lo > hi) continue;
+    const double step_geo = dz / sc.group_index;
+    const double decay = std::exp(-sc.mu_t_per_m * step_geo);
+    double s_geo = (lo * dz - sc.delay0_m) / sc.group_index;
+    double att = sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo);
+    for (int m = lo; m <= hi; ++m, s_geo += step_geo, att *= decay) {
+      const double a = att * rolloff_bin_[std::abs(m)];
+      const std::complex<float> c = static_cast<float>(a) * SpeckleAt(speckle, sc.p0_T + sc.dir_T * s_geo);
       const int k = std::abs(m) * scale;
       // x_n = Re(c e^{i2πmn/N}): m > 0 → B_m += c/2; m < 0 → B_|m| += c*/2; m = 0 → B_0 += Re c
       if (m > 0) {
@@ -157,11 +165,11 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
       any_scatter = true;
     }
   }
-  std::fill(s.fringe.begin(), s.fringe.end(), 0.0);
+  std::fill(s.fringe.begin(), s.fringe.end(), 0.0f);
   if (any_scatter) {
     if (lin) {
       fftwf_execute_dft_c2r(plans_->c2r, B, s.x);
-      for (int i = 0; i < n; ++i) s.fringe[i] = s.x[i];
+      std::copy(s.x, s.x + n, s.fringe.begin());
     } else {
       // on a linear grid twice as dense, then at the sweep's own wavenumbers (Catmull–Rom)
       fftwf_execute_dft_c2r(plans_->c2r2, B, s.x);
@@ -172,7 +180,7 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
         const double t = f - j;
         auto at = [&](int q) { return static_cast<double>(s.x[((q % n2) + n2) % n2]); };
         const double p0 = at(j - 1), p1 = at(j), p2 = at(j + 1), p3 = at(j + 2);
-        s.fringe[i] = p1 + 0.5 * t * (p2 - p0 + t * (2 * p0 - 5 * p1 + 4 * p2 - p3 + t * (3 * (p1 - p2) + p3 - p0)));
+        s.fringe[i] = static_cast<float>(p1 + 0.5 * t * (p2 - p0 + t * (2 * p0 - 5 * p1 + 4 * p2 - p3 + t * (3 * (p1 - p2) + p3 - p0))));
       }
     }
   }
@@ -182,16 +190,27 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     if (std::abs(z) >= z_max || a == 0.0) return;
     a *= Rolloff(std::abs(z));
     if (lin) {
-      // cos(2 k_n z) by rotation: k_n = k_0 + n δk
-      const std::complex<double> step = std::polar(1.0, 2.0 * sweep_.k_step_rad_m * z);
-      std::complex<double> ph = std::polar(a, 2.0 * sweep_.k_linear(0) * z);
-      for (int i = 0; i < n; ++i) {
-        s.fringe[i] += ph.real();
-        ph *= step;
-        if ((i & 255) == 255) ph *= a / std::abs(ph);  // keep the rotation on its circle
+      // cos(2 k_n z), k_n = k_0 + n δk, n = 64 i + j: e^{i2k_0 z} e^{i2·64iδk z} · e^{i2jδk z},
+      // the two short tables from exact phases, the products independent (they vectorise)
+      const double w = 2.0 * sweep_.k_step_rad_m * z;
+      const int nblocks = (n + 63) / 64;
+      s.block.resize(nblocks);
+      s.fine.resize(64);
+      // (products of exact rotations in double: 64 and ~42 steps keep them to ~1e-14)
+      const std::complex<double> rot = std::polar(1.0, w);
+      std::complex<double> r = 1.0;
+      for (int j = 0; j < 64; ++j, r *= rot) s.fine[j] = std::complex<float>(r);
+      const std::complex<double> rot64 = std::polar(1.0, std::remainder(64.0 * w, 2.0 * std::numbers::pi));
+      std::complex<double> bph = std::polar(a, std::remainder(2.0 * sweep_.k_linear(0) * z, 2.0 * std::numbers::pi));
+      for (int i = 0; i < nblocks; ++i, bph *= rot64) s.block[i] = std::complex<float>(bph);
+      for (int i = 0; i < nblocks; ++i) {
+        const std::complex<float> b = s.block[i];
+        float* f = s.fringe.data() + 64 * i;
+        const int jn = std::min(64, n - 64 * i);
+        for (int j = 0; j < jn; ++j) f[j] += b.real() * s.fine[j].real() - b.imag() * s.fine[j].imag();
       }
     } else {
-      for (int i = 0; i < n; ++i) s.fringe[i] += a * std::cos(2.0 * sweep_.k(i) * z);
+      for (int i = 0; i < n; ++i) s.fringe[i] += static_cast<float>(a * std::cos(2.0 * sweep_.k(i) * z));
     }
   };
   for (const auto& r : ev.reflectors) add_cos(r.delay_m, r.amplitude);
@@ -202,14 +221,24 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
       add_cos(ev.reflectors[i].delay_m - ev.reflectors[j].delay_m,
               imbalance * ev.reflectors[i].amplitude * ev.reflectors[j].amplitude / (2.0 * p_ref));
   // detector and digitizer
-  const double full = std::ldexp(1.0, sweep_.adc_bits) - 1.0;
+  const int full = (1 << sweep_.adc_bits) - 1;
   std::uint64_t rng = SplitMix(seed);
-  const auto& normal = T().normal;
+  const float* normal = T().normal.data();
+  float* noise = s.x;  // free by now
+  for (int i = 0; i < n; i += 4) {
+    rng = SplitMix(rng);
+    for (int q = 0; q < 4 && i + q < n; ++q) noise[i + q] = normal[(rng >> (16 * q)) & (kTable - 1)];
+  }
+  const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
+  const float* env = envelope_f_.data();
+  const float* sig = shot_sigma_f_.data();
+  const float* fr = s.fringe.data();
   for (int i = 0; i < n; ++i) {
-    if ((i & 3) == 0) rng = SplitMix(rng);
-    const float g = normal[(rng >> (16 * (i & 3))) & (kTable - 1)];
-    const double v = p_.adc_offset_counts + envelope_[i] * (p_.dc_residual_counts + s.fringe[i]) + shot_sigma_[i] * g;
-    out[i] = static_cast<std::uint16_t>(std::clamp(std::floor(v + 0.5), 0.0, full));
+    const float v = offset + env[i] * (dc + fr[i]) + sig[i] * noise[i];
+    int c = static_cast<int>(v + 65536.5f) - 65536;  // round to nearest, also below zero
+    c = c < 0 ? 0 : c;
+    c = c > full ? full : c;
+    out[i] = static_cast<std::uint16_t>(c);
   }
 }
 
@@ -242,6 +271,7 @@ SimOctScanner::SimOctScanner(const Scenario& s, const Scene& scene, const Tissue
 SimOctScanner::~SimOctScanner() = default;
 
 void SimOctScanner::Refresh() {
+  fresh_ = true;
   World& w = *world_;
   w.X_WT = tissue_.X_WT();
   w.X_TW = w.X_WT.inverse();
@@ -593,7 +623,7 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
 }
 
 BeamEvents SimOctScanner::Trace(const Eigen::Vector2d& lateral_O) {
-  Refresh();
+  if (!fresh_) Refresh();
   BeamEvents ev;
   std::vector<double> scratch;
   TraceInto(lateral_O, &ev, &scratch);

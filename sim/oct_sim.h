@@ -14,6 +14,7 @@
 // A-scan processor like a digitizer's.
 #pragma once
 
+#include <complex>
 #include <cstdint>
 #include <memory>
 #include <vector>
@@ -66,7 +67,8 @@ class SpectrumSynthesizer {
     int n = 0;
     float* B = nullptr;  // interleaved complex, n + 1 entries (FFTW-aligned)
     float* x = nullptr;  // 2n reals
-    std::vector<double> fringe;
+    std::vector<float> fringe;
+    std::vector<std::complex<float>> block, fine;
     Scratch() = default;
     Scratch(const Scratch&) = delete;
     Scratch& operator=(const Scratch&) = delete;
@@ -81,6 +83,8 @@ class SpectrumSynthesizer {
   SweepModel sweep_;
   Scenario::Oct::Sweep p_;
   std::vector<double> envelope_, shot_sigma_;
+  std::vector<float> envelope_f_, shot_sigma_f_;
+  std::vector<float> rolloff_bin_;  // Rolloff at each depth bin
   struct Plans;
   std::unique_ptr<Plans> plans_;
 };
@@ -92,15 +96,16 @@ class SimOctScanner : public OctScanner {
   ~SimOctScanner() override;
   const SweepModel& sweep() const override { return sweep_; }
   void Acquire(const ScanPattern& pattern, const RawSink& sink) override;
-  // traces one beam at lateral position (x_O, z_O) in the world as it is now
-  // (Acquire takes the tissue's deformation when it starts; so does this)
+  // traces one beam at lateral position (x_O, z_O) in the world as last
+  // taken in (Acquire takes in the world — deformed tissue, arm, suture —
+  // when it starts; Refresh does it on demand)
   BeamEvents Trace(const Eigen::Vector2d& lateral_O);
+  void Refresh();
   void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
   std::uint64_t seed() const { return seed_; }
 
  private:
   struct World;
-  void Refresh();  // the tissue surface and the metal geoms, as they are now
   void TraceInto(const Eigen::Vector2d& lateral_O, BeamEvents* ev, std::vector<double>* scratch) const;
   Scenario s_;
   const Scene& scene_;
@@ -112,6 +117,7 @@ class SimOctScanner : public OctScanner {
   int threads_ = 2;
   std::uint64_t seed_ = 1;
   std::uint64_t scans_ = 0;
+  bool fresh_ = false;
 };
 
 }  // namespace octsuture::sim

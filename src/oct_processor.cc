@@ -52,28 +52,22 @@ ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
 
 namespace {
 
-// 10 log10(x) for x > 0, to about 1e-4 dB: exponent from the float's bits,
-// mantissa through a polynomial for log2 on [1, 2)
+// 10 log10(x) for x > 0 (to about 1e-6 dB), branch-free so that loops of it
+// vectorise: x = 2^e · m with m in [√½, √2), ln m = 2 atanh(t), t = (m − 1)/(m + 1)
 inline float FastDb(float x) {
-  if (!(x > 1e-30f)) return -300.0f;
+  x = x > 1e-30f ? x : 1e-30f;
   std::uint32_t bits;
   std::memcpy(&bits, &x, 4);
-  const int e = static_cast<int>((bits >> 23) & 0xff) - 127;
+  int e = static_cast<int>((bits >> 23) & 0xff) - 127;
   bits = (bits & 0x007fffffu) | 0x3f800000u;
   float m;
   std::memcpy(&m, &bits, 4);
-  // log2(1 + t) = Σ (−1)^(j+1) t^j / (j ln 2), t = m − 1; for m ≥ 1.5 through
-  // log2(m) = 1 − log2(1 + s), s = 2/m − 1 ≤ 1/3, so that the series stays short
-  static constexpr float c[10] = {1.44269504f, -0.72134752f, 0.48089835f, -0.36067376f, 0.28853901f,
-                                  -0.24044917f, 0.20609929f, -0.18033688f, 0.16029945f, -0.14426950f};
-  auto series = [](float t) {
-    float acc = c[9];
-    for (int j = 8; j >= 0; --j) acc = c[j] + t * acc;
-    return t * acc;
-  };
-  const float t = m - 1.0f;
-  const float l2 = t < 0.5f ? series(t) : 1.0f - series(2.0f / m - 1.0f);
-  return 3.01029996f * (static_cast<float>(e) + l2);
+  const int big = m > 1.41421356f;
+  m *= 1.0f - 0.5f * static_cast<float>(big);
+  e += big;
+  const float t = (m - 1.0f) / (m + 1.0f), t2 = t * t;
+  const float ln_m = 2.0f * t * (1.0f + t2 * (1.0f / 3.0f + t2 * (1.0f / 5.0f + t2 * (1.0f / 7.0f))));
+  return 3.01029996f * static_cast<float>(e) + 4.34294482f * ln_m;
 }
 
 }  // namespace
@@ -162,16 +156,17 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   // background: the B-scan's mean spectrum (the reference arm's DC and
   // anything common to every A-scan), or the ADC's mid-scale
   if (config_.subtract_bscan_mean) {
-    std::vector<double> acc(n, 0.0);
+    std::vector<std::uint64_t> acc(n, 0);  // exact: integer sums
     for (int a = 0; a < ascans; ++a) {
       const std::uint16_t* s = spectra + static_cast<size_t>(a) * n;
       for (int i = 0; i < n; ++i) acc[i] += s[i];
     }
-    for (int i = 0; i < n; ++i) I.background[i] = static_cast<float>(acc[i] / std::max(ascans, 1));
+    for (int i = 0; i < n; ++i) I.background[i] = static_cast<float>(static_cast<double>(acc[i]) / std::max(ascans, 1));
   } else {
     std::fill(I.background.begin(), I.background.end(), static_cast<float>(1 << (sweep_.adc_bits - 1)));
   }
   const int depth = config_.depth_samples, c0 = config_.crop_start;
+  const float db0 = static_cast<float>(config_.db_min), per_db = static_cast<float>(255.0 / (config_.db_max - config_.db_min));
   const int threads = std::min(config_.threads, std::max(ascans, 1));
   auto work = [&](int t) {
     Impl::Scratch& s = I.scratch[t];
@@ -196,14 +191,21 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
         fftwf_execute_dft(I.plan_c2c, s.cin, s.out);
       }
       Out* o = out + static_cast<size_t>(a) * depth;
-      for (int d = 0; d < depth; ++d) {
+      float* power = s.lin.data();  // free again by now
+      const int nd = depth;         // a local bound: stores through o (bytes) may alias anything
+      const float lo = db0, scale = per_db;
+      for (int d = 0; d < nd; ++d) {
         const float re = s.out[c0 + d][0], im = s.out[c0 + d][1];
-        const float db = FastDb(re * re + im * im);
-        if constexpr (std::is_same_v<Out, float>) {
-          o[d] = db;
-        } else {
-          const float v = (db - static_cast<float>(config_.db_min)) * (255.0f / static_cast<float>(config_.db_max - config_.db_min));
-          o[d] = static_cast<std::uint8_t>(std::clamp(v + 0.5f, 0.0f, 255.0f));
+        power[d] = re * re + im * im;
+      }
+      if constexpr (std::is_same_v<Out, float>) {
+        for (int d = 0; d < nd; ++d) o[d] = FastDb(power[d]);
+      } else {
+        for (int d = 0; d < nd; ++d) {
+          int v = static_cast<int>((FastDb(power[d]) - lo) * scale + 256.5f) - 256;  // floor(x + 0.5) for x ≥ −256
+          v = v < 0 ? 0 : v;
+          v = v > 255 ? 255 : v;
+          o[d] = static_cast<std::uint8_t>(v);
         }
       }
     }
