@@ -52,8 +52,11 @@ inline std::complex<float> SpeckleAt(const std::complex<float>* table, const Eig
   const auto ix = static_cast<std::int64_t>(std::floor(p.x() / cell));
   const auto iy = static_cast<std::int64_t>(std::floor(p.y() / cell));
   const auto iz = static_cast<std::int64_t>(std::floor(p.z() / cell));
-  const std::uint64_t h = SplitMix(static_cast<std::uint64_t>(ix) * 0x9E3779B1ULL ^ static_cast<std::uint64_t>(iy) * 0x85EBCA77ULL ^
-                                   static_cast<std::uint64_t>(iz) * 0xC2B2AE3DULL);
+  std::uint32_t h = static_cast<std::uint32_t>(ix) * 73856093u ^ static_cast<std::uint32_t>(iy) * 19349663u ^
+                  static_cast<std::uint32_t>(iz) * 83492791u;
+  h ^= h >> 13;
+  h *= 0x5bd1e995u;
+  h ^= h >> 15;
   return table[h & (kTable - 1)];
 }
 
@@ -222,13 +225,13 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
               imbalance * ev.reflectors[i].amplitude * ev.reflectors[j].amplitude / (2.0 * p_ref));
   // detector and digitizer
   const int full = (1 << sweep_.adc_bits) - 1;
-  std::uint64_t rng = SplitMix(seed);
+  // noise: the table walked from a random start with a random odd stride, a
+  // fresh permutation of its values for every A-scan
+  const std::uint64_t rng = SplitMix(seed);
   const float* normal = T().normal.data();
   float* noise = s.x;  // free by now
-  for (int i = 0; i < n; i += 4) {
-    rng = SplitMix(rng);
-    for (int q = 0; q < 4 && i + q < n; ++q) noise[i + q] = normal[(rng >> (16 * q)) & (kTable - 1)];
-  }
+  const std::uint32_t start = static_cast<std::uint32_t>(rng), stride = static_cast<std::uint32_t>(rng >> 32) | 1u;
+  for (int i = 0; i < n; ++i) noise[i] = normal[(start + static_cast<std::uint32_t>(i) * stride) & (kTable - 1)];
   const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
   const float* env = envelope_f_.data();
   const float* sig = shot_sigma_f_.data();
@@ -500,7 +503,8 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
     bool suture = false;
     double t_exit = 0.0;
     const double tm = metal(o, d, reach, &nm, &suture, &t_exit);
-    surface_hits(o, d, reach);
+    if (image_tissue_) surface_hits(o, d, reach);
+    else hits.clear();
     const Hit* entry = nullptr;
     for (const Hit& h : hits)
       if (h.n.dot(d) < 0) {

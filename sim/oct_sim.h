@@ -102,6 +102,8 @@ class SimOctScanner : public OctScanner {
   BeamEvents Trace(const Eigen::Vector2d& lateral_O);
   void Refresh();
   void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
+  // without the tissue block (a calibration on the bare stage)
+  void set_image_tissue(bool on) { image_tissue_ = on; }
   std::uint64_t seed() const { return seed_; }
 
  private:
@@ -118,6 +120,7 @@ class SimOctScanner : public OctScanner {
   std::uint64_t seed_ = 1;
   std::uint64_t scans_ = 0;
   bool fresh_ = false;
+  bool image_tissue_ = true;
 };
 
 }  // namespace octsuture::sim

@@ -3,6 +3,7 @@
 // B-scan and projection PNGs, optionally the raw spectra.
 #include <CLI/CLI.hpp>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <filesystem>
@@ -25,11 +26,11 @@ struct Args {
   CommonArgs common;
   std::string pattern = "volume";
   std::string pose = "over-wound";
-  double tip_height_m = -1.0e-3;
+  std::vector<double> needle_at;  // N's origin in the nominal O (m)
   std::vector<double> bscan;   // x, z, angle, length
   std::vector<double> region;  // x0, x1, z0, z1
   int ascans = 0, bscans = 0;
-  bool reduced = false, raw = false;
+  bool reduced = false, raw = false, no_tissue = false;
   std::string replay;
 };
 
@@ -71,12 +72,16 @@ void Run(const Args& a) {
     JointVector q = s.robot.q_home_rad;
     if (a.pose == "over-wound") {
       Pose X_ON = w.NominalX_ON(s);
-      X_ON.translation().y() = s.oct.field_of_view_m.y() * 0.35 + a.tip_height_m;
+      // by default 1 mm above the tissue's nominal surface, over the wound
+      X_ON.translation().y() = s.oct.field_of_view_m.y() * 0.35 - 1.0e-3;
+      if (a.needle_at.size() == 3) X_ON.translation() = Eigen::Vector3d(a.needle_at[0], a.needle_at[1], a.needle_at[2]);
       const IkSummary ik = SolveIk(w.robot, w.tool_link, truth.X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
       if (!ik.converged) throw std::runtime_error("scan: the over-wound pose is out of reach: " + ik.message);
     }
     scene->SetJointPositions(q);
-    scanner = std::make_unique<sim::SimOctScanner>(s, *scene, *tissue, truth.X_WO);
+    auto sim_scanner = std::make_unique<sim::SimOctScanner>(s, *scene, *tissue, truth.X_WO);
+    sim_scanner->set_image_tissue(!a.no_tissue);
+    scanner = std::move(sim_scanner);
     std::cout << "scanning the simulated world (" << a.pose << "): " << pattern.Describe() << "\n";
   }
   std::unique_ptr<RawWriter> raw;
@@ -113,6 +118,19 @@ void Run(const Args& a) {
   const auto img = BscanImage(v, mid);
   WritePngGray(dir + "/bscan.png", img.data(), v.depth, v.ascans);
   std::cout << "wrote " << dir << "/bscan.png (B-scan " << mid << ")";
+  if (v.bscans > 1) {
+    // and the B-scan with the most saturated voxels: through the needle, when it is in the volume
+    int best = 0;
+    size_t best_n = 0;
+    for (int b = 0; b < v.bscans; ++b) {
+      const auto* p0 = v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth;
+      const size_t n = static_cast<size_t>(std::count(p0, p0 + static_cast<size_t>(v.ascans) * v.depth, 255));
+      if (n > best_n) best_n = n, best = b;
+    }
+    const auto bright = BscanImage(v, best);
+    WritePngGray(dir + "/bscan_brightest.png", bright.data(), v.depth, v.ascans);
+    std::cout << ", bscan_brightest.png (B-scan " << best << ")";
+  }
   if (raw) std::cout << " and spectra.octraw";
   std::cout << "\n";
 }
@@ -125,14 +143,15 @@ const Register reg{{"scan", "Synthetic OCT of the simulated world (or --replay o
                           ->check(CLI::IsMember({"volume", "bscan", "region"}));
                       sub->add_option("--pose", a->pose, "robot pose: home, or over-wound (needle tip over the wound)")
                           ->capture_default_str()->check(CLI::IsMember({"home", "over-wound"}));
-                      sub->add_option("--tip-height", a->tip_height_m, "over-wound: tip height relative to 35 % of the depth range (m, + is deeper)")
-                          ->capture_default_str();
+                      sub->add_option("--needle-at", a->needle_at, "over-wound: the needle frame's origin X Y Z in the nominal O (m; default over the wound, 1 mm above the tissue)")
+                          ->expected(3);
                       sub->add_option("--bscan", a->bscan, "bscan: X Z ANGLE LENGTH (m, m, rad, m in O; default: across the middle)")
                           ->expected(4);
                       sub->add_option("--region", a->region, "region: X0 X1 Z0 Z1 (m in O)")->expected(4);
                       sub->add_option("--ascans", a->ascans, "A-scans per B-scan (default: the scenario's)")->check(CLI::PositiveNumber);
                       sub->add_option("--bscans", a->bscans, "B-scans (volume, region)")->check(CLI::PositiveNumber);
                       sub->add_flag("--reduced", a->reduced, "volume at a quarter of the lateral sampling in each direction");
+                      sub->add_flag("--no-tissue", a->no_tissue, "image the needle and driver without the tissue block (calibration on the bare stage)");
                       sub->add_flag("--raw", a->raw, "also write the raw spectra (spectra.octraw)");
                       sub->add_option("--replay", a->replay, "process a recorded spectra.octraw instead of scanning");
                       sub->callback([a] { Run(*a); });
