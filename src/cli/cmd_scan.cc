@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "common.h"
+#include "insertion.h"
 #include "oct_sim.h"
 #include "octsuture/ik.h"
 #include "octsuture/oct.h"
@@ -32,6 +33,7 @@ struct Args {
   int ascans = 0, bscans = 0;
   bool reduced = false, raw = false, no_tissue = false;
   std::string replay;
+  double during_stitch_s = -1.0;
 };
 
 void Run(const Args& a) {
@@ -70,7 +72,7 @@ void Run(const Args& a) {
     so.true_X_WO = truth.X_WO;
     scene = std::make_unique<sim::Scene>(s, w, truth.X_EN, *tissue, so);
     JointVector q = s.robot.q_home_rad;
-    if (a.pose == "over-wound") {
+    if (a.pose == "over-wound" && a.during_stitch_s < 0.0) {
       Pose X_ON = w.NominalX_ON(s);
       // by default 1 mm above the tissue's nominal surface, over the wound
       X_ON.translation().y() = s.oct.field_of_view_m.y() * 0.35 - 1.0e-3;
@@ -101,8 +103,32 @@ void Run(const Args& a) {
   tee.inner = scanner.get();
   tee.raw = raw.get();
   Progress progress("scan", pattern.bscans);
-  const auto t0 = std::chrono::steady_clock::now();
-  const Volume8 v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+  auto t0 = std::chrono::steady_clock::now();
+  Volume8 v;
+  if (a.during_stitch_s >= 0.0) {
+    if (!scene) throw std::runtime_error("--during-stitch needs the simulated world (not --replay)");
+    // a scripted stitch; the scan is taken once the stitch has run this long
+    double stitch_t0 = -1.0;
+    bool taken = false;
+    sim::InsertionOptions opt;
+    opt.frame_period_s = 0.02;
+    opt.on_frame = [&](const sim::Scene&, double t, const char* phase) {
+      if (taken || std::string(phase) != "stitch") return;
+      if (stitch_t0 < 0.0) stitch_t0 = t;
+      if (t - stitch_t0 < a.during_stitch_s) return;
+      t0 = std::chrono::steady_clock::now();
+      v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+      taken = true;
+    };
+    const sim::TrialTruth truth = sim::SampleTruth(s, w);
+    std::cout << "running a scripted stitch; scanning " << a.during_stitch_s << " s into it\n";
+    const sim::InsertionResult r = sim::RunInsertion(s, w, truth, *tissue, *scene, opt);
+    if (!taken)
+      throw std::runtime_error("--during-stitch: the stitch ended before " + std::to_string(a.during_stitch_s) + " s" +
+                               (r.message.empty() ? std::string() : ": " + r.message));
+  } else {
+    v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+  }
   progress.Finish();
   const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (raw) raw->Close();
@@ -152,6 +178,8 @@ const Register reg{{"scan", "Synthetic OCT of the simulated world (or --replay o
                       sub->add_option("--bscans", a->bscans, "B-scans (volume, region)")->check(CLI::PositiveNumber);
                       sub->add_flag("--reduced", a->reduced, "volume at a quarter of the lateral sampling in each direction");
                       sub->add_flag("--no-tissue", a->no_tissue, "image the needle and driver without the tissue block (calibration on the bare stage)");
+                      sub->add_option("--during-stitch", a->during_stitch_s, "run a scripted stitch and scan this many seconds into it (the needle in the tissue)")
+                          ->check(CLI::NonNegativeNumber);
                       sub->add_flag("--raw", a->raw, "also write the raw spectra (spectra.octraw)");
                       sub->add_option("--replay", a->replay, "process a recorded spectra.octraw instead of scanning");
                       sub->callback([a] { Run(*a); });
