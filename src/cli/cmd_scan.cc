@@ -103,7 +103,8 @@ void Run(const Args& a) {
   tee.inner = scanner.get();
   tee.raw = raw.get();
   Progress progress("scan", pattern.bscans);
-  auto t0 = std::chrono::steady_clock::now();
+  const auto t0 = std::chrono::steady_clock::now();
+  double scan_wall = -1.0;
   Volume8 v;
   if (a.during_stitch_s >= 0.0) {
     if (!scene) throw std::runtime_error("--during-stitch needs the simulated world (not --replay)");
@@ -116,8 +117,9 @@ void Run(const Args& a) {
       if (taken || std::string(phase) != "stitch") return;
       if (stitch_t0 < 0.0) stitch_t0 = t;
       if (t - stitch_t0 < a.during_stitch_s) return;
-      t0 = std::chrono::steady_clock::now();
+      const auto s0 = std::chrono::steady_clock::now();
       v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+      scan_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
       taken = true;
     };
     const sim::TrialTruth truth = sim::SampleTruth(s, w);
@@ -130,7 +132,7 @@ void Run(const Args& a) {
     v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
   }
   progress.Finish();
-  const double wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  const double wall = scan_wall >= 0.0 ? scan_wall : std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (raw) raw->Close();
   std::cout << pattern.ascans * pattern.bscans << " A-scans in " << wall << " s ("
             << pattern.ascans * pattern.bscans / wall << " A-scans/s)\n";
