@@ -29,6 +29,11 @@ oct:
   field_of_view_m: [0.010, 0.00715, 0.010]   # B-scan, depth, C-scan (paper §V)
   samples: [800, 1327, 725]
   placement_error: {position_m: 0.002, angle_rad: 0.08726646259971647}   # ±2 mm, ±5°
+  sweep:
+    centre_wavelength_m: 1.06e-6   # paper §V: 100 kHz swept source at 1060 nm
+    k_samples: 2688                # 1344 depth bins of 5.39 µm (7.15 mm / 1327), 1327 kept; 2688 = 2⁷·3·7 for a fast FFT
+    source_fwhm_m: 4.8e-8          # scenario choice: ≈ 10 µm axial resolution in air, inside the ≈ 104 nm sweep the pixel implies
+    rolloff_6db_m: 0.004           # scenario choice: of the order of 1060 nm swept sources' 6 dB roll-off depths
 
 scene:
   tissue_block: {center_m: [0.30, 0.12, 0.1995], rpy_rad: [0.0, 0.0, 0.0], size_m: [0.014, 0.014, 0.006]}

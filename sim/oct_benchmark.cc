@@ -93,10 +93,11 @@ void SynthesizeAscan(benchmark::State& state) {
 }
 BENCHMARK(SynthesizeAscan)->Unit(benchmark::kMicrosecond);
 
-// ray casting + synthesis + processing, 2 threads, B-scan by B-scan
+// ray casting + synthesis + processing, 2 threads, B-scan by B-scan: 100
+// full-width B-scans (a seventh of the default volume) through the needle and the wound
 void EndToEndBscan(benchmark::State& state) {
   Bench& b = B();
-  const ScanPattern p = ScanPattern::Region(0.0, 10e-3, 4e-3, 6e-3, b.s.oct.samples.x(), 4);
+  const ScanPattern p = ScanPattern::Region(0.0, 10e-3, 4e-3, 7e-3, b.s.oct.samples.x(), 100);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(b.s.oct);
   b.scanner->set_threads(2);
   for (auto _ : state) {
@@ -108,6 +109,17 @@ void EndToEndBscan(benchmark::State& state) {
       benchmark::Counter(static_cast<double>(state.iterations() * p.ascans * p.bscans), benchmark::Counter::kIsRate);
 }
 BENCHMARK(EndToEndBscan)->Unit(benchmark::kMillisecond)->UseRealTime();
+
+// the scanner alone (ray casting + synthesis, 2 threads), spectra discarded
+void AcquireOnly(benchmark::State& state) {
+  Bench& b = B();
+  const ScanPattern p = ScanPattern::Region(0.0, 10e-3, 4e-3, 7e-3, b.s.oct.samples.x(), 100);
+  b.scanner->set_threads(2);
+  for (auto _ : state) b.scanner->Acquire(p, [](int, const std::uint16_t* sp, int) { benchmark::DoNotOptimize(sp); });
+  state.counters["ascans_per_s"] =
+      benchmark::Counter(static_cast<double>(state.iterations() * p.ascans * p.bscans), benchmark::Counter::kIsRate);
+}
+BENCHMARK(AcquireOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace octsuture::sim

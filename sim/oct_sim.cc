@@ -46,14 +46,15 @@ const Tables& T() {
   return t;
 }
 
-// speckle of the material at p (T, m): one complex amplitude per 3 µm cell
-inline std::complex<float> SpeckleAt(const std::complex<float>* table, const Eigen::Vector3d& p) {
-  const double cell = 3e-6;
-  const auto ix = static_cast<std::int64_t>(std::floor(p.x() / cell));
-  const auto iy = static_cast<std::int64_t>(std::floor(p.y() / cell));
-  const auto iz = static_cast<std::int64_t>(std::floor(p.z() / cell));
+// speckle of the material: one complex amplitude per 3 µm cell (T), hashed
+constexpr double kSpeckleCell_m = 3e-6;
+inline int FloorI(double x) {
+  const int i = static_cast<int>(x);
+  return i - (x < i);
+}
+inline std::complex<float> SpeckleCell(const std::complex<float>* table, int ix, int iy, int iz) {
   std::uint32_t h = static_cast<std::uint32_t>(ix) * 73856093u ^ static_cast<std::uint32_t>(iy) * 19349663u ^
-                  static_cast<std::uint32_t>(iz) * 83492791u;
+                    static_cast<std::uint32_t>(iz) * 83492791u;
   h ^= h >> 13;
   h *= 0x5bd1e995u;
   h ^= h >> 15;
@@ -148,25 +149,22 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     const int lo = std::max(m0, -(bins - 1)), hi = std::min(m1, bins - 1);  // the digitizer's anti-aliasing filter
     if (lo > hi) continue;
     const double step_geo = dz / sc.group_index;
-    const double decay = std::exp(-sc.mu_t_per_m * step_geo);
-    double s_geo = (lo * dz - sc.delay0_m) / sc.group_index;
-    double att = sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo);
-    for (int m = lo; m <= hi; ++m, s_geo += step_geo, att *= decay) {
-      const double a = att * rolloff_bin_[std::abs(m)];
-      const std::complex<float> c = static_cast<float>(a) * SpeckleAt(speckle, sc.p0_T + sc.dir_T * s_geo);
-      const int k = std::abs(m) * scale;
+    const float decay = static_cast<float>(std::exp(-sc.mu_t_per_m * step_geo));
+    const double s_geo0 = (lo * dz - sc.delay0_m) / sc.group_index;
+    float att = static_cast<float>(0.5 * sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo0));  // the ½ of B_m = c/2
+    // the material cell (3 µm) under each bin, walked incrementally
+    constexpr double inv_cell = 1.0 / kSpeckleCell_m;
+    const Eigen::Vector3d p0 = (sc.p0_T + sc.dir_T * s_geo0) * inv_cell, dp = sc.dir_T * (step_geo * inv_cell);
+    double fx = p0.x(), fy = p0.y(), fz = p0.z();
+    for (int m = lo; m <= hi; ++m, fx += dp.x(), fy += dp.y(), fz += dp.z(), att *= decay) {
+      const std::complex<float> c = (att * rolloff_bin_[m < 0 ? -m : m]) * SpeckleCell(speckle, FloorI(fx), FloorI(fy), FloorI(fz));
       // x_n = Re(c e^{i2πmn/N}): m > 0 → B_m += c/2; m < 0 → B_|m| += c*/2; m = 0 → B_0 += Re c
-      if (m > 0) {
-        B[k][0] += 0.5f * c.real();
-        B[k][1] += 0.5f * c.imag();
-      } else if (m < 0) {
-        B[k][0] += 0.5f * c.real();
-        B[k][1] -= 0.5f * c.imag();
-      } else {
-        B[0][0] += c.real();
-      }
-      any_scatter = true;
+      const int k = (m < 0 ? -m : m) * scale;
+      const float sign = m < 0 ? -1.0f : 1.0f;
+      B[k][0] += (m == 0 ? 2.0f : 1.0f) * c.real();
+      B[k][1] += m == 0 ? 0.0f : sign * c.imag();
     }
+    any_scatter = true;
   }
   std::fill(s.fringe.begin(), s.fringe.end(), 0.0f);
   if (any_scatter) {

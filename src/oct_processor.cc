@@ -7,6 +7,9 @@
 #include <thread>
 
 #include <fftw3.h>
+#ifdef __linux__
+#include <sys/mman.h>
+#endif
 
 #include "octsuture/oct.h"
 
@@ -155,19 +158,34 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   const int n = I.n;
   // background: the B-scan's mean spectrum (the reference arm's DC and
   // anything common to every A-scan), or the ADC's mid-scale
-  if (config_.subtract_bscan_mean) {
-    std::vector<std::uint64_t> acc(n, 0);  // exact: integer sums
-    for (int a = 0; a < ascans; ++a) {
-      const std::uint16_t* s = spectra + static_cast<size_t>(a) * n;
-      for (int i = 0; i < n; ++i) acc[i] += s[i];
+  const int threads = std::min(config_.threads, std::max(ascans, 1));
+  auto parallel = [&](const auto& job) {
+    if (threads == 1) {
+      job(0);
+      return;
     }
-    for (int i = 0; i < n; ++i) I.background[i] = static_cast<float>(static_cast<double>(acc[i]) / std::max(ascans, 1));
+    std::vector<std::thread> pool;
+    for (int t = 1; t < threads; ++t) pool.emplace_back(job, t);
+    job(0);
+    for (auto& th : pool) th.join();
+  };
+  if (config_.subtract_bscan_mean) {
+    // exact integer sums (up to 65,537 A-scans of 16-bit samples), each thread a stretch of the sweep
+    if (ascans > 65537) throw std::invalid_argument("A-scan processor: more than 65,537 A-scans in one B-scan");
+    parallel([&](int t) {
+      const int i0 = n * t / threads, i1 = n * (t + 1) / threads;
+      std::vector<std::uint32_t> acc(i1 - i0, 0);
+      for (int a = 0; a < ascans; ++a) {
+        const std::uint16_t* s = spectra + static_cast<size_t>(a) * n + i0;
+        for (int i = 0; i < i1 - i0; ++i) acc[i] += s[i];
+      }
+      for (int i = i0; i < i1; ++i) I.background[i] = static_cast<float>(static_cast<double>(acc[i - i0]) / ascans);
+    });
   } else {
     std::fill(I.background.begin(), I.background.end(), static_cast<float>(1 << (sweep_.adc_bits - 1)));
   }
   const int depth = config_.depth_samples, c0 = config_.crop_start;
   const float db0 = static_cast<float>(config_.db_min), per_db = static_cast<float>(255.0 / (config_.db_max - config_.db_min));
-  const int threads = std::min(config_.threads, std::max(ascans, 1));
   auto work = [&](int t) {
     Impl::Scratch& s = I.scratch[t];
     for (int a = t; a < ascans; a += threads) {
@@ -210,14 +228,7 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
       }
     }
   };
-  if (threads == 1) {
-    work(0);
-  } else {
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-    work(0);
-    for (auto& th : pool) th.join();
-  }
+  parallel(work);
 }
 
 void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out) { Run(spectra, ascans, out); }
@@ -232,7 +243,15 @@ Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const Proces
   v.depth_pixel_m = scanner.sweep().depth_pixel_m;
   v.pattern = pattern;
   v.X_WO = X_WO;
-  v.voxels.assign(static_cast<size_t>(v.depth) * v.ascans * v.bscans, 0);
+  v.voxels.resize(static_cast<size_t>(v.depth) * v.ascans * v.bscans);  // every voxel is written below
+#ifdef __linux__
+  // a volume is hundreds of MB touched once: huge pages spare most of the page faults
+  {
+    const std::uintptr_t b = reinterpret_cast<std::uintptr_t>(v.voxels.data()), e = b + v.voxels.size();
+    const std::uintptr_t huge = 2u << 20, b2 = (b + huge - 1) & ~(huge - 1), e2 = e & ~(huge - 1);
+    if (e2 > b2) madvise(reinterpret_cast<void*>(b2), e2 - b2, MADV_HUGEPAGE);
+  }
+#endif
   AscanProcessor proc(scanner.sweep(), config);
   int done = 0;
   scanner.Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans) {
@@ -241,8 +260,12 @@ Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const Proces
                                std::to_string(ascans) + " A-scans; the pattern has " + std::to_string(v.bscans) +
                                " B-scans of " + std::to_string(v.ascans));
     proc.Process(spectra, ascans, v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth);
-    if (progress) progress(++done, v.bscans);
+    if (progress) progress(done + 1, v.bscans);
+    ++done;
   });
+  if (done != v.bscans)
+    throw std::runtime_error("scan: the scanner delivered " + std::to_string(done) + " of the pattern's " +
+                             std::to_string(v.bscans) + " B-scans");
   return v;
 }
 

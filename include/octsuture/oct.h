@@ -13,6 +13,7 @@
 #include <functional>
 #include <memory>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -115,6 +116,28 @@ class AscanProcessor {
   std::unique_ptr<Impl> impl_;
 };
 
+// Leaves new elements uninitialised (every voxel is written by the
+// processor; zero-filling a full volume first would cost a tenth of the scan).
+template <class T>
+struct DefaultInitAllocator : std::allocator<T> {
+  template <class U>
+  struct rebind {
+    using other = DefaultInitAllocator<U>;
+  };
+  DefaultInitAllocator() = default;
+  template <class U>
+  DefaultInitAllocator(const DefaultInitAllocator<U>&) noexcept {}
+  template <class U>
+  void construct(U* p) noexcept {
+    ::new (static_cast<void*>(p)) U;
+  }
+  template <class U, class... Args>
+  void construct(U* p, Args&&... args) {
+    ::new (static_cast<void*>(p)) U(std::forward<Args>(args)...);
+  }
+};
+using VoxelBuffer = std::vector<std::uint8_t, DefaultInitAllocator<std::uint8_t>>;
+
 // A processed volume in memory, 8-bit: depth fastest, then the A-scans of
 // a B-scan, then the B-scans (index = (b · ascans + a) · depth + d).
 struct Volume8 {
@@ -122,7 +145,7 @@ struct Volume8 {
   double depth_pixel_m = 0.0;
   ScanPattern pattern;
   Pose X_WO = Pose::Identity();  // the scanner pose written into the header
-  std::vector<std::uint8_t> voxels;
+  VoxelBuffer voxels;
   std::uint8_t at(int d, int a, int b) const {
     return voxels[(static_cast<size_t>(b) * ascans + a) * depth + d];
   }
