@@ -55,22 +55,51 @@ ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
 
 namespace {
 
-// 10 log10(x) for x > 0 (to about 1e-6 dB), branch-free so that loops of it
-// vectorise: x = 2^e · m with m in [√½, √2), ln m = 2 atanh(t), t = (m − 1)/(m + 1)
+// 10 log10(x) for x > 0, to 3e-4 dB, branch-free so that loops of it
+// vectorise: x = 2^e · m, m in [1, 2), log2 m by a least-squares quartic
 inline float FastDb(float x) {
   x = x > 1e-30f ? x : 1e-30f;
   std::uint32_t bits;
   std::memcpy(&bits, &x, 4);
-  int e = static_cast<int>((bits >> 23) & 0xff) - 127;
+  const int e = static_cast<int>((bits >> 23) & 0xff) - 127;
   bits = (bits & 0x007fffffu) | 0x3f800000u;
   float m;
   std::memcpy(&m, &bits, 4);
-  const int big = m > 1.41421356f;
-  m *= 1.0f - 0.5f * static_cast<float>(big);
-  e += big;
-  const float t = (m - 1.0f) / (m + 1.0f), t2 = t * t;
-  const float ln_m = 2.0f * t * (1.0f + t2 * (1.0f / 3.0f + t2 * (1.0f / 5.0f + t2 * (1.0f / 7.0f))));
-  return 3.01029996f * static_cast<float>(e) + 4.34294482f * ln_m;
+  const float l2 = -2.50561465f + m * (4.04961687f + m * (-2.09940225f + m * (0.63551110f + m * -0.08001087f)));
+  return 3.01029996f * (static_cast<float>(e) + l2);
+}
+
+// The per-sample kernels, compiled for AVX2 and for the baseline and picked
+// at load time by the CPU (GCC's function multi-versioning).
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#define OCTSUTURE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define OCTSUTURE_CLONES
+#endif
+
+OCTSUTURE_CLONES void SubtractAndWindow(const std::uint16_t* raw, const float* bg, const float* window, float* out, int n) {
+  for (int i = 0; i < n; ++i) out[i] = (static_cast<float>(raw[i]) - bg[i]) * window[i];
+}
+
+OCTSUTURE_CLONES void Subtract(const std::uint16_t* raw, const float* bg, float* out, int n) {
+  for (int i = 0; i < n; ++i) out[i] = static_cast<float>(raw[i]) - bg[i];
+}
+
+OCTSUTURE_CLONES void PowerToDb(const float* spectrum, int nd, float* out) {
+  for (int d = 0; d < nd; ++d) {
+    const float re = spectrum[2 * d], im = spectrum[2 * d + 1];
+    out[d] = FastDb(re * re + im * im);
+  }
+}
+
+OCTSUTURE_CLONES void PowerToU8(const float* spectrum, int nd, float lo, float scale, std::uint8_t* out) {
+  for (int d = 0; d < nd; ++d) {
+    const float re = spectrum[2 * d], im = spectrum[2 * d + 1];
+    int v = static_cast<int>((FastDb(re * re + im * im) - lo) * scale + 256.5f) - 256;  // floor(x + 0.5) for x ≥ −256
+    v = v < 0 ? 0 : v;
+    v = v > 255 ? 255 : v;
+    out[d] = static_cast<std::uint8_t>(v);
+  }
 }
 
 }  // namespace
@@ -190,41 +219,32 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
     Impl::Scratch& s = I.scratch[t];
     for (int a = t; a < ascans; a += threads) {
       const std::uint16_t* raw = spectra + static_cast<size_t>(a) * n;
-      float* x = I.src.empty() ? s.in : s.lin.data();
-      for (int i = 0; i < n; ++i) x[i] = static_cast<float>(raw[i]) - I.background[i];
-      if (!I.src.empty())
+      if (I.src.empty()) {
+        SubtractAndWindow(raw, I.background.data(), I.window.data(), s.in, n);
+      } else {
+        float* x = s.lin.data();
+        Subtract(raw, I.background.data(), x, n);
         for (int i = 0; i < n; ++i) {
           const int j = I.src[i];
-          s.in[i] = x[j] + I.w1[i] * (x[j + 1] - x[j]);
+          s.in[i] = (x[j] + I.w1[i] * (x[j + 1] - x[j])) * I.window[i];
         }
+      }
       if (I.dispersion.empty()) {
-        for (int i = 0; i < n; ++i) s.in[i] *= I.window[i];
         fftwf_execute_dft_r2c(I.plan_r2c, s.in, s.out);
       } else {
         for (int i = 0; i < n; ++i) {
-          const std::complex<float> c = I.dispersion[i] * (s.in[i] * I.window[i]);
+          const std::complex<float> c = I.dispersion[i] * s.in[i];
           s.cin[i][0] = c.real();
           s.cin[i][1] = c.imag();
         }
         fftwf_execute_dft(I.plan_c2c, s.cin, s.out);
       }
       Out* o = out + static_cast<size_t>(a) * depth;
-      float* power = s.lin.data();  // free again by now
-      const int nd = depth;         // a local bound: stores through o (bytes) may alias anything
-      const float lo = db0, scale = per_db;
-      for (int d = 0; d < nd; ++d) {
-        const float re = s.out[c0 + d][0], im = s.out[c0 + d][1];
-        power[d] = re * re + im * im;
-      }
+      const float* spectrum = &s.out[c0][0];
       if constexpr (std::is_same_v<Out, float>) {
-        for (int d = 0; d < nd; ++d) o[d] = FastDb(power[d]);
+        PowerToDb(spectrum, depth, o);
       } else {
-        for (int d = 0; d < nd; ++d) {
-          int v = static_cast<int>((FastDb(power[d]) - lo) * scale + 256.5f) - 256;  // floor(x + 0.5) for x ≥ −256
-          v = v < 0 ? 0 : v;
-          v = v > 255 ? 255 : v;
-          o[d] = static_cast<std::uint8_t>(v);
-        }
+        PowerToU8(spectrum, depth, db0, per_db, o);
       }
     }
   };
