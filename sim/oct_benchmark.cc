@@ -114,12 +114,13 @@ BENCHMARK(EndToEndBscan)->Unit(benchmark::kMillisecond)->UseRealTime();
 void AcquireOnly(benchmark::State& state) {
   Bench& b = B();
   const ScanPattern p = ScanPattern::Region(0.0, 10e-3, 4e-3, 7e-3, b.s.oct.samples.x(), 100);
-  b.scanner->set_threads(2);
+  b.scanner->set_threads(static_cast<int>(state.range(0)));
   for (auto _ : state) b.scanner->Acquire(p, [](int, const std::uint16_t* sp, int) { benchmark::DoNotOptimize(sp); });
+  b.scanner->set_threads(2);
   state.counters["ascans_per_s"] =
       benchmark::Counter(static_cast<double>(state.iterations() * p.ascans * p.bscans), benchmark::Counter::kIsRate);
 }
-BENCHMARK(AcquireOnly)->Unit(benchmark::kMillisecond)->UseRealTime();
+BENCHMARK(AcquireOnly)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
 }  // namespace
 }  // namespace octsuture::sim

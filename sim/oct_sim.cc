@@ -22,22 +22,23 @@ std::uint64_t SplitMix(std::uint64_t x) {
   return x ^ (x >> 31);
 }
 
-// tables of standard normal numbers and of circular complex Gaussian
+// a long sequence of standard normal numbers and a table of circular complex Gaussian
 // numbers (E|c|² = 1), filled once from a fixed seed
 constexpr int kTable = 1 << 12;  // small enough to stay in cache: these lookups are per bin and per sample
 struct Tables {
-  std::vector<float> normal;
+  std::vector<float> long_normal;
   std::vector<std::complex<float>> speckle;
-  Tables() : normal(kTable), speckle(kTable) {
+  Tables() : long_normal(1 << 20), speckle(kTable) {
     std::uint64_t s = 12345;
     auto uniform = [&] { return static_cast<double>((s = SplitMix(s)) >> 11) * (1.0 / 9007199254740992.0); };
     for (int i = 0; i < kTable; ++i) {
-      const double u1 = std::max(uniform(), 1e-300), u2 = uniform();
-      const double r = std::sqrt(-2.0 * std::log(u1));
-      normal[i] = static_cast<float>(r * std::cos(2.0 * std::numbers::pi * u2));
       const double v1 = std::max(uniform(), 1e-300), v2 = uniform();
       // |c|² exponential with mean 1, phase uniform: fully developed speckle
       speckle[i] = std::polar(static_cast<float>(std::sqrt(-std::log(v1))), static_cast<float>(2.0 * std::numbers::pi * v2));
+    }
+    for (auto& g : long_normal) {
+      const double u1 = std::max(uniform(), 1e-300), u2 = uniform();
+      g = static_cast<float>(std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2));
     }
   }
 };
@@ -223,13 +224,11 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
               imbalance * ev.reflectors[i].amplitude * ev.reflectors[j].amplitude / (2.0 * p_ref));
   // detector and digitizer
   const int full = (1 << sweep_.adc_bits) - 1;
-  // noise: the table walked from a random start with a random odd stride, a
-  // fresh permutation of its values for every A-scan
+  // noise: a stretch of a long fixed sequence of normal numbers from a
+  // random start (sequential reads; two A-scans share noise with a chance
+  // of about k_samples / 2^20)
   const std::uint64_t rng = SplitMix(seed);
-  const float* normal = T().normal.data();
-  float* noise = s.x;  // free by now
-  const std::uint32_t start = static_cast<std::uint32_t>(rng), stride = static_cast<std::uint32_t>(rng >> 32) | 1u;
-  for (int i = 0; i < n; ++i) noise[i] = normal[(start + static_cast<std::uint32_t>(i) * stride) & (kTable - 1)];
+  const float* noise = T().long_normal.data() + (rng % (T().long_normal.size() - static_cast<size_t>(n)));
   const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
   const float* env = envelope_f_.data();
   const float* sig = shot_sigma_f_.data();
