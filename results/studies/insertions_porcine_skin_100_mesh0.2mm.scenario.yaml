@@ -1,6 +1,6 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture insertions scenarios/default.yaml --set tissue.mesh.fine_spacing_m=0.3e-3 --seed 1
-# At: 2026-12-13 21:40:41 UTC
+# Made by: octsuture insertions scenarios/default.yaml --set tissue.material=porcine_skin
+# At: 2026-12-13 22:50:18 UTC
 
 name: default
 seed: 1
@@ -52,12 +52,12 @@ scene:
     rpy_rad: [0.0, 0.0, 0.0]
     size_m: [0.014, 0.014, 0.006]
 tissue:
-  material: phantom
+  material: porcine_skin
   roughness_rms_m: 3e-06
   roughness_length_m: 3e-04
   residual_deformation: 0.05
   mesh:
-    fine_spacing_m: 3e-04
+    fine_spacing_m: 2e-04
     coarse_spacing_m: 0.001
     top_spacing_m: 5e-05
     growth: 1.3
