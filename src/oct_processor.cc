@@ -1,4 +1,7 @@
 #include <algorithm>
+#include <cstdlib>
+#include <filesystem>
+#include <unistd.h>
 #include <cmath>
 #include <cstring>
 #include <numbers>
@@ -40,6 +43,38 @@ double SweepModel::Envelope(int n) const {
 }
 
 double SweepModel::AxialResolution_m() const { return 4.0 * std::numbers::ln2 / source_fwhm_k_rad_m; }
+
+namespace {
+std::string WisdomPath() {
+  if (const char* p = std::getenv("OCTSUTURE_FFTW_WISDOM")) return p;
+  std::string dir;
+  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) dir = std::string(x) + "/octsuture";
+  else if (const char* h = std::getenv("HOME"); h && *h) dir = std::string(h) + "/.cache/octsuture";
+  else return {};
+  std::error_code ec;
+  std::filesystem::create_directories(dir, ec);
+  return ec ? std::string() : dir + "/fftwf.wisdom";
+}
+bool wisdom_loaded = false;
+}  // namespace
+
+void LoadFftwWisdom() {
+  if (wisdom_loaded) return;
+  wisdom_loaded = true;
+  const std::string p = WisdomPath();
+  if (!p.empty()) fftwf_import_wisdom_from_filename(p.c_str());  // absent or stale: plan afresh
+}
+
+void SaveFftwWisdom() {
+  const std::string p = WisdomPath();
+  if (p.empty()) return;
+  const std::string tmp = p + ".tmp" + std::to_string(::getpid());
+  if (fftwf_export_wisdom_to_filename(tmp.c_str())) {
+    std::error_code ec;
+    std::filesystem::rename(tmp, p, ec);  // atomic replace; a failure only loses the cache
+    if (ec) std::filesystem::remove(tmp, ec);
+  }
+}
 
 ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
   ProcessorConfig c;
@@ -173,9 +208,11 @@ AscanProcessor::AscanProcessor(const SweepModel& sweep, const ProcessorConfig& c
     s.lin.resize(I.n);
   }
   // FFTW's planner is not thread-safe: plan once here, execute with new arrays
+  LoadFftwWisdom();
   I.plan_r2c = fftwf_plan_dft_r2c_1d(I.n, I.scratch[0].in, I.scratch[0].out, FFTW_MEASURE);
   if (!I.dispersion.empty())
     I.plan_c2c = fftwf_plan_dft_1d(I.n, I.scratch[0].cin, I.scratch[0].out, FFTW_FORWARD, FFTW_MEASURE);
+  SaveFftwWisdom();
   I.background.assign(I.n, 0.0f);
 }
 

@@ -163,6 +163,13 @@ Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const Proces
 void WriteNrrd(const std::string& path, const Volume8& v);
 Volume8 ReadNrrd(const std::string& path);
 
+// FFTW plans are measured once per machine: the planner's wisdom is kept in
+// $OCTSUTURE_FFTW_WISDOM, else $XDG_CACHE_HOME/octsuture/fftwf.wisdom, else
+// ~/.cache/octsuture/fftwf.wisdom (a cache: deleting it costs one slower
+// start).  Call around planning, from one thread.
+void LoadFftwWisdom();
+void SaveFftwWisdom();
+
 // Raw spectra file: "OCTRAW01" (8 bytes), a little-endian uint32 header
 // length, a JSON header (the SweepModel's fields, the pattern, ascans,
 // bscans), then per B-scan a uint32 B-scan index and ascans × k_samples
