@@ -28,6 +28,10 @@ ScanPattern ScanPattern::Volume(const Scenario::Oct& oct) {
 }
 
 ScanPattern ScanPattern::Bscan(double x, double z, double angle, double length, int ascans) {
+  if (!(length > 0.0) || !std::isfinite(x) || !std::isfinite(z) || !std::isfinite(angle))
+    throw std::invalid_argument("B-scan pattern: the length must be positive and the position and angle finite (got length " +
+                                std::to_string(length) + " m)");
+  if (ascans < 1) throw std::invalid_argument("B-scan pattern: at least one A-scan");
   ScanPattern p;
   p.kind = Kind::kBscan;
   p.ascans = ascans;
@@ -40,6 +44,10 @@ ScanPattern ScanPattern::Bscan(double x, double z, double angle, double length, 
 }
 
 ScanPattern ScanPattern::Region(double x0, double x1, double z0, double z1, int ascans, int bscans) {
+  if (!(x1 > x0) || !(z1 > z0))
+    throw std::invalid_argument("region pattern: needs x0 < x1 and z0 < z1 (got x " + std::to_string(x0) + ".." +
+                                std::to_string(x1) + " m, z " + std::to_string(z0) + ".." + std::to_string(z1) + " m)");
+  if (ascans < 1 || bscans < 1) throw std::invalid_argument("region pattern: at least one A-scan and one B-scan");
   ScanPattern p;
   p.kind = Kind::kRegion;
   p.ascans = ascans;

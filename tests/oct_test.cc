@@ -240,5 +240,16 @@ TEST(OctRaw, FileRoundTripsAndRejectsBadInput) {
   EXPECT_THROW(RawReplayScanner{junk}, std::runtime_error);
 }
 
+TEST(OctPattern, RejectsEmptyOrInvertedPatterns) {
+  EXPECT_THROW(ScanPattern::Bscan(1e-3, 1e-3, 0.0, 0.0, 100), std::invalid_argument);
+  EXPECT_THROW(ScanPattern::Bscan(1e-3, 1e-3, 0.0, 1e-3, 0), std::invalid_argument);
+  EXPECT_THROW(ScanPattern::Region(2e-3, 1e-3, 0.0, 1e-3, 10, 10), std::invalid_argument);
+  EXPECT_THROW(ScanPattern::Region(0.0, 1e-3, 0.0, 1e-3, 10, 0), std::invalid_argument);
+  // a B-scan's A-scans run from one end of its line to the other
+  const ScanPattern b = ScanPattern::Bscan(5e-3, 4e-3, 0.5 * M_PI, 2e-3, 21);
+  EXPECT_LT((b.Lateral(0, 0) - Eigen::Vector2d(5e-3, 3e-3)).norm(), 1e-15);
+  EXPECT_LT((b.Lateral(20, 0) - Eigen::Vector2d(5e-3, 5e-3)).norm(), 1e-15);
+}
+
 }  // namespace
 }  // namespace octsuture::sim
