@@ -155,9 +155,11 @@ void Run(const Args& a) {
       const size_t n = static_cast<size_t>(std::count(p0, p0 + static_cast<size_t>(v.ascans) * v.depth, 255));
       if (n > best_n) best_n = n, best = b;
     }
-    const auto bright = BscanImage(v, best);
-    WritePngGray(dir + "/bscan_brightest.png", bright.data(), v.depth, v.ascans);
-    std::cout << ", bscan_brightest.png (B-scan " << best << ")";
+    if (best_n > 0) {
+      const auto bright = BscanImage(v, best);
+      WritePngGray(dir + "/bscan_brightest.png", bright.data(), v.depth, v.ascans);
+      std::cout << ", bscan_brightest.png (B-scan " << best << ")";
+    }
   }
   if (raw) std::cout << " and spectra.octraw";
   std::cout << "\n";
