@@ -220,10 +220,14 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   for (const auto& r : ev.reflectors) add_cos(r.delay_m, r.amplitude);
   const double p_ref = 0.5 * p_.fringe_counts;  // reference power in counts (equal arms for a unit reflector)
   const double imbalance = p_ref > 0.0 ? p_.dc_residual_counts / p_ref : 0.0;
+  // (terms more than 10 dB under the noise floor — a fringe a gives a peak
+  // ≈ a N/4 after the window, the noise ≈ 0.6 σ √N — are left out)
+  const double a_min = 0.3 * 2.4 * p_.thermal_noise_counts / std::sqrt(static_cast<double>(n));
   for (size_t i = 0; i < ev.reflectors.size(); ++i)
-    for (size_t j = i + 1; j < ev.reflectors.size(); ++j)
-      add_cos(ev.reflectors[i].delay_m - ev.reflectors[j].delay_m,
-              imbalance * ev.reflectors[i].amplitude * ev.reflectors[j].amplitude / (2.0 * p_ref));
+    for (size_t j = i + 1; j < ev.reflectors.size(); ++j) {
+      const double a = imbalance * ev.reflectors[i].amplitude * ev.reflectors[j].amplitude / (2.0 * p_ref);
+      if (a >= a_min) add_cos(ev.reflectors[i].delay_m - ev.reflectors[j].delay_m, a);
+    }
   // detector and digitizer
   const int full = (1 << sweep_.adc_bits) - 1;
   // noise: a stretch of a long fixed sequence of normal numbers from a
