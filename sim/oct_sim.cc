@@ -596,16 +596,7 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
         const double a_after = a_end * std::exp(-op.suture_attenuation_per_m * (sut_exit - tm2));
         const double mu = skin ? sk.dermis_attenuation_per_m : ph.attenuation_per_m;
         const double back = skin ? sk.dermis_backscatter : ph.backscatter;
-        const Eigen::Vector3d p_after = p_in + dt * sut_exit;
-        BeamEvents::Scatter sc;
-        sc.delay0_m = z_in + n_g * sut_exit;
-        sc.delay1_m = z_in + n_g * t_out;
-        sc.group_index = n_g;
-        sc.amp0 = fc * a_after * std::sqrt(op.backscatter_per_m * back * sweep_.depth_pixel_m / n_g);
-        sc.mu_t_per_m = mu;
-        sc.p0_T = w.X_TW * p_after;
-        sc.dir_T = dt_T;
-        if (t_out > sut_exit) ev->scatters.push_back(sc);
+        scatter(sut_exit, t_out, mu, back, a_after);
         if (!exits) return;
         a_end = a_after * std::exp(-mu * (t_out - sut_exit));
       } else {

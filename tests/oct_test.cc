@@ -50,6 +50,24 @@ struct Chain {
   }
 };
 
+// a B-scan of homogeneous tissue: A-scan a a scatterer from d0 to d1 (delays),
+// 12.5 µm (the B-scan's lateral spacing) beside the one before
+std::vector<BeamEvents> Homogeneous(int ascans, double d0, double d1, double mu_t, double n_g) {
+  std::vector<BeamEvents> evs(ascans);
+  for (int a = 0; a < ascans; ++a) {
+    BeamEvents::Scatter sc;
+    sc.delay0_m = d0;
+    sc.delay1_m = d1;
+    sc.group_index = n_g;
+    sc.amp0 = 20.0;
+    sc.mu_t_per_m = mu_t;
+    sc.p0_T = Eigen::Vector3d(a * 12.5e-6, 0.0, 0.0);
+    sc.dir_T = -Eigen::Vector3d::UnitY();
+    evs[a].scatters.push_back(sc);
+  }
+  return evs;
+}
+
 BeamEvents Mirror(double z, double amplitude) {
   BeamEvents e;
   e.reflectors.push_back({z, amplitude});
@@ -129,19 +147,8 @@ TEST(OctPhysics, OverBrightSpecularClipsTheAdcAndDrawsASaturationLine) {
   Chain c(true, true);
   const double dz = c.sweep.depth_pixel_m, z = 1.0e-3;
   const int ascans = 200;
-  std::vector<BeamEvents> evs(ascans);
   // tissue everywhere: a homogeneous scatterer from 0.5 mm on
-  for (auto& e : evs) {
-    BeamEvents::Scatter sc;
-    sc.delay0_m = 0.5e-3;
-    sc.delay1_m = 6.0e-3;
-    sc.group_index = 1.4;
-    sc.amp0 = 20.0;
-    sc.mu_t_per_m = 200.0;
-    sc.p0_T = Eigen::Vector3d(12.5e-6 * static_cast<double>(&e - evs.data()), 0.0, 0.0);
-    sc.dir_T = -Eigen::Vector3d::UnitY();
-    e.scatters.push_back(sc);
-  }
+  std::vector<BeamEvents> evs = Homogeneous(ascans, 0.5e-3, 6.0e-3, 200.0, 1.4);
   // a polished needle face square to the beam in A-scans 95..104
   for (int a = 95; a < 105; ++a) evs[a].reflectors.push_back({z, 3.0e4});
   std::vector<std::uint16_t> raw;
@@ -171,18 +178,7 @@ TEST(OctPhysics, OverBrightSpecularClipsTheAdcAndDrawsASaturationLine) {
 TEST(OctPhysics, SpeckleIsFullyDeveloped) {
   Chain c(true, true);
   const int ascans = 400;
-  std::vector<BeamEvents> evs(ascans);
-  for (int a = 0; a < ascans; ++a) {
-    BeamEvents::Scatter sc;
-    sc.delay0_m = 0.3e-3;
-    sc.delay1_m = 3.0e-3;
-    sc.group_index = 1.41;
-    sc.amp0 = 20.0;
-    sc.mu_t_per_m = 0.0;
-    sc.p0_T = Eigen::Vector3d(a * 12.5e-6, 0.0, 0.0);  // the B-scan's lateral spacing
-    sc.dir_T = -Eigen::Vector3d::UnitY();
-    evs[a].scatters.push_back(sc);
-  }
+  const std::vector<BeamEvents> evs = Homogeneous(ascans, 0.3e-3, 3.0e-3, 0.0, 1.41);
   const auto db = c.Run(evs);
   // intensity over a depth window, normalised by its depth profile (roll-off)
   const int d0 = 150, d1 = 250;
