@@ -49,17 +49,30 @@ const Tables& T() {
 
 // speckle of the material: one complex amplitude per 3 µm cell (T), hashed
 constexpr double kSpeckleCell_m = 3e-6;
-inline int FloorI(double x) {
-  const int i = static_cast<int>(x);
-  return i - (x < i);
-}
-inline std::complex<float> SpeckleCell(const std::complex<float>* table, int ix, int iy, int iz) {
-  std::uint32_t h = static_cast<std::uint32_t>(ix) * 73856093u ^ static_cast<std::uint32_t>(iy) * 19349663u ^
-                    static_cast<std::uint32_t>(iz) * 83492791u;
-  h ^= h >> 13;
-  h *= 0x5bd1e995u;
-  h ^= h >> 15;
-  return table[h & (kTable - 1)];
+
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#define OCTSUTURE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define OCTSUTURE_CLONES
+#endif
+
+// The speckle table index of the cells under cnt bins, from cell
+// coordinates f + j·df (loop fission: this part vectorises, the lookups
+// and the accumulation need not)
+OCTSUTURE_CLONES void SpeckleCells(double fx, double fy, double fz, double dx, double dy, double dz, int cnt,
+                                   std::uint32_t* out) {
+  for (int j = 0; j < cnt; ++j) {
+    const double x = fx + j * dx, y = fy + j * dy, z = fz + j * dz;
+    const int ix = static_cast<int>(x) - (x < static_cast<int>(x));
+    const int iy = static_cast<int>(y) - (y < static_cast<int>(y));
+    const int iz = static_cast<int>(z) - (z < static_cast<int>(z));
+    std::uint32_t h = static_cast<std::uint32_t>(ix) * 73856093u ^ static_cast<std::uint32_t>(iy) * 19349663u ^
+                      static_cast<std::uint32_t>(iz) * 83492791u;
+    h ^= h >> 13;
+    h *= 0x5bd1e995u;
+    h ^= h >> 15;
+    out[j] = h & (kTable - 1);
+  }
 }
 
 double Fresnel(double cos_i, double n1, double n2) {
@@ -155,12 +168,17 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     const float decay = static_cast<float>(std::exp(-sc.mu_t_per_m * step_geo));
     const double s_geo0 = (lo * dz - sc.delay0_m) / sc.group_index;
     float att = static_cast<float>(0.5 * sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo0));  // the ½ of B_m = c/2
-    // the material cell (3 µm) under each bin, walked incrementally
+    // the material cell (3 µm) under each bin
     constexpr double inv_cell = 1.0 / kSpeckleCell_m;
     const Eigen::Vector3d p0 = (sc.p0_T + sc.dir_T * s_geo0) * inv_cell, dp = sc.dir_T * (step_geo * inv_cell);
-    double fx = p0.x(), fy = p0.y(), fz = p0.z();
-    for (int m = lo; m <= hi; ++m, fx += dp.x(), fy += dp.y(), fz += dp.z(), att *= decay) {
-      const std::complex<float> c = (att * rolloff_bin_[m < 0 ? -m : m]) * SpeckleCell(speckle, FloorI(fx), FloorI(fy), FloorI(fz));
+    const int cnt = hi - lo + 1;
+    if (static_cast<int>(s.cell.size()) < cnt) s.cell.resize(cnt), s.amp.resize(cnt);
+    SpeckleCells(p0.x(), p0.y(), p0.z(), dp.x(), dp.y(), dp.z(), cnt, s.cell.data());
+    float* amp = s.amp.data();
+    for (int j = 0; j < cnt; ++j, att *= decay) amp[j] = att;
+    for (int m = lo; m <= hi; ++m) {
+      const int j = m - lo;
+      const std::complex<float> c = (amp[j] * rolloff_bin_[m < 0 ? -m : m]) * speckle[s.cell[j]];
       // x_n = Re(c e^{i2πmn/N}): m > 0 → B_m += c/2; m < 0 → B_|m| += c*/2; m = 0 → B_0 += Re c
       const int k = (m < 0 ? -m : m) * scale;
       const float sign = m < 0 ? -1.0f : 1.0f;

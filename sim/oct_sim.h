@@ -69,6 +69,8 @@ class SpectrumSynthesizer {
     float* x = nullptr;  // 2n reals
     std::vector<float> fringe;
     std::vector<std::complex<float>> block, fine;
+    std::vector<float> amp;            // per bin of a scattering stretch
+    std::vector<std::uint32_t> cell;   // its speckle table index
     Scratch() = default;
     Scratch(const Scratch&) = delete;
     Scratch& operator=(const Scratch&) = delete;
