@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -31,8 +32,12 @@ struct World {
   Scene scene;
   Eigen::Vector2d lateral;  // where the beam meets the needle's tip segment, O
   double y_surface_O = 0.0;
-  static Scenario Make() {
+  static Scenario Make(const std::string& geometry = "telecentric") {
     Scenario s;
+    s.oct.optics.geometry = geometry;
+    // the fan test reads the surface's exact height (a smooth surface square
+    // to the beam would clip the ADC, which the other tests do not want)
+    if (geometry == "fan") s.tissue.roughness_rms_m = 0.0;
     s.errors.grasp = false;
     s.oct.placement_error.position_m = 0.0;
     s.oct.placement_error.angle_rad = 0.0;
@@ -40,8 +45,8 @@ struct World {
     s.tissue.material = "phantom";
     return s;
   }
-  World()
-      : s(Make()), w(Workcell::FromScenario(s, "(test)")), truth(SampleTruth(s, w)),
+  explicit World(const std::string& geometry = "telecentric")
+      : s(Make(geometry)), w(Workcell::FromScenario(s, "(test)")), truth(SampleTruth(s, w)),
         tissue(s, w.X_LW.inverse() * TissueFrameInBench(s)), scene(s, w, truth.X_EN, tissue, Options(truth)) {
     // beside the wound, on the flat
     lateral = Eigen::Vector2d(0.5 * s.oct.field_of_view_m.x() + s.wound.width_m, 0.5 * s.oct.field_of_view_m.z());
@@ -166,6 +171,26 @@ TEST(OctScene, RecordedSpectraReplayToTheSameVolume) {
   EXPECT_EQ(back.bscans, live.bscans);
   EXPECT_TRUE(back.voxels == live.voxels);
   EXPECT_LT((back.X_WO.matrix() - live.X_WO.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+TEST(OctScene, FanBeamsMeetAFlatSurfaceAtTheirSlantDistance) {
+  World world("fan");
+  SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
+  const auto& op = world.s.oct.optics;
+  const Eigen::Vector3d pivot(0.5 * world.s.oct.field_of_view_m.x(), -op.fan_pivot_m, 0.5 * world.s.oct.field_of_view_m.z());
+  // along the flat beside the wound, out to 4 mm off the scan's centre
+  for (double dz : {-4e-3, -2e-3, 0.0, 2e-3, 4e-3}) {
+    const Eigen::Vector2d lat(world.lateral.x(), world.lateral.y() + dz);
+    const BeamEvents ev = scanner.Trace(lat);
+    ASSERT_GT(ev.surface_delay_m, 0.0);
+    // the beam from the pivot through (x, 0, z) meets the plane y = y_s at
+    // t = (y_s + pivot height) / pivot height of the way; zero delay is the
+    // sphere of radius fan_pivot about the pivot
+    const Eigen::Vector3d q(lat.x(), 0.0, lat.y());
+    const double t = (world.y_surface_O + op.fan_pivot_m) / op.fan_pivot_m;
+    const double expected = t * (q - pivot).norm() - op.fan_pivot_m;
+    EXPECT_NEAR(ev.surface_delay_m, expected, 1e-7) << "dz = " << dz;
+  }
 }
 
 }  // namespace
