@@ -149,7 +149,9 @@ struct Volume8 {
   std::uint8_t at(int d, int a, int b) const {
     return voxels[(static_cast<size_t>(b) * ascans + a) * depth + d];
   }
-  // position in O of voxel (d, a, b), telecentric geometry
+  // position in O of voxel (d, a, b) for the telecentric geometry (with
+  // oct.optics.geometry: fan the beams diverge from the pivot and a voxel's
+  // true place is along its beam; the NRRD header uses this grid either way)
   Eigen::Vector3d PointO(double d, double a, double b) const;
 };
 
