@@ -338,7 +338,6 @@ bool NeedleTissue::AddBodyContacts() {
     p.body = true;
     p.pressed = true;
     p.n_T = SurfaceNormal_T(Xs);
-    p.x_T = Xs;
     bodies.push_back(c);
     added = true;
   }
@@ -402,8 +401,6 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
         DropContact(true);  // the patch's centre becomes the track's first point
         state_ = Tip::kInside;
         SolveForces();  // the field with the centre held on the needle, the ring let go
-        last_point_rest_ = contact_rest_;
-        prev_tip_rest_ = contact_rest_;
         // the tissue springs back along the needle (the puncture point slides
         // up it): lay the track at once along the needle from there to the
         // tip, over the material now lying on it; a tip that dragged the

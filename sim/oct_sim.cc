@@ -7,7 +7,6 @@
 #include <cstring>
 #include <numbers>
 #include <stdexcept>
-#include <thread>
 
 #include <fftw3.h>
 #include <mujoco/mujoco.h>
@@ -118,11 +117,10 @@ SpectrumSynthesizer::SpectrumSynthesizer(const SweepModel& sweep, const Scenario
   envelope_.resize(n);
   shot_sigma_.resize(n);
   for (int i = 0; i < n; ++i) {
-    envelope_[i] = sweep.Envelope(i);
-    shot_sigma_[i] = std::hypot(p.thermal_noise_counts, p.shot_noise_counts * std::sqrt(envelope_[i]));
+    const double e = sweep.Envelope(i);
+    envelope_[i] = static_cast<float>(e);
+    shot_sigma_[i] = static_cast<float>(std::hypot(p.thermal_noise_counts, p.shot_noise_counts * std::sqrt(e)));
   }
-  envelope_f_.assign(envelope_.begin(), envelope_.end());
-  shot_sigma_f_.assign(shot_sigma_.begin(), shot_sigma_.end());
   rolloff_bin_.resize(n / 2 + 1);
   for (int m = 0; m <= n / 2; ++m) rolloff_bin_[m] = static_cast<float>(Rolloff(m * sweep.depth_pixel_m));
   auto s = NewScratch();
@@ -172,13 +170,10 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     constexpr double inv_cell = 1.0 / kSpeckleCell_m;
     const Eigen::Vector3d p0 = (sc.p0_T + sc.dir_T * s_geo0) * inv_cell, dp = sc.dir_T * (step_geo * inv_cell);
     const int cnt = hi - lo + 1;
-    if (static_cast<int>(s.cell.size()) < cnt) s.cell.resize(cnt), s.amp.resize(cnt);
+    if (static_cast<int>(s.cell.size()) < cnt) s.cell.resize(cnt);
     SpeckleCells(p0.x(), p0.y(), p0.z(), dp.x(), dp.y(), dp.z(), cnt, s.cell.data());
-    float* amp = s.amp.data();
-    for (int j = 0; j < cnt; ++j, att *= decay) amp[j] = att;
-    for (int m = lo; m <= hi; ++m) {
-      const int j = m - lo;
-      const std::complex<float> c = (amp[j] * rolloff_bin_[m < 0 ? -m : m]) * speckle[s.cell[j]];
+    for (int m = lo; m <= hi; ++m, att *= decay) {
+      const std::complex<float> c = (att * rolloff_bin_[m < 0 ? -m : m]) * speckle[s.cell[m - lo]];
       // x_n = Re(c e^{i2πmn/N}): m > 0 → B_m += c/2; m < 0 → B_|m| += c*/2; m = 0 → B_0 += Re c
       const int k = (m < 0 ? -m : m) * scale;
       const float sign = m < 0 ? -1.0f : 1.0f;
@@ -187,8 +182,9 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     }
     any_scatter = true;
   }
-  std::fill(s.fringe.begin(), s.fringe.end(), 0.0f);
-  if (any_scatter) {
+  if (!any_scatter) {
+    std::fill(s.fringe.begin(), s.fringe.end(), 0.0f);
+  } else {
     if (lin) {
       fftwf_execute_dft_c2r(plans_->c2r, B, s.x);
       std::copy(s.x, s.x + n, s.fringe.begin());
@@ -254,8 +250,8 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   const std::uint64_t rng = SplitMix(seed);
   const float* noise = T().long_normal.data() + (rng % (T().long_normal.size() - static_cast<size_t>(n)));
   const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
-  const float* env = envelope_f_.data();
-  const float* sig = shot_sigma_f_.data();
+  const float* env = envelope_.data();
+  const float* sig = shot_sigma_.data();
   const float* fr = s.fringe.data();
   for (int i = 0; i < n; ++i) {
     const float v = offset + env[i] * (dc + fr[i]) + sig[i] * noise[i];
@@ -417,7 +413,7 @@ double GeomHit(int type, const mjtNum* pos, const mjtNum* mat, const mjtNum* siz
 
 }  // namespace
 
-void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::vector<double>* /*scratch*/) const {
+void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev) const {
   const World& w = *world_;
   const auto& op = s_.oct.optics;
   ev->clear();
@@ -447,6 +443,13 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
   auto collected_specular = [&](double cos_i) {
     const double th = std::acos(std::clamp(cos_i, -1.0, 1.0));
     return std::exp(-std::pow(2.0 * th / na, 2));
+  };
+  // a return from metal (amplitude a so far, at delay z), and nothing below it
+  auto metal_return = [&](double z, double cos_i, double a) {
+    const double R = op.metal_reflectance * collected_specular(cos_i) + op.metal_diffuse * cos_i;
+    ev->reflectors.push_back({z, fc * a * std::sqrt(R)});
+    if (ev->metal_delay_m < 0) ev->metal_delay_m = z;
+    ev->shadowed_by_metal = true;
   };
   // nearest metal (or suture) hit along o + t d, t in (0, t_max)
   auto metal = [&](const Eigen::Vector3d& oo, const Eigen::Vector3d& dd, double t_max, Eigen::Vector3d* n, bool* suture,
@@ -543,11 +546,8 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
         delay = delay + t_exit + 1e-7;
         continue;
       }
-      const double R = op.metal_reflectance * collected_specular(cos_i) + op.metal_diffuse * cos_i;
-      ev->reflectors.push_back({z, fc * amp * std::sqrt(R)});
-      if (ev->metal_delay_m < 0) ev->metal_delay_m = z;
-      ev->shadowed_by_metal = true;
-      return;  // nothing below metal
+      metal_return(z, cos_i, amp);
+      return;
     }
     if (!entry) return;
     // the tissue's surface: reflection, transmission, refraction
@@ -618,10 +618,7 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
         if (!exits) return;
         a_end = a_after * std::exp(-mu * (t_out - sut_exit));
       } else {
-        const double R = op.metal_reflectance * collected_specular(ci) + op.metal_diffuse * ci;
-        ev->reflectors.push_back({z, fc * a_end * std::sqrt(R)});
-        if (ev->metal_delay_m < 0) ev->metal_delay_m = z;
-        ev->shadowed_by_metal = true;
+        metal_return(z, ci, a_end);
         return;
       }
     }
@@ -641,8 +638,7 @@ void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev, std::v
 BeamEvents SimOctScanner::Trace(const Eigen::Vector2d& lateral_O) {
   if (!fresh_) Refresh();
   BeamEvents ev;
-  std::vector<double> scratch;
-  TraceInto(lateral_O, &ev, &scratch);
+  TraceInto(lateral_O, &ev);
   return ev;
 }
 
@@ -656,23 +652,14 @@ void SimOctScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
   std::vector<std::unique_ptr<SpectrumSynthesizer::Scratch>> scratch;
   for (int t = 0; t < threads; ++t) scratch.push_back(synth_.NewScratch());
   for (int b = 0; b < pattern.bscans; ++b) {
-    auto work = [&](int t) {
+    RunOnThreads(threads, [&](int t) {
       BeamEvents ev;
-      std::vector<double> tmp;
       for (int a = t; a < pattern.ascans; a += threads) {
-        TraceInto(pattern.Lateral(a, b), &ev, &tmp);
+        TraceInto(pattern.Lateral(a, b), &ev);
         synth_.Synthesize(ev, scan_seed ^ (static_cast<std::uint64_t>(b) << 32 | static_cast<std::uint64_t>(a)), *scratch[t],
                           buf.data() + static_cast<size_t>(a) * n);
       }
-    };
-    if (threads == 1) {
-      work(0);
-    } else {
-      std::vector<std::thread> pool;
-      for (int t = 1; t < threads; ++t) pool.emplace_back(work, t);
-      work(0);
-      for (auto& th : pool) th.join();
-    }
+    });
     sink(b, buf.data(), pattern.ascans);
   }
 }

@@ -69,8 +69,7 @@ class SpectrumSynthesizer {
     float* x = nullptr;  // 2n reals
     std::vector<float> fringe;
     std::vector<std::complex<float>> block, fine;
-    std::vector<float> amp;            // per bin of a scattering stretch
-    std::vector<std::uint32_t> cell;   // its speckle table index
+    std::vector<std::uint32_t> cell;   // speckle table index per bin of a scattering stretch
     Scratch() = default;
     Scratch(const Scratch&) = delete;
     Scratch& operator=(const Scratch&) = delete;
@@ -84,8 +83,7 @@ class SpectrumSynthesizer {
  private:
   SweepModel sweep_;
   Scenario::Oct::Sweep p_;
-  std::vector<double> envelope_, shot_sigma_;
-  std::vector<float> envelope_f_, shot_sigma_f_;
+  std::vector<float> envelope_, shot_sigma_;  // source spectrum (peak 1), noise rms, per sample
   std::vector<float> rolloff_bin_;  // Rolloff at each depth bin
   struct Plans;
   std::unique_ptr<Plans> plans_;
@@ -106,11 +104,10 @@ class SimOctScanner : public OctScanner {
   void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
   // without the tissue block (a calibration on the bare stage)
   void set_image_tissue(bool on) { image_tissue_ = on; }
-  std::uint64_t seed() const { return seed_; }
 
  private:
   struct World;
-  void TraceInto(const Eigen::Vector2d& lateral_O, BeamEvents* ev, std::vector<double>* scratch) const;
+  void TraceInto(const Eigen::Vector2d& lateral_O, BeamEvents* ev) const;
   Scenario s_;
   const Scene& scene_;
   const Tissue& tissue_;

@@ -203,6 +203,13 @@ void RawWriter::Close() {
   if (!impl_->out) throw std::runtime_error(impl_->path + ": close failed");
 }
 
+void RecordingScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
+  inner_->Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans) {
+    if (raw_) raw_->Write(b, spectra, ascans);
+    sink(b, spectra, ascans);
+  });
+}
+
 RawReplayScanner::RawReplayScanner(const std::string& path) : path_(path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw std::runtime_error(path + ": cannot open");

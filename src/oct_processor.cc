@@ -76,6 +76,17 @@ void SaveFftwWisdom() {
   }
 }
 
+void RunOnThreads(int threads, const std::function<void(int)>& job) {
+  if (threads <= 1) {
+    job(0);
+    return;
+  }
+  std::vector<std::thread> pool;
+  for (int t = 1; t < threads; ++t) pool.emplace_back(job, t);
+  job(0);
+  for (auto& th : pool) th.join();
+}
+
 ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
   ProcessorConfig c;
   c.subtract_bscan_mean = oct.processing.background == "bscan_mean";
@@ -225,16 +236,7 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   // background: the B-scan's mean spectrum (the reference arm's DC and
   // anything common to every A-scan), or the ADC's mid-scale
   const int threads = std::min(config_.threads, std::max(ascans, 1));
-  auto parallel = [&](const auto& job) {
-    if (threads == 1) {
-      job(0);
-      return;
-    }
-    std::vector<std::thread> pool;
-    for (int t = 1; t < threads; ++t) pool.emplace_back(job, t);
-    job(0);
-    for (auto& th : pool) th.join();
-  };
+  auto parallel = [&](const std::function<void(int)>& job) { RunOnThreads(threads, job); };
   if (config_.subtract_bscan_mean) {
     // exact integer sums (up to 65,537 A-scans of 16-bit samples), each thread a stretch of the sweep
     if (ascans > 65537) throw std::invalid_argument("A-scan processor: more than 65,537 A-scans in one B-scan");

@@ -141,19 +141,7 @@ TEST(OctScene, RecordedSpectraReplayToTheSameVolume) {
   const ProcessorConfig pc = ProcessorConfig::FromScenario(world.s.oct);
   const std::string path = (std::filesystem::temp_directory_path() / "octsuture_replay_test.octraw").string();
   RawWriter raw(path, scanner.sweep(), p);
-  struct Recording : OctScanner {
-    OctScanner* inner = nullptr;
-    RawWriter* raw = nullptr;
-    const SweepModel& sweep() const override { return inner->sweep(); }
-    void Acquire(const ScanPattern& pat, const RawSink& sink) override {
-      inner->Acquire(pat, [&](int b, const std::uint16_t* sp, int n) {
-        raw->Write(b, sp, n);
-        sink(b, sp, n);
-      });
-    }
-  } rec;
-  rec.inner = &scanner;
-  rec.raw = &raw;
+  RecordingScanner rec(&scanner, &raw);
   const Volume8 live = ScanVolume(rec, p, pc, world.w.X_WO);
   raw.Close();
   RawReplayScanner replay(path);

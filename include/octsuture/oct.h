@@ -79,6 +79,22 @@ class OctScanner {
   virtual void Acquire(const ScanPattern& pattern, const RawSink& sink) = 0;
 };
 
+// Passes a scanner's B-scans through while writing them to a raw spectra file.
+class RawWriter;
+class RecordingScanner : public OctScanner {
+ public:
+  RecordingScanner(OctScanner* inner, RawWriter* raw) : inner_(inner), raw_(raw) {}  // raw may be null
+  const SweepModel& sweep() const override { return inner_->sweep(); }
+  void Acquire(const ScanPattern& pattern, const RawSink& sink) override;
+
+ private:
+  OctScanner* inner_;
+  RawWriter* raw_;
+};
+
+// Runs job(0) … job(threads − 1), job(0) on the calling thread.
+void RunOnThreads(int threads, const std::function<void(int)>& job);
+
 struct ProcessorConfig {
   bool subtract_bscan_mean = true;
   bool hann_window = true;

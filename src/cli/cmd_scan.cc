@@ -89,19 +89,7 @@ void Run(const Args& a) {
   std::unique_ptr<RawWriter> raw;
   if (a.raw) raw = std::make_unique<RawWriter>(dir + "/spectra.octraw", scanner->sweep(), pattern);
   // record the raw spectra on the way through, if asked
-  struct Tee : OctScanner {
-    OctScanner* inner;
-    RawWriter* raw;
-    const SweepModel& sweep() const override { return inner->sweep(); }
-    void Acquire(const ScanPattern& p, const RawSink& sink) override {
-      inner->Acquire(p, [&](int b, const std::uint16_t* sp, int n) {
-        if (raw) raw->Write(b, sp, n);
-        sink(b, sp, n);
-      });
-    }
-  } tee;
-  tee.inner = scanner.get();
-  tee.raw = raw.get();
+  RecordingScanner source(scanner.get(), raw.get());
   Progress progress("scan", pattern.bscans);
   const auto t0 = std::chrono::steady_clock::now();
   double scan_wall = -1.0;
@@ -118,7 +106,7 @@ void Run(const Args& a) {
       if (stitch_t0 < 0.0) stitch_t0 = t;
       if (t - stitch_t0 < a.during_stitch_s) return;
       const auto s0 = std::chrono::steady_clock::now();
-      v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+      v = ScanVolume(source, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
       scan_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
       taken = true;
     };
@@ -129,7 +117,7 @@ void Run(const Args& a) {
       throw std::runtime_error("--during-stitch: the stitch ended before " + std::to_string(a.during_stitch_s) + " s" +
                                (r.message.empty() ? std::string() : ": " + r.message));
   } else {
-    v = ScanVolume(tee, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+    v = ScanVolume(source, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
   }
   progress.Finish();
   const double wall = scan_wall >= 0.0 ? scan_wall : std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
