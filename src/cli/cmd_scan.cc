@@ -8,6 +8,7 @@
 #include <cstdio>
 #include <filesystem>
 #include <iostream>
+#include <optional>
 
 #include "common.h"
 #include "insertion.h"
@@ -58,30 +59,31 @@ void Run(const Args& a) {
   // the simulated world (kept alive while the scanner images it)
   std::unique_ptr<sim::Tissue> tissue;
   std::unique_ptr<sim::Scene> scene;
+  std::optional<sim::TrialTruth> truth;
   if (!a.replay.empty()) {
     auto replay = std::make_unique<RawReplayScanner>(a.replay);
     pattern = replay->pattern();
     scanner = std::move(replay);
     std::cout << "replaying " << a.replay << ": " << pattern.Describe() << "\n";
   } else {
-    const sim::TrialTruth truth = sim::SampleTruth(s, w);
+    truth = sim::SampleTruth(s, w);
     const Pose X_WT = w.X_LW.inverse() * sim::TissueFrameInBench(s);
     tissue = std::make_unique<sim::Tissue>(s, X_WT);
     sim::SceneOptions so;
     so.has_true_X_WO = true;
-    so.true_X_WO = truth.X_WO;
-    scene = std::make_unique<sim::Scene>(s, w, truth.X_EN, *tissue, so);
+    so.true_X_WO = truth->X_WO;
+    scene = std::make_unique<sim::Scene>(s, w, truth->X_EN, *tissue, so);
     JointVector q = s.robot.q_home_rad;
     if (a.pose == "over-wound" && a.during_stitch_s < 0.0) {
       Pose X_ON = w.NominalX_ON(s);
       // by default 1 mm above the tissue's nominal surface, over the wound
       X_ON.translation().y() = s.oct.field_of_view_m.y() * 0.35 - 1.0e-3;
       if (a.needle_at.size() == 3) X_ON.translation() = Eigen::Vector3d(a.needle_at[0], a.needle_at[1], a.needle_at[2]);
-      const IkSummary ik = SolveIk(w.robot, w.tool_link, truth.X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
+      const IkSummary ik = SolveIk(w.robot, w.tool_link, truth->X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
       if (!ik.converged) throw std::runtime_error("scan: the over-wound pose is out of reach: " + ik.message);
     }
     scene->SetJointPositions(q);
-    auto sim_scanner = std::make_unique<sim::SimOctScanner>(s, *scene, *tissue, truth.X_WO);
+    auto sim_scanner = std::make_unique<sim::SimOctScanner>(s, *scene, *tissue, truth->X_WO);
     sim_scanner->set_image_tissue(!a.no_tissue);
     scanner = std::move(sim_scanner);
     std::cout << "scanning the simulated world (" << a.pose << "): " << pattern.Describe() << "\n";
@@ -91,9 +93,13 @@ void Run(const Args& a) {
   // record the raw spectra on the way through, if asked
   RecordingScanner source(scanner.get(), raw.get());
   Progress progress("scan", pattern.bscans);
-  const auto t0 = std::chrono::steady_clock::now();
-  double scan_wall = -1.0;
+  double wall = 0.0;
   Volume8 v;
+  auto scan = [&] {
+    const auto t0 = std::chrono::steady_clock::now();
+    v = ScanVolume(source, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+    wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+  };
   if (a.during_stitch_s >= 0.0) {
     if (!scene) throw std::runtime_error("--during-stitch needs the simulated world (not --replay)");
     // a scripted stitch; the scan is taken once the stitch has run this long
@@ -105,22 +111,18 @@ void Run(const Args& a) {
       if (taken || std::string(phase) != "stitch") return;
       if (stitch_t0 < 0.0) stitch_t0 = t;
       if (t - stitch_t0 < a.during_stitch_s) return;
-      const auto s0 = std::chrono::steady_clock::now();
-      v = ScanVolume(source, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
-      scan_wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - s0).count();
+      scan();
       taken = true;
     };
-    const sim::TrialTruth truth = sim::SampleTruth(s, w);
     std::cout << "running a scripted stitch; scanning " << a.during_stitch_s << " s into it\n";
-    const sim::InsertionResult r = sim::RunInsertion(s, w, truth, *tissue, *scene, opt);
+    const sim::InsertionResult r = sim::RunInsertion(s, w, *truth, *tissue, *scene, opt);
     if (!taken)
       throw std::runtime_error("--during-stitch: the stitch ended before " + std::to_string(a.during_stitch_s) + " s" +
                                (r.message.empty() ? std::string() : ": " + r.message));
   } else {
-    v = ScanVolume(source, pattern, pc, w.X_WO, [&](int done, int) { progress.Update(done); });
+    scan();
   }
   progress.Finish();
-  const double wall = scan_wall >= 0.0 ? scan_wall : std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   if (raw) raw->Close();
   std::cout << pattern.ascans * pattern.bscans << " A-scans in " << wall << " s ("
             << pattern.ascans * pattern.bscans / wall << " A-scans/s)\n";
