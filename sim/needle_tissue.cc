@@ -28,6 +28,12 @@ Eigen::Matrix<double, 3, Matrix::ColsAtCompileTime> InterpolateAt(const HexGrid&
   return out;
 }
 
+double DistanceToNearest(const std::vector<Eigen::Vector3d>& points, const Eigen::Vector3d& c) {
+  double d = INFINITY;
+  for (const auto& x : points) d = std::min(d, (x - c).norm());
+  return d;
+}
+
 }  // namespace
 
 NeedleTissue::NeedleTissue(Tissue* tissue, const NeedleGeometry& needle, const NeedleTissueParams& params)
@@ -318,15 +324,10 @@ bool NeedleTissue::AddBodyContacts() {
   holding.push_back(Centreline_T(0.0));
   bool added = false;
   const WoundShape& w = tissue_->wound();
-  auto nearest = [](const std::vector<Eigen::Vector3d>& v, const Eigen::Vector3d& c) {
-    double d = INFINITY;
-    for (const auto& x : v) d = std::min(d, (x - c).norm());
-    return d;
-  };
   for (double sigma = 2.0 * spacing; sigma <= needle_.arc_length_m; sigma += 0.5 * spacing) {
     const Eigen::Vector3d c = Centreline_T(sigma);
     if (c.y() > w.TopHeight(c.x(), c.z()) + 1e-3) continue;  // well above the tissue
-    if (nearest(holding, c) < near || nearest(bodies, c) < spacing) continue;
+    if (DistanceToNearest(holding, c) < near || DistanceToNearest(bodies, c) < spacing) continue;
     const Eigen::Vector3d X = RestPointAt(c);
     if (!InsideRest(X)) continue;
     // the surface point over it, along the surface's normal
@@ -489,9 +490,7 @@ double NeedleTissue::UntrackedPenetration(double* sigma_at_worst) const {
   double worst = 0.0;
   for (double sigma = 0.0; sigma <= needle_.arc_length_m; sigma += 0.1e-3) {
     const Eigen::Vector3d c = Centreline_T(sigma);
-    double nearest = INFINITY;
-    for (const auto& p : held) nearest = std::min(nearest, (p - c).norm());
-    if (nearest <= allowed) continue;
+    if (DistanceToNearest(held, c) <= allowed) continue;
     const Eigen::Vector3d X = RestPointAt(c);
     if (!InsideRest(X)) continue;
     const Eigen::Vector3d top(X.x(), w.TopHeight(X.x(), X.z()), X.z());
