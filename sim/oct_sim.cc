@@ -74,6 +74,57 @@ OCTSUTURE_CLONES void SpeckleCells(double fx, double fy, double fz, double dx, d
   }
 }
 
+// amp_j = a0 · decay^j, j < cnt, by blocks of eight (the products independent,
+// so that the loop vectorises)
+OCTSUTURE_CLONES void StretchAmplitudes(float a0, float decay, int cnt, float* amp) {
+  float pw[8];
+  pw[0] = 1.0f;
+  for (int i = 1; i < 8; ++i) pw[i] = pw[i - 1] * decay;
+  const float d8 = pw[7] * decay;
+  float base = a0;
+  int j = 0;
+  for (; j + 8 <= cnt; j += 8, base *= d8)
+    for (int i = 0; i < 8; ++i) amp[j + i] = base * pw[i];
+  for (int i = 0; j < cnt; ++j, ++i) amp[j] = base * pw[i];
+}
+
+// cnt bins of a scattering stretch into the half-spectrum (interleaved
+// complex): bin j gets amp_j · rolloff_j · speckle, conjugated (sign −1) for
+// delays on the far side of zero; rolloff and B step by their own strides
+OCTSUTURE_CLONES void AccumulateBins(const float* amp, const std::uint32_t* cell, const std::complex<float>* speckle,
+                                     const float* roll, int roll_step, int cnt, float sign, float* B, int b_step) {
+  for (int j = 0; j < cnt; ++j) {
+    const float a = amp[j] * roll[j * roll_step];
+    const std::complex<float> c = speckle[cell[j]];
+    B[j * b_step] += a * c.real();
+    B[j * b_step + 1] += sign * a * c.imag();
+  }
+}
+
+// fringe_n += Re(block_{n/64} · fine_{n mod 64}), n < cnt
+OCTSUTURE_CLONES void AddBlockedCos(const std::complex<float>* block, const std::complex<float>* fine, int cnt,
+                                    float* fringe) {
+  for (int i = 0; 64 * i < cnt; ++i) {
+    const float br = block[i].real(), bi = block[i].imag();
+    float* f = fringe + 64 * i;
+    const int jn = std::min(64, cnt - 64 * i);
+    for (int j = 0; j < jn; ++j) f[j] += br * fine[j].real() - bi * fine[j].imag();
+  }
+}
+
+// the detector and the digitizer: offset + envelope · (DC + fringe) + noise,
+// rounded to the nearest count and clipped to [0, full]
+OCTSUTURE_CLONES void Digitize(float offset, float dc, const float* env, const float* fringe, const float* sigma,
+                               const float* noise, int full, int n, std::uint16_t* out) {
+  for (int i = 0; i < n; ++i) {
+    const float v = offset + env[i] * (dc + fringe[i]) + sigma[i] * noise[i];
+    int c = static_cast<int>(v + 65536.5f) - 65536;  // round to nearest, also below zero
+    c = c < 0 ? 0 : c;
+    c = c > full ? full : c;
+    out[i] = static_cast<std::uint16_t>(c);
+  }
+}
+
 double Fresnel(double cos_i, double n1, double n2) {
   // unpolarised reflectance
   const double sin_t = n1 / n2 * std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
@@ -155,6 +206,8 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   fftwf_complex* B = reinterpret_cast<fftwf_complex*>(s.B);
   std::memset(B, 0, sizeof(fftwf_complex) * static_cast<size_t>(nb));
   bool any_scatter = false;
+  // the fringe before the detector: on a linear sweep the c2r transform's own output
+  float* fringe = lin ? s.x : s.fringe.data();
   const std::complex<float>* speckle = T().speckle.data();
   // scattering: one speckle amplitude per depth bin; a delay −z folds onto +z
   // with the conjugate phase (the real interferogram cannot tell them apart)
@@ -170,24 +223,35 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     constexpr double inv_cell = 1.0 / kSpeckleCell_m;
     const Eigen::Vector3d p0 = (sc.p0_T + sc.dir_T * s_geo0) * inv_cell, dp = sc.dir_T * (step_geo * inv_cell);
     const int cnt = hi - lo + 1;
-    if (static_cast<int>(s.cell.size()) < cnt) s.cell.resize(cnt);
+    if (static_cast<int>(s.cell.size()) < cnt) {
+      s.cell.resize(cnt);
+      s.amp.resize(cnt);
+    }
     SpeckleCells(p0.x(), p0.y(), p0.z(), dp.x(), dp.y(), dp.z(), cnt, s.cell.data());
-    for (int m = lo; m <= hi; ++m, att *= decay) {
-      const std::complex<float> c = (att * rolloff_bin_[m < 0 ? -m : m]) * speckle[s.cell[m - lo]];
-      // x_n = Re(c e^{i2πmn/N}): m > 0 → B_m += c/2; m < 0 → B_|m| += c*/2; m = 0 → B_0 += Re c
-      const int k = (m < 0 ? -m : m) * scale;
-      const float sign = m < 0 ? -1.0f : 1.0f;
-      B[k][0] += (m == 0 ? 2.0f : 1.0f) * c.real();
-      B[k][1] += m == 0 ? 0.0f : sign * c.imag();
+    StretchAmplitudes(att, decay, cnt, s.amp.data());
+    // x_n = Re(c e^{i2πmn/N}): m > 0 → B_m += c/2; m < 0 → B_|m| += c*/2; m = 0 → B_0 += Re c
+    float* b = s.B;
+    const float* roll = rolloff_bin_.data();
+    const std::uint32_t* cell = s.cell.data();
+    const float* amp = s.amp.data();
+    if (hi < 0 || lo > 0) {
+      // one side of zero delay
+      if (lo > 0) AccumulateBins(amp, cell, speckle, roll + lo, 1, cnt, 1.0f, b + 2 * scale * lo, 2 * scale);
+      else AccumulateBins(amp, cell, speckle, roll - lo, -1, cnt, -1.0f, b - 2 * scale * lo, -2 * scale);
+    } else {
+      const int neg = -lo, z = -lo;  // bins lo..−1, then 0, then 1..hi
+      if (neg > 0) AccumulateBins(amp, cell, speckle, roll - lo, -1, neg, -1.0f, b - 2 * scale * lo, -2 * scale);
+      const std::complex<float> c0 = (amp[z] * roll[0]) * speckle[cell[z]];
+      b[0] += 2.0f * c0.real();
+      if (hi > 0) AccumulateBins(amp + z + 1, cell + z + 1, speckle, roll + 1, 1, hi, 1.0f, b + 2 * scale, 2 * scale);
     }
     any_scatter = true;
   }
   if (!any_scatter) {
-    std::fill(s.fringe.begin(), s.fringe.end(), 0.0f);
+    std::fill(fringe, fringe + n, 0.0f);
   } else {
     if (lin) {
-      fftwf_execute_dft_c2r(plans_->c2r, B, s.x);
-      std::copy(s.x, s.x + n, s.fringe.begin());
+      fftwf_execute_dft_c2r(plans_->c2r, B, s.x);  // = fringe
     } else {
       // on a linear grid twice as dense, then at the sweep's own wavenumbers (Catmull–Rom)
       fftwf_execute_dft_c2r(plans_->c2r2, B, s.x);
@@ -198,7 +262,7 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
         const double t = f - j;
         auto at = [&](int q) { return static_cast<double>(s.x[((q % n2) + n2) % n2]); };
         const double p0 = at(j - 1), p1 = at(j), p2 = at(j + 1), p3 = at(j + 2);
-        s.fringe[i] = static_cast<float>(p1 + 0.5 * t * (p2 - p0 + t * (2 * p0 - 5 * p1 + 4 * p2 - p3 + t * (3 * (p1 - p2) + p3 - p0))));
+        fringe[i] = static_cast<float>(p1 + 0.5 * t * (p2 - p0 + t * (2 * p0 - 5 * p1 + 4 * p2 - p3 + t * (3 * (p1 - p2) + p3 - p0))));
       }
     }
   }
@@ -221,14 +285,9 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
       const std::complex<double> rot64 = std::polar(1.0, std::remainder(64.0 * w, 2.0 * std::numbers::pi));
       std::complex<double> bph = std::polar(a, std::remainder(2.0 * sweep_.k_linear(0) * z, 2.0 * std::numbers::pi));
       for (int i = 0; i < nblocks; ++i, bph *= rot64) s.block[i] = std::complex<float>(bph);
-      for (int i = 0; i < nblocks; ++i) {
-        const std::complex<float> b = s.block[i];
-        float* f = s.fringe.data() + 64 * i;
-        const int jn = std::min(64, n - 64 * i);
-        for (int j = 0; j < jn; ++j) f[j] += b.real() * s.fine[j].real() - b.imag() * s.fine[j].imag();
-      }
+      AddBlockedCos(s.block.data(), s.fine.data(), n, fringe);
     } else {
-      for (int i = 0; i < n; ++i) s.fringe[i] += static_cast<float>(a * std::cos(2.0 * sweep_.k(i) * z));
+      for (int i = 0; i < n; ++i) fringe[i] += static_cast<float>(a * std::cos(2.0 * sweep_.k(i) * z));
     }
   };
   for (const auto& r : ev.reflectors) add_cos(r.delay_m, r.amplitude);
@@ -252,14 +311,8 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
   const float* env = envelope_.data();
   const float* sig = shot_sigma_.data();
-  const float* fr = s.fringe.data();
-  for (int i = 0; i < n; ++i) {
-    const float v = offset + env[i] * (dc + fr[i]) + sig[i] * noise[i];
-    int c = static_cast<int>(v + 65536.5f) - 65536;  // round to nearest, also below zero
-    c = c < 0 ? 0 : c;
-    c = c > full ? full : c;
-    out[i] = static_cast<std::uint16_t>(c);
-  }
+  const float* fr = fringe;
+  Digitize(offset, dc, env, fr, sig, noise, full, n, out);
 }
 
 // ---- the world as the beam sees it
@@ -651,10 +704,11 @@ void SimOctScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
   const int threads = std::min(threads_, pattern.ascans);
   std::vector<std::unique_ptr<SpectrumSynthesizer::Scratch>> scratch;
   for (int t = 0; t < threads; ++t) scratch.push_back(synth_.NewScratch());
+  std::vector<BeamEvents> events(threads);  // per thread, reused (their lists keep their storage)
   for (int b = 0; b < pattern.bscans; ++b) {
-    RunOnThreads(threads, [&](int t) {
-      BeamEvents ev;
-      for (int a = t; a < pattern.ascans; a += threads) {
+    ParallelChunks(threads, pattern.ascans, 16, [&](int t, int a0, int a1) {
+      BeamEvents& ev = events[t];
+      for (int a = a0; a < a1; ++a) {
         TraceInto(pattern.Lateral(a, b), &ev);
         synth_.Synthesize(ev, scan_seed ^ (static_cast<std::uint64_t>(b) << 32 | static_cast<std::uint64_t>(a)), *scratch[t],
                           buf.data() + static_cast<size_t>(a) * n);

@@ -67,9 +67,10 @@ class SpectrumSynthesizer {
     int n = 0;
     float* B = nullptr;  // interleaved complex, n + 1 entries (FFTW-aligned)
     float* x = nullptr;  // 2n reals
-    std::vector<float> fringe;
+    std::vector<float> fringe;  // a non-linear sweep's fringe, resampled from x
     std::vector<std::complex<float>> block, fine;
     std::vector<std::uint32_t> cell;   // speckle table index per bin of a scattering stretch
+    std::vector<float> amp;            // its amplitude per bin, before the roll-off
     Scratch() = default;
     Scratch(const Scratch&) = delete;
     Scratch& operator=(const Scratch&) = delete;

@@ -1,4 +1,5 @@
 #include <algorithm>
+#include <atomic>
 #include <cstdlib>
 #include <filesystem>
 #include <unistd.h>
@@ -85,6 +86,18 @@ void RunOnThreads(int threads, const std::function<void(int)>& job) {
   for (int t = 1; t < threads; ++t) pool.emplace_back(job, t);
   job(0);
   for (auto& th : pool) th.join();
+}
+
+void ParallelChunks(int threads, int count, int chunk, const std::function<void(int, int, int)>& job) {
+  chunk = std::max(chunk, 1);
+  if (threads <= 1 || count <= chunk) {
+    if (count > 0) job(0, 0, count);
+    return;
+  }
+  std::atomic<int> next{0};
+  RunOnThreads(threads, [&](int t) {
+    for (int b; (b = next.fetch_add(chunk)) < count;) job(t, b, std::min(b + chunk, count));
+  });
 }
 
 ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
@@ -254,9 +267,9 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   }
   const int depth = config_.depth_samples, c0 = config_.crop_start;
   const float db0 = static_cast<float>(config_.db_min), per_db = static_cast<float>(255.0 / (config_.db_max - config_.db_min));
-  auto work = [&](int t) {
+  auto work = [&](int t, int a0, int a1) {
     Impl::Scratch& s = I.scratch[t];
-    for (int a = t; a < ascans; a += threads) {
+    for (int a = a0; a < a1; ++a) {
       const std::uint16_t* raw = spectra + static_cast<size_t>(a) * n;
       if (I.src.empty()) {
         SubtractAndWindow(raw, I.background.data(), I.window.data(), s.in, n);
@@ -287,7 +300,7 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
       }
     }
   };
-  parallel(work);
+  ParallelChunks(threads, ascans, 16, work);
 }
 
 void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out) { Run(spectra, ascans, out); }

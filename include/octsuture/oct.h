@@ -94,6 +94,9 @@ class RecordingScanner : public OctScanner {
 
 // Runs job(0) … job(threads − 1), job(0) on the calling thread.
 void RunOnThreads(int threads, const std::function<void(int)>& job);
+// Items [0, count) in chunks handed out as threads come free (a thread
+// slowed by the machine takes fewer): job(t, begin, end) on thread t.
+void ParallelChunks(int threads, int count, int chunk, const std::function<void(int, int, int)>& job);
 
 struct ProcessorConfig {
   bool subtract_bscan_mean = true;
