@@ -317,17 +317,20 @@ bool NeedleTissue::AddBodyContacts() {
     }
     track_ = std::move(kept);
   }
-  // new ones: one every track spacing along the body, clear of the track
-  // and the indenting patch (the tissue there is held on the needle already)
+  // new ones, at most half a track spacing apart along the body (sparser
+  // ones leave the surface between them bulging above the centreline),
+  // clear of the track and the indenting patch by a track spacing and the
+  // needle's radius (the tissue nearer is held on the needle already)
+  const double near_seed = spacing + 0.5 * needle_.width_m;
   std::vector<Eigen::Vector3d> holding, bodies;
   for (const Point& p : track_) (p.body ? bodies : holding).push_back(p.x_T);
   holding.push_back(Centreline_T(0.0));
   bool added = false;
   const WoundShape& w = tissue_->wound();
-  for (double sigma = 2.0 * spacing; sigma <= needle_.arc_length_m; sigma += 0.5 * spacing) {
+  for (double sigma = 2.0 * spacing; sigma <= needle_.arc_length_m; sigma += 0.25 * spacing) {
     const Eigen::Vector3d c = Centreline_T(sigma);
     if (c.y() > w.TopHeight(c.x(), c.z()) + 1e-3) continue;  // well above the tissue
-    if (DistanceToNearest(holding, c) < near || DistanceToNearest(bodies, c) < spacing) continue;
+    if (DistanceToNearest(holding, c) < near_seed || DistanceToNearest(bodies, c) < 0.5 * spacing) continue;
     const Eigen::Vector3d X = RestPointAt(c);
     if (!InsideRest(X)) continue;
     // the surface point over it, along the surface's normal

@@ -66,6 +66,8 @@ void LoadFftwWisdom() {
   if (!p.empty()) fftwf_import_wisdom_from_filename(p.c_str());  // absent or stale: plan afresh
 }
 
+unsigned FftwPlannerFlags() { return FFTW_PATIENT; }
+
 void SaveFftwWisdom() {
   const std::string p = WisdomPath();
   if (p.empty()) return;
@@ -135,6 +137,10 @@ inline float FastDb(float x) {
 #else
 #define OCTSUTURE_CLONES
 #endif
+
+OCTSUTURE_CLONES void AccumulateU16(const std::uint16_t* x, int n, std::uint32_t* acc) {
+  for (int i = 0; i < n; ++i) acc[i] += x[i];
+}
 
 OCTSUTURE_CLONES void SubtractAndWindow(const std::uint16_t* raw, const float* bg, const float* window, float* out, int n) {
   for (int i = 0; i < n; ++i) out[i] = (static_cast<float>(raw[i]) - bg[i]) * window[i];
@@ -233,9 +239,9 @@ AscanProcessor::AscanProcessor(const SweepModel& sweep, const ProcessorConfig& c
   }
   // FFTW's planner is not thread-safe: plan once here, execute with new arrays
   LoadFftwWisdom();
-  I.plan_r2c = fftwf_plan_dft_r2c_1d(I.n, I.scratch[0].in, I.scratch[0].out, FFTW_MEASURE);
+  I.plan_r2c = fftwf_plan_dft_r2c_1d(I.n, I.scratch[0].in, I.scratch[0].out, FftwPlannerFlags());
   if (!I.dispersion.empty())
-    I.plan_c2c = fftwf_plan_dft_1d(I.n, I.scratch[0].cin, I.scratch[0].out, FFTW_FORWARD, FFTW_MEASURE);
+    I.plan_c2c = fftwf_plan_dft_1d(I.n, I.scratch[0].cin, I.scratch[0].out, FFTW_FORWARD, FftwPlannerFlags());
   SaveFftwWisdom();
   I.background.assign(I.n, 0.0f);
 }
@@ -256,10 +262,7 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
     parallel([&](int t) {
       const int i0 = n * t / threads, i1 = n * (t + 1) / threads;
       std::vector<std::uint32_t> acc(i1 - i0, 0);
-      for (int a = 0; a < ascans; ++a) {
-        const std::uint16_t* s = spectra + static_cast<size_t>(a) * n + i0;
-        for (int i = 0; i < i1 - i0; ++i) acc[i] += s[i];
-      }
+      for (int a = 0; a < ascans; ++a) AccumulateU16(spectra + static_cast<size_t>(a) * n + i0, i1 - i0, acc.data());
       for (int i = i0; i < i1; ++i) I.background[i] = static_cast<float>(static_cast<double>(acc[i - i0]) / ascans);
     });
   } else {

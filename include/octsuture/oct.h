@@ -190,6 +190,10 @@ Volume8 ReadNrrd(const std::string& path);
 // start).  Call around planning, from one thread.
 void LoadFftwWisdom();
 void SaveFftwWisdom();
+// the planner's rigour for the A-scan transforms: FFTW_PATIENT (a few
+// seconds once per machine, then from the wisdom; its plans for 2688
+// samples run up to twice as fast as FFTW_MEASURE's)
+unsigned FftwPlannerFlags();
 
 // Raw spectra file: "OCTRAW01" (8 bytes), a little-endian uint32 header
 // length, a JSON header (the SweepModel's fields, the pattern, ascans,
