@@ -409,9 +409,24 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
         // up it): lay the track at once along the needle from there to the
         // tip, over the material now lying on it; a tip that dragged the
         // dimple across a wall is already out on the far side
-        double sigma_entry = 0.0;
-        for (const Point& p : track_)
-          if (!p.body && (p.X_T - contact_rest_).norm() < 1e-12) sigma_entry = p.sigma;
+        auto entry_sigma = [&] {
+          double sigma = 0.0;
+          for (const Point& p : track_)
+            if (!p.body && (p.X_T - contact_rest_).norm() < 1e-12) sigma = p.sigma;
+          return sigma;
+        };
+        double sigma_entry = entry_sigma();
+        // the body's surface contacts on the stretch the needle has now cut
+        // into are inside the tissue: they let go, and the puncture point
+        // slides on up
+        {
+          const size_t before = track_.size();
+          std::erase_if(track_, [&](const Point& p) { return p.body && p.sigma <= sigma_entry; });
+          if (track_.size() != before) {
+            SolveForces();
+            sigma_entry = entry_sigma();
+          }
+        }
         Eigen::Vector3d last_inside = contact_rest_;
         bool out = false;
         Eigen::Vector3d X_out = Eigen::Vector3d::Zero();
