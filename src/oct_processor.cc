@@ -66,7 +66,7 @@ void LoadFftwWisdom() {
   if (!p.empty()) fftwf_import_wisdom_from_filename(p.c_str());  // absent or stale: plan afresh
 }
 
-unsigned FftwPlannerFlags() { return FFTW_PATIENT; }
+unsigned FftwPlannerFlags() { return FFTW_MEASURE; }
 
 void SaveFftwWisdom() {
   const std::string p = WisdomPath();

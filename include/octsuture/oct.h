@@ -190,9 +190,9 @@ Volume8 ReadNrrd(const std::string& path);
 // start).  Call around planning, from one thread.
 void LoadFftwWisdom();
 void SaveFftwWisdom();
-// the planner's rigour for the A-scan transforms: FFTW_PATIENT (a few
-// seconds once per machine, then from the wisdom; its plans for 2688
-// samples run up to twice as fast as FFTW_MEASURE's)
+// the planner's rigour for the A-scan transforms: FFTW_MEASURE (under a
+// second once per machine; FFTW_PATIENT takes seven and its plans for 2688
+// samples ran no faster here, within this machine's ±10 % from run to run)
 unsigned FftwPlannerFlags();
 
 // Raw spectra file: "OCTRAW01" (8 bytes), a little-endian uint32 header
