@@ -37,7 +37,13 @@ double DistanceToNearest(const std::vector<Eigen::Vector3d>& points, const Eigen
 }  // namespace
 
 NeedleTissue::NeedleTissue(Tissue* tissue, const NeedleGeometry& needle, const NeedleTissueParams& params)
-    : tissue_(tissue), needle_(needle), params_(params) {}
+    : tissue_(tissue), needle_(needle), params_(params) {
+  // the finest lateral step of the mesh (its top surface's resolution)
+  mesh_step_m_ = INFINITY;
+  for (const auto* nodes : {&tissue->grid().x_nodes, &tissue->grid().z_nodes})
+    for (size_t i = 1; i < nodes->size(); ++i) mesh_step_m_ = std::min(mesh_step_m_, (*nodes)[i] - (*nodes)[i - 1]);
+  if (!std::isfinite(mesh_step_m_)) mesh_step_m_ = 0.0;
+}
 
 Eigen::Vector3d NeedleTissue::Centreline_T(double sigma) const {
   const double L = needle_.tip_length_m;
@@ -317,10 +323,13 @@ bool NeedleTissue::AddBodyContacts() {
     }
     track_ = std::move(kept);
   }
-  // new ones, at most half a track spacing apart along the body (sparser
-  // ones leave the surface between them bulging above the centreline),
-  // clear of the track and the indenting patch by a track spacing and the
-  // needle's radius (the tissue nearer is held on the needle already)
+  // new ones, half a track spacing apart along the body (sparser ones
+  // leave the surface between them bulging above the centreline), or 0.6
+  // of the mesh's step where that is coarser (loads closer than about half
+  // an element are nearly dependent, and the solve goes wild), clear of the track and the indenting
+  // patch by a track spacing and the needle's radius (the tissue nearer is
+  // held on the needle already)
+  const double apart = std::max(0.5 * spacing, 0.6 * mesh_step_m_);
   const double near_seed = spacing + 0.5 * needle_.width_m;
   std::vector<Eigen::Vector3d> holding, bodies;
   for (const Point& p : track_) (p.body ? bodies : holding).push_back(p.x_T);
@@ -330,7 +339,7 @@ bool NeedleTissue::AddBodyContacts() {
   for (double sigma = 2.0 * spacing; sigma <= needle_.arc_length_m; sigma += 0.25 * spacing) {
     const Eigen::Vector3d c = Centreline_T(sigma);
     if (c.y() > w.TopHeight(c.x(), c.z()) + 1e-3) continue;  // well above the tissue
-    if (DistanceToNearest(holding, c) < near_seed || DistanceToNearest(bodies, c) < 0.5 * spacing) continue;
+    if (DistanceToNearest(holding, c) < near_seed || DistanceToNearest(bodies, c) < apart) continue;
     const Eigen::Vector3d X = RestPointAt(c);
     if (!InsideRest(X)) continue;
     // the surface point over it, along the surface's normal

@@ -121,6 +121,7 @@ class NeedleTissue {
   Eigen::Matrix3d Flex(const Point& at, const Point& load) const;  // displacement at `at` per unit force at `load`
 
   Tissue* tissue_;
+  double mesh_step_m_ = 0.0;        // the mesh's finest lateral node spacing
   NeedleGeometry needle_;
   NeedleTissueParams params_;
   Pose X_TN_ = Pose::Identity();
