@@ -326,9 +326,9 @@ bool NeedleTissue::AddBodyContacts() {
   // new ones, half a track spacing apart along the body (sparser ones
   // leave the surface between them bulging above the centreline), or 0.6
   // of the mesh's step where that is coarser (loads closer than about half
-  // an element are nearly dependent, and the solve goes wild), clear of the track and the indenting
-  // patch by a track spacing and the needle's radius (the tissue nearer is
-  // held on the needle already)
+  // an element are nearly dependent, and the solve goes wild); clear of the
+  // track and the indenting patch by a track spacing and the needle's
+  // radius (the tissue nearer is held on the needle already)
   const double apart = std::max(0.5 * spacing, 0.6 * mesh_step_m_);
   const double near_seed = spacing + 0.5 * needle_.width_m;
   std::vector<Eigen::Vector3d> holding, bodies;

@@ -191,8 +191,8 @@ Volume8 ReadNrrd(const std::string& path);
 void LoadFftwWisdom();
 void SaveFftwWisdom();
 // the planner's rigour for the A-scan transforms: FFTW_MEASURE (under a
-// second once per machine; FFTW_PATIENT takes seven and its plans for 2688
-// samples ran no faster here, within this machine's ±10 % from run to run)
+// second once per machine; FFTW_PATIENT took seven, and its 2688-sample
+// r2c plan ran in 1.9–2.4 µs against MEASURE's 2.1 µs: no gain)
 unsigned FftwPlannerFlags();
 
 // Raw spectra file: "OCTRAW01" (8 bytes), a little-endian uint32 header

@@ -1,6 +1,6 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture insertions scenarios/default.yaml --set tissue.material=phantom
-# At: 2026-12-13 22:50:18 UTC
+# At: 2026-12-14 01:56:37 UTC
 
 name: default
 seed: 1
@@ -38,6 +38,36 @@ oct:
     center_m: [0.005, -0.085, 0.005]
     rpy_rad: [0.0, 0.0, 0.0]
     size_m: [0.07, 0.11, 0.07]
+  sweep:
+    k_samples: 2688
+    centre_wavelength_m: 1.06e-06
+    source_fwhm_m: 4.8e-08
+    nonlinearity: 0.0
+    rolloff_6db_m: 0.004
+    adc_bits: 12
+    adc_offset_counts: 2048.0
+    dc_residual_counts: 150.0
+    fringe_counts: 40000.0
+    thermal_noise_counts: 2.0
+    shot_noise_counts: 2.0
+  optics:
+    geometry: telecentric
+    fan_pivot_m: 0.05
+    beam_start_m: 0.03
+    numerical_aperture: 0.05
+    metal_reflectance: 0.6
+    metal_diffuse: 0.001
+    surface_reflectance: 1e-04
+    backscatter_per_m: 0.1
+    suture_reflectance: 2e-04
+    suture_attenuation_per_m: 20000.0
+  processing:
+    background: bscan_mean
+    window: hann
+    dispersion_a2: 0.0
+    crop_start: 0
+    db_min: 55.0
+    db_max: 115.0
 scene:
   table:
     center_m: [0.2, 0.0, -0.025]
