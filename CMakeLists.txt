@@ -28,6 +28,7 @@ find_package(nlohmann_json 3 REQUIRED)
 find_package(Threads REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 find_package(PNG REQUIRED)
+find_package(Ceres 2.1 REQUIRED)
 
 # Source directory baked into the binaries so that the default paths of the
 # models and scenarios resolve from any working directory.
@@ -53,6 +54,14 @@ target_link_libraries(octsuture_core PUBLIC Eigen3::Eigen Threads::Threads
                       PRIVATE PkgConfig::URDFDOM yaml-cpp PkgConfig::FFTW3F PNG::PNG nlohmann_json::nlohmann_json)
 target_compile_options(octsuture_core PRIVATE ${OCTSUTURE_WARNINGS})
 target_compile_definitions(octsuture_core PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUTURE_SOURCE_DIR}")
+
+# ---- calibration: robot–OCT–needle calibration (Ceres).  A library of its
+# own: Debian's libceres links ATLAS's libf77blas, whose BLAS symbols would
+# take the place of OpenBLAS's under CHOLMOD in any binary linked with it
+# before the tissue FEM's libraries (the FEM's numbers and speed change).
+add_library(octsuture_calibration src/calibration.cc)
+target_link_libraries(octsuture_calibration PUBLIC octsuture_core PRIVATE Ceres::ceres)
+target_compile_options(octsuture_calibration PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- sim: the simulated world (MuJoCo)
 find_path(CHOLMOD_INCLUDE_DIR cholmod.h PATH_SUFFIXES suitesparse)
