@@ -59,8 +59,15 @@ target_compile_definitions(octsuture_core PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUT
 # own: Debian's libceres links ATLAS's libf77blas, whose BLAS symbols would
 # take the place of OpenBLAS's under CHOLMOD in any binary linked with it
 # before the tissue FEM's libraries (the FEM's numbers and speed change).
+# OpenCV from Debian's split packages (libopencv-calib3d-dev has no CMake
+# or pkg-config file of its own)
+find_path(OPENCV_INCLUDE_DIR opencv2/calib3d.hpp PATH_SUFFIXES opencv4 REQUIRED)
+find_library(OPENCV_CORE_LIBRARY opencv_core REQUIRED)
+find_library(OPENCV_CALIB3D_LIBRARY opencv_calib3d REQUIRED)
 add_library(octsuture_calibration src/calibration.cc)
-target_link_libraries(octsuture_calibration PUBLIC octsuture_core PRIVATE Ceres::ceres)
+target_include_directories(octsuture_calibration SYSTEM PRIVATE ${OPENCV_INCLUDE_DIR})
+target_link_libraries(octsuture_calibration PUBLIC octsuture_core
+                      PRIVATE Ceres::ceres ${OPENCV_CALIB3D_LIBRARY} ${OPENCV_CORE_LIBRARY})
 target_compile_options(octsuture_calibration PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- sim: the simulated world (MuJoCo)

@@ -5,6 +5,7 @@
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
+#include <opencv2/calib3d.hpp>
 
 namespace octsuture {
 namespace {
@@ -41,6 +42,22 @@ struct ViewResidual {
 };
 
 bool Finite(const Pose& X) { return X.matrix().allFinite(); }
+
+cv::Mat ToCv(const Eigen::Matrix3d& R) {
+  cv::Mat m(3, 3, CV_64F);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) m.at<double>(r, c) = R(r, c);
+  return m;
+}
+cv::Mat ToCv(const Eigen::Vector3d& t) { return (cv::Mat_<double>(3, 1) << t.x(), t.y(), t.z()); }
+Pose FromCv(const cv::Mat& R, const cv::Mat& t) {
+  Pose X = Pose::Identity();
+  for (int r = 0; r < 3; ++r) {
+    for (int c = 0; c < 3; ++c) X.linear()(r, c) = R.at<double>(r, c);
+    X.translation()[r] = t.at<double>(r, 0);
+  }
+  return X;
+}
 
 }  // namespace
 
@@ -80,6 +97,41 @@ std::string CalibrationViewsProblem(const std::vector<CalibrationView>& views) {
       if (axes[i].cross(axes[j]).norm() > std::sin(kMinAxisAngle_rad)) return "";
   return "calibration views are degenerate: the flange's rotations between them turn about one axis "
          "(or not at all); add views turned about a second axis at least 5° away";
+}
+
+CalibrationResult ClosedFormCalibration(const std::vector<CalibrationView>& views) {
+  CalibrationResult res;
+  res.message = CalibrationViewsProblem(views);
+  if (!res.message.empty()) return res;
+  // OpenCV solves A_i X = Z B_i; ours is X_WE,i · X_EN = X_WO · X_ON,i:
+  // A_i = X_WE,i in the world→camera slot, B_i = X_ON,i in the
+  // base→gripper slot, so that X (base→world) = X_EN and Z (gripper→camera) = X_WO
+  std::vector<cv::Mat> R_A, t_A, R_B, t_B;
+  for (const CalibrationView& v : views) {
+    R_A.push_back(ToCv(Eigen::Matrix3d(v.X_WE.linear())));
+    t_A.push_back(ToCv(Eigen::Vector3d(v.X_WE.translation())));
+    R_B.push_back(ToCv(Eigen::Matrix3d(v.X_ON.linear())));
+    t_B.push_back(ToCv(Eigen::Vector3d(v.X_ON.translation())));
+  }
+  cv::Mat R_X, t_X, R_Z, t_Z;
+  try {
+    cv::calibrateRobotWorldHandEye(R_A, t_A, R_B, t_B, R_X, t_X, R_Z, t_Z, cv::CALIB_ROBOT_WORLD_HAND_EYE_SHAH);
+  } catch (const cv::Exception& e) {
+    res.message = std::string("calibration: the closed form failed: ") + e.what();
+    return res;
+  }
+  res.X_EN = FromCv(R_X, t_X);
+  res.X_WO = FromCv(R_Z, t_Z);
+  res.residuals = EvaluateCalibration(views, res.X_EN, res.X_WO);
+  res.ok = Finite(res.X_EN) && Finite(res.X_WO);
+  res.message = res.ok ? "closed form (Shah 2013, OpenCV)" : "calibration: the closed form gave a non-finite pose";
+  return res;
+}
+
+CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const CalibrationOptions& options) {
+  const CalibrationResult init = ClosedFormCalibration(views);
+  if (!init.ok) return init;
+  return RefineCalibration(views, init.X_EN, init.X_WO, options);
 }
 
 CalibrationResult RefineCalibration(const std::vector<CalibrationView>& views, const Pose& X_EN_guess,

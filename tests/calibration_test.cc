@@ -12,6 +12,8 @@ namespace {
 constexpr double kExactTol_m = 1e-9;     // recovery from exact views
 constexpr double kExactTol_rad = 1e-9;
 constexpr double kRotationLength_m = 4.14e-3;
+constexpr double kClosedFormTol_m = 1e-6;  // Shah's closed form on exact views (linear least squares, then SVD)
+constexpr double kClosedFormTol_rad = 1e-6;
 
 Pose RandomPose(std::mt19937_64& rng, double spread_m, double turn_rad) {
   std::normal_distribution<double> n(0.0, 1.0);
@@ -62,6 +64,27 @@ TEST(Calibration, RecoversKnownTransformsFromExactViews) {
     EXPECT_LT(r.residuals.translation_rmse_m, kExactTol_m);
     EXPECT_LT(r.residuals.rotation_rmse_rad, kExactTol_rad);
   }
+}
+
+TEST(Calibration, ClosedFormRecoversExactViewsAndLmNeedsNoGuess) {
+  for (std::uint64_t seed = 11; seed <= 13; ++seed) {
+    const Truth t = MakeViews(seed);
+    const CalibrationResult c = ClosedFormCalibration(t.views);
+    ASSERT_TRUE(c.ok) << c.message;
+    EXPECT_LT(TranslationError(c.X_EN, t.X_EN), kClosedFormTol_m) << "seed " << seed;
+    EXPECT_LT(RotationError(c.X_EN, t.X_EN), kClosedFormTol_rad) << "seed " << seed;
+    EXPECT_LT(TranslationError(c.X_WO, t.X_WO), kClosedFormTol_m) << "seed " << seed;
+    EXPECT_LT(RotationError(c.X_WO, t.X_WO), kClosedFormTol_rad) << "seed " << seed;
+    const CalibrationResult r = Calibrate(t.views);
+    ASSERT_TRUE(r.ok) << r.message;
+    EXPECT_LT(TranslationError(r.X_EN, t.X_EN), kExactTol_m) << "seed " << seed;
+    EXPECT_LT(TranslationError(r.X_WO, t.X_WO), kExactTol_m) << "seed " << seed;
+    EXPECT_LT(RotationError(r.X_WO, t.X_WO), kExactTol_rad) << "seed " << seed;
+  }
+  // the closed form refuses what the refinement refuses
+  const Truth t = MakeViews(14);
+  const std::vector<CalibrationView> two(t.views.begin(), t.views.begin() + 2);
+  EXPECT_FALSE(ClosedFormCalibration(two).ok);
 }
 
 TEST(Calibration, ErrorGrowsInProportionToTheNoise) {

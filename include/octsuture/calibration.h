@@ -61,4 +61,12 @@ std::string CalibrationViewsProblem(const std::vector<CalibrationView>& views);
 CalibrationResult RefineCalibration(const std::vector<CalibrationView>& views, const Pose& X_EN_guess,
                                     const Pose& X_WO_guess, const CalibrationOptions& options = {});
 
+// The closed form of Shah (2013) through OpenCV's
+// calibrateRobotWorldHandEye, with X_WE,i and X_ON,i in the slots that make
+// its X = X_EN and Z = X_WO; the same refusals as RefineCalibration.
+CalibrationResult ClosedFormCalibration(const std::vector<CalibrationView>& views);
+
+// ClosedFormCalibration, then RefineCalibration from it.
+CalibrationResult Calibrate(const std::vector<CalibrationView>& views, const CalibrationOptions& options = {});
+
 }  // namespace octsuture
