@@ -2,6 +2,7 @@
 
 #include <cmath>
 #include <memory>
+#include <numbers>
 
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
@@ -86,7 +87,7 @@ std::string CalibrationViewsProblem(const std::vector<CalibrationView>& views) {
     if (!Finite(views[i].X_WE) || !Finite(views[i].X_ON))
       return "calibration view " + std::to_string(i) + " has a non-finite pose";
   // the axes of the flange's rotations relative to view 0, for those that turn by more than 1°
-  constexpr double kMinTurn_rad = 1.0 * M_PI / 180.0, kMinAxisAngle_rad = 5.0 * M_PI / 180.0;
+  constexpr double kMinTurn_rad = std::numbers::pi / 180.0, kMinAxisAngle_rad = 5.0 * std::numbers::pi / 180.0;
   std::vector<Eigen::Vector3d> axes;
   for (size_t i = 1; i < views.size(); ++i) {
     const Eigen::Vector3d w = LogSO3(views[0].X_WE.linear().transpose() * views[i].X_WE.linear());
