@@ -188,7 +188,7 @@ std::unique_ptr<SpectrumSynthesizer::Scratch> SpectrumSynthesizer::NewScratch() 
   s->n = sweep_.k_samples;
   s->B = reinterpret_cast<float*>(fftwf_alloc_complex(s->n + 1));
   s->x = fftwf_alloc_real(2 * s->n);
-  s->fringe.resize(s->n);
+  if (!sweep_.linear()) s->fringe.resize(s->n);  // a linear sweep's fringe is x itself
   return s;
 }
 
@@ -218,7 +218,7 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     const double step_geo = dz / sc.group_index;
     const float decay = static_cast<float>(std::exp(-sc.mu_t_per_m * step_geo));
     const double s_geo0 = (lo * dz - sc.delay0_m) / sc.group_index;
-    float att = static_cast<float>(0.5 * sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo0));  // the ½ of B_m = c/2
+    const float att = static_cast<float>(0.5 * sc.amp0 * std::exp(-sc.mu_t_per_m * s_geo0));  // the ½ of B_m = c/2
     // the material cell (3 µm) under each bin
     constexpr double inv_cell = 1.0 / kSpeckleCell_m;
     const Eigen::Vector3d p0 = (sc.p0_T + sc.dir_T * s_geo0) * inv_cell, dp = sc.dir_T * (step_geo * inv_cell);
@@ -234,17 +234,16 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     const float* roll = rolloff_bin_.data();
     const std::uint32_t* cell = s.cell.data();
     const float* amp = s.amp.data();
-    if (hi < 0 || lo > 0) {
-      // one side of zero delay
-      if (lo > 0) AccumulateBins(amp, cell, speckle, roll + lo, 1, cnt, 1.0f, b + 2 * scale * lo, 2 * scale);
-      else AccumulateBins(amp, cell, speckle, roll - lo, -1, cnt, -1.0f, b - 2 * scale * lo, -2 * scale);
-    } else {
-      const int neg = -lo, z = -lo;  // bins lo..−1, then 0, then 1..hi
-      if (neg > 0) AccumulateBins(amp, cell, speckle, roll - lo, -1, neg, -1.0f, b - 2 * scale * lo, -2 * scale);
-      const std::complex<float> c0 = (amp[z] * roll[0]) * speckle[cell[z]];
+    const int neg_hi = std::min(hi, -1), pos_lo = std::max(lo, 1);  // bins lo..neg_hi, then 0, then pos_lo..hi
+    if (neg_hi >= lo)
+      AccumulateBins(amp, cell, speckle, roll - lo, -1, neg_hi - lo + 1, -1.0f, b - 2 * scale * lo, -2 * scale);
+    if (lo <= 0 && hi >= 0) {
+      const std::complex<float> c0 = (amp[-lo] * roll[0]) * speckle[cell[-lo]];
       b[0] += 2.0f * c0.real();
-      if (hi > 0) AccumulateBins(amp + z + 1, cell + z + 1, speckle, roll + 1, 1, hi, 1.0f, b + 2 * scale, 2 * scale);
     }
+    if (hi >= pos_lo)
+      AccumulateBins(amp + (pos_lo - lo), cell + (pos_lo - lo), speckle, roll + pos_lo, 1, hi - pos_lo + 1, 1.0f,
+                     b + 2 * scale * pos_lo, 2 * scale);
     any_scatter = true;
   }
   if (!any_scatter) {
@@ -308,11 +307,8 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   // of about k_samples / 2^20)
   const std::uint64_t rng = SplitMix(seed);
   const float* noise = T().long_normal.data() + (rng % (T().long_normal.size() - static_cast<size_t>(n)));
-  const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
-  const float* env = envelope_.data();
-  const float* sig = shot_sigma_.data();
-  const float* fr = fringe;
-  Digitize(offset, dc, env, fr, sig, noise, full, n, out);
+  Digitize(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(), fringe,
+           shot_sigma_.data(), noise, full, n, out);
 }
 
 // ---- the world as the beam sees it

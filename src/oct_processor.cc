@@ -255,11 +255,10 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   // background: the B-scan's mean spectrum (the reference arm's DC and
   // anything common to every A-scan), or the ADC's mid-scale
   const int threads = std::min(config_.threads, std::max(ascans, 1));
-  auto parallel = [&](const std::function<void(int)>& job) { RunOnThreads(threads, job); };
   if (config_.subtract_bscan_mean) {
     // exact integer sums (up to 65,537 A-scans of 16-bit samples), each thread a stretch of the sweep
     if (ascans > 65537) throw std::invalid_argument("A-scan processor: more than 65,537 A-scans in one B-scan");
-    parallel([&](int t) {
+    RunOnThreads(threads, [&](int t) {
       const int i0 = n * t / threads, i1 = n * (t + 1) / threads;
       std::vector<std::uint32_t> acc(i1 - i0, 0);
       for (int a = 0; a < ascans; ++a) AccumulateU16(spectra + static_cast<size_t>(a) * n + i0, i1 - i0, acc.data());
