@@ -64,10 +64,27 @@ target_compile_definitions(octsuture_core PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUT
 find_path(OPENCV_INCLUDE_DIR opencv2/calib3d.hpp PATH_SUFFIXES opencv4 REQUIRED)
 find_library(OPENCV_CORE_LIBRARY opencv_core REQUIRED)
 find_library(OPENCV_CALIB3D_LIBRARY opencv_calib3d REQUIRED)
-add_library(octsuture_calibration src/calibration.cc)
-target_include_directories(octsuture_calibration SYSTEM PRIVATE ${OPENCV_INCLUDE_DIR})
+find_library(OPENCV_IMGPROC_LIBRARY opencv_imgproc REQUIRED)
+# PCL (outlier removal, ICP): only the needle perception's two sources see
+# its headers (each costs about 1 GB of compiler memory).  Found by hand:
+# Debian's PCLConfig.cmake drags in all of VTK, whose MPI target is broken
+# without the MPI development packages, and we use none of VTK.
+find_path(PCL_INCLUDE_DIR pcl/registration/icp.h PATH_SUFFIXES pcl-1.13 REQUIRED)
+set(PCL_LIBRARIES)
+foreach(c registration filters search kdtree common)
+  find_library(PCL_${c}_LIBRARY pcl_${c} REQUIRED)
+  list(APPEND PCL_LIBRARIES ${PCL_${c}_LIBRARY})
+endforeach()
+find_library(FLANN_CPP_LIBRARY flann_cpp REQUIRED)
+list(APPEND PCL_LIBRARIES ${FLANN_CPP_LIBRARY})
+find_path(FLANN_INCLUDE_DIR flann/flann.hpp REQUIRED)
+add_library(octsuture_calibration src/calibration.cc src/needle_segmentation.cc src/needle_registration.cc)
+# PCL's ICP templates trip GCC 12's -Warray-bounds inside Eigen's SSE loads
+set_source_files_properties(src/needle_registration.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+target_include_directories(octsuture_calibration SYSTEM PRIVATE ${OPENCV_INCLUDE_DIR} ${PCL_INCLUDE_DIR} ${FLANN_INCLUDE_DIR})
 target_link_libraries(octsuture_calibration PUBLIC octsuture_core
-                      PRIVATE Ceres::ceres ${OPENCV_CALIB3D_LIBRARY} ${OPENCV_CORE_LIBRARY})
+                      PRIVATE Ceres::ceres ${OPENCV_CALIB3D_LIBRARY} ${OPENCV_IMGPROC_LIBRARY} ${OPENCV_CORE_LIBRARY}
+                              ${PCL_LIBRARIES})
 target_compile_options(octsuture_calibration PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- sim: the simulated world (MuJoCo)

@@ -12,6 +12,9 @@
 #include <mujoco/mujoco.h>
 
 namespace octsuture::sim {
+
+// a geom type of the tracer's own beside MuJoCo's: the needle's taper point
+constexpr int kConeGeom = -1;
 namespace {
 
 std::uint64_t SplitMix(std::uint64_t x) {
@@ -324,8 +327,8 @@ struct SimOctScanner::World {
   double y_lo = 0, y_hi = 0;
   // metal and suture geoms (W)
   struct Geom {
-    int type = 0;
-    mjtNum pos[3], mat[9], size[3];
+    int type = 0;  // a mjtGeom, or kConeGeom
+    mjtNum pos[3], mat[9], size[3];  // a cone: size[0] its base radius, size[1] its half-length
     double rbound = 0;
     bool suture = false;
   };
@@ -402,8 +405,13 @@ void SimOctScanner::Refresh() {
     World::Geom gg;
     gg.type = type;
     for (int a = 0; a < 3; ++a) gg.pos[a] = d->geom_xpos[3 * gi + a], gg.size[a] = m->geom_size[3 * gi + a];
+    if (nm == "needle/tip") {  // the taper point: the cone from the wire's radius to the apex
+      gg.type = kConeGeom;
+      gg.size[0] = 0.5 * s_.needle.width_m;
+      gg.rbound = std::hypot(gg.size[0], gg.size[1]);
+    }
     for (int a = 0; a < 9; ++a) gg.mat[a] = d->geom_xmat[9 * gi + a];
-    gg.rbound = m->geom_rbound[gi];
+    if (gg.type != kConeGeom) gg.rbound = m->geom_rbound[gi];
     gg.suture = suture;
     if (suture) {  // suture capsules are placed by geom_pos/quat in the world body
       mjtNum q[4] = {m->geom_quat[4 * gi], m->geom_quat[4 * gi + 1], m->geom_quat[4 * gi + 2], m->geom_quat[4 * gi + 3]};
@@ -422,9 +430,57 @@ struct Hit {
   Eigen::Vector3d n;  // outward normal of the surface hit
 };
 
+// ray (o, unit d) against a cone in its frame: apex at z = +h, base of
+// radius a at z = −h; entry distance (−1 none) and the outward normal
+double ConeHit(double a, double h, const Eigen::Vector3d& o, const Eigen::Vector3d& d, Eigen::Vector3d* n) {
+  const double k = a / (2.0 * h), k2 = k * k, u0 = h - o.z();
+  const double A = d.x() * d.x() + d.y() * d.y() - k2 * d.z() * d.z();
+  const double B = 2.0 * (o.x() * d.x() + o.y() * d.y()) + 2.0 * k2 * d.z() * u0;
+  const double C = o.x() * o.x() + o.y() * o.y() - k2 * u0 * u0;
+  double best = -1.0;
+  auto take = [&](double t) {
+    if (!(t > 0.0) || (best >= 0.0 && t >= best)) return;
+    const double z = o.z() + t * d.z();
+    if (z < -h || z > h) return;
+    best = t;
+    const Eigen::Vector3d p = o + t * d;
+    *n = Eigen::Vector3d(p.x(), p.y(), k2 * (h - p.z())).normalized();
+  };
+  if (std::abs(A) > 1e-300) {
+    const double disc = B * B - 4.0 * A * C;
+    if (disc >= 0.0) {
+      const double sq = std::sqrt(disc);
+      take((-B - sq) / (2.0 * A));
+      take((-B + sq) / (2.0 * A));
+    }
+  } else if (std::abs(B) > 1e-300) {
+    take(-C / B);
+  }
+  if (std::abs(d.z()) > 1e-300) {  // the base disc
+    const double t = (-h - o.z()) / d.z();
+    const Eigen::Vector3d p = o + t * d;
+    if (t > 0.0 && (best < 0.0 || t < best) && p.head<2>().squaredNorm() <= a * a) best = t, *n = -Eigen::Vector3d::UnitZ();
+  }
+  return best;
+}
+
 // ray (o, unit d) against a geom: entry distance (−1 none), and the normal there
 double GeomHit(int type, const mjtNum* pos, const mjtNum* mat, const mjtNum* size, const Eigen::Vector3d& o,
                const Eigen::Vector3d& d, Eigen::Vector3d* n_out) {
+  if (type == kConeGeom) {
+    Eigen::Matrix3d R;
+    for (int r = 0; r < 3; ++r)
+      for (int k = 0; k < 3; ++k) R(r, k) = mat[3 * r + k];
+    const Eigen::Vector3d c(pos[0], pos[1], pos[2]);
+    Eigen::Vector3d nl;
+    // MuJoCo's capsule from fromto has its +z from the "to" end (the apex)
+    // to the "from" end: flip z for ConeHit's apex at +z
+    const Eigen::Vector3d F(1.0, 1.0, -1.0);
+    const double t = ConeHit(size[0], size[1], F.cwiseProduct(R.transpose() * (o - c)),
+                             F.cwiseProduct(R.transpose() * d), &nl);
+    if (t >= 0.0) *n_out = R * F.cwiseProduct(nl);
+    return t;
+  }
   const mjtNum pnt[3] = {o.x(), o.y(), o.z()}, vec[3] = {d.x(), d.y(), d.z()};
   const double t = mju_rayGeom(pos, mat, size, pnt, vec, type);
   if (t < 0) return -1.0;

@@ -80,8 +80,10 @@ void EmitBody(std::ostringstream& x, const RobotModel& robot, int l, const Pose&
     int k = 0;
     for (const NeedleCapsule& c : NeedleCollisionCapsules(needle, 48)) {
       const bool tip = k == 48;
-      x << "<geom name=\"needle/" << k++ << "\" type=\"capsule\" fromto=\"" << Vec(c.a_N) << ' ' << Vec(c.b_N)
+      // the taper point: drawn as a thin capsule; the OCT traces it as the cone it is
+      x << "<geom name=\"needle/" << (tip ? std::string("tip") : std::to_string(k)) << "\" type=\"capsule\" fromto=\"" << Vec(c.a_N) << ' ' << Vec(c.b_N)
         << "\" size=\"" << (tip ? 0.25 : 0.5) * needle.width_m << "\" material=\"needle\" contype=\"0\" conaffinity=\"0\"/>\n";
+      ++k;
     }
     x << "<site name=\"needle_tip\" pos=\"" << Vec(needle.p_NTip()) << "\" size=\"5e-5\"/>\n";
     x << "</body>\n";

@@ -34,6 +34,41 @@ Eigen::Vector3d NeedleGeometry::p_NTip() const { return {tip_length_m, 0.0, 0.0}
 Eigen::Vector3d NeedleGeometry::p_NBody() const { return BodyPoint(0.5 * body_length_m()); }
 Eigen::Vector3d NeedleGeometry::p_NTail() const { return BodyPoint(body_length_m()); }
 
+double NeedleSurfaceDistance(const NeedleGeometry& g, const Eigen::Vector3d& p) {
+  const double r = g.radius_m(), a = 0.5 * g.width_m, L = g.tip_length_m;
+  // body: the angle of p about the circle's centre, measured like θ
+  const Eigen::Vector3d q = p - g.p_NC();  // in the plane: (−r sin θ, −r cos θ) at the centreline
+  const double th = std::atan2(-q.x(), -q.y());
+  double body;
+  if (th >= 0.0 && th <= g.body_angle_rad()) {
+    body = std::hypot(std::hypot(q.x(), q.y()) - r, q.z()) - a;
+  } else if (th > g.body_angle_rad()) {  // beyond the tail: the flat end disc
+    const Eigen::Vector3d c = g.BodyPoint(g.body_length_m());
+    const double the = g.body_angle_rad();
+    const Eigen::Vector3d back(std::cos(the) * -1.0, std::sin(the), 0.0);  // −tangent at the tail
+    const Eigen::Vector3d d = p - c;
+    const double ax = d.dot(back), rad = (d - ax * back).norm();
+    body = ax <= 0.0 ? rad - a : (rad <= a ? ax : std::hypot(ax, rad - a));
+  } else {
+    body = INFINITY;  // ahead of the origin: the tip cone covers it
+  }
+  // tip cone: from radius a at the origin to 0 at (L, 0, 0), along x_N
+  const double t = p.x(), rho = std::hypot(p.y(), p.z());
+  const double len = std::hypot(L, a), cs = L / len, sn = a / len;  // cone half-angle's cos and sin
+  double tip;
+  if (t < 0.0) {
+    tip = INFINITY;  // behind the origin the body decides
+  } else {
+    // distance to the slanted generator line from (0, a) to (L, 0) in (t, rho)
+    const double u = ((t - 0.0) * cs - (rho - a) * sn);  // along the generator, from its base
+    const double n = (t * sn + (rho - a) * cs);           // across it, outward positive
+    if (u < 0.0) tip = rho <= a ? std::max(n, -t) : std::hypot(t, rho - a);
+    else if (u > len) tip = std::hypot(t - L, rho);
+    else tip = n;
+  }
+  return std::min(body, tip);
+}
+
 std::vector<NeedleSurfacePoint> SampleNeedleSurface(const NeedleGeometry& g, double spacing) {
   std::string why;
   if (!g.IsValid(&why)) throw std::invalid_argument(why);

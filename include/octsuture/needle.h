@@ -48,6 +48,10 @@ struct NeedleSurfacePoint {
 // and around the needle; the tip cone's points are labelled.
 std::vector<NeedleSurfacePoint> SampleNeedleSurface(const NeedleGeometry& g, double spacing_m);
 
+// Distance (m) from a point in N to the needle's surface (the tube around
+// the body's arc, its flat tail end, the tip cone); negative inside.
+double NeedleSurfaceDistance(const NeedleGeometry& g, const Eigen::Vector3d& p_N);
+
 // Writes the cloud as ASCII PLY with normals and a 'tip' property (0/1), in mm.
 void WriteNeedlePly(const std::vector<NeedleSurfacePoint>& cloud, const std::string& path);
 
