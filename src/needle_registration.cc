@@ -71,9 +71,18 @@ NeedleRegistration::NeedleRegistration(const NeedleGeometry& g, double spacing_m
 
 NeedleRegistration::~NeedleRegistration() = default;
 
-IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
+IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud_in, const Pose& X_ON_guess,
                                        const IcpOptions& o) const {
   IcpResult r;
+  // thinned evenly (every k-th point of a cloud in scan order) to max_points
+  std::vector<Eigen::Vector3d> thinned;
+  const std::vector<Eigen::Vector3d>* use = &cloud_in;
+  if (o.max_points > 0 && static_cast<int>(cloud_in.size()) > o.max_points) {
+    const double step = static_cast<double>(cloud_in.size()) / o.max_points;
+    for (int i = 0; i < o.max_points; ++i) thinned.push_back(cloud_in[static_cast<size_t>(i * step)]);
+    use = &thinned;
+  }
+  const std::vector<Eigen::Vector3d>& cloud_O = *use;
   r.points = static_cast<int>(cloud_O.size());
   if (r.points < o.min_points) {
     r.message = "ICP: " + std::to_string(r.points) + " observed points, fewer than the " +

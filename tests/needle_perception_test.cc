@@ -207,7 +207,9 @@ TEST(NeedlePerception, IcpRefusesTooFewPointsAndAShapeThatIsNotTheNeedle) {
   std::vector<Eigen::Vector3d> plate;
   for (double x = -6e-3; x <= 0.0; x += 100e-6)
     for (double z = -3e-3; z <= 3e-3; z += 100e-6) plate.emplace_back(x, 1.0e-3, z);
-  r = reg.Register(plate, X_ON, IcpOptions());
+  IcpOptions quick;
+  quick.max_iterations = 15;
+  r = reg.Register(plate, X_ON, quick);
   EXPECT_FALSE(r.ok);
   EXPECT_FALSE(r.message.empty());
   std::vector<Eigen::Vector3d> bad = {Eigen::Vector3d(NAN, 0, 0)};

@@ -79,6 +79,7 @@ struct IcpOptions {
   int max_iterations = 100;                 // per stage
   double tip_region_m = 1.5e-3;             // observed points this close to the fitted tip apex
   double tip_weight = 8.0;                  // count this many times in the second pass (0: no second pass)
+  int max_points = 3000;                    // larger clouds are thinned evenly to this
   int min_points = 150;
   int min_tip_points = 20;
   double inlier_distance_m = 50e-6;         // for the inlier RMS and fraction
