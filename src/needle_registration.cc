@@ -134,8 +134,10 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
       icp.setSearchMethodTarget(impl_->tree, true);
       icp.setMaxCorrespondenceDistance(corr_m * 1e3);
       icp.setMaximumIterations(o.max_iterations);
-      icp.setTransformationEpsilon(1e-8);                 // a step under 0.1 µm (mm²)
-      icp.setTransformationRotationEpsilon(1.0 - 1e-9);   // and under 45 µrad
+      // converged: a step under 1 µm and 0.14 mrad (0.6 µm at the radius);
+      // a stage on the way to a finer one only needs to come within 10 µm
+      icp.setTransformationEpsilon(may_stop_at_limit ? 1e-4 : 1e-6);  // mm²
+      icp.setTransformationRotationEpsilon(may_stop_at_limit ? 1.0 - 1e-6 : 1.0 - 1e-8);
       icp.setEuclideanFitnessEpsilon(1e-12);
       pcl::PointCloud<pcl::PointNormal> aligned;
       icp.align(aligned, *T_NO);
@@ -281,6 +283,26 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
   }
   r.ok = true;
   return r;
+}
+
+IcpResult NeedleRegistration::RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
+                                                 const std::vector<double>& slides_m, const IcpOptions& o) const {
+  IcpResult best = Register(cloud_O, X_ON_guess, o);
+  const Eigen::Vector3d centre = g_.p_NC();
+  for (double s : slides_m) {
+    if (s == 0.0) continue;
+    // the needle turned about its circle's axis: its points move s along the arc
+    Pose turn = Pose::Identity();
+    turn.linear() = Eigen::AngleAxisd(s / g_.radius_m(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+    turn.translation() = centre - turn.linear() * centre;
+    const IcpResult r = Register(cloud_O, X_ON_guess * turn, o);
+    const bool better = (r.ok && !best.ok) ||
+                        (r.ok == best.ok && (r.inlier_fraction > best.inlier_fraction + 1e-3 ||
+                                             (std::abs(r.inlier_fraction - best.inlier_fraction) <= 1e-3 &&
+                                              r.inlier_rms_m < best.inlier_rms_m)));
+    if (better) best = r;
+  }
+  return best;
 }
 
 }  // namespace octsuture

@@ -150,6 +150,15 @@ TEST(NeedlePerception, SegmentedCloudLiesOnTheNeedle) {
   ASSERT_TRUE(icp.ok) << icp.message;
   EXPECT_LT((icp.X_ON * tip - X_ON * tip).norm(), kTipError_m);
   EXPECT_LT(RotationError(icp.X_ON, X_ON), kAngleError_rad);
+  // from a guess as far off as the nominal grasp and scanner place leave
+  // the first view (1.5 mm, 8°), from several starts along the arc
+  Pose far = X_ON;
+  far.translation() += Eigen::Vector3d(1.0e-3, -0.5e-3, 1.0e-3);
+  far.linear() = Eigen::AngleAxisd(0.14, Eigen::Vector3d(1, 2, 3).normalized()).toRotationMatrix() * far.linear();
+  const IcpResult multi = reg.RegisterMultiStart(seg.cloud_O, far, {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3}, IcpOptions());
+  std::printf("multi-start: %s tip error %.1f µm\n", multi.message.c_str(), (multi.X_ON * tip - X_ON * tip).norm() * 1e6);
+  ASSERT_TRUE(multi.ok) << multi.message;
+  EXPECT_LT((multi.X_ON * tip - X_ON * tip).norm(), kTipError_m);
 }
 
 // The needle nearer the driver: the driver's conjugate image and the

@@ -74,12 +74,12 @@ SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& op
                                  const std::optional<MipHalfPlane>& keep = std::nullopt);
 
 struct IcpOptions {
-  double coarse_correspondence_m = 1.5e-3;  // first ICP pass, shrinking to
+  double coarse_correspondence_m = 0.5e-3;  // first ICP pass (1.5 mm from a guess millimetres off), shrinking to
   double fine_correspondence_m = 0.08e-3;   // this
-  int max_iterations = 100;                 // per stage
+  int max_iterations = 30;                  // per stage
   double tip_region_m = 1.5e-3;             // observed points this close to the fitted tip apex
   double tip_weight = 8.0;                  // count this many times in the second pass (0: no second pass)
-  int max_points = 3000;                    // larger clouds are thinned evenly to this
+  int max_points = 1000;                    // larger clouds are thinned evenly to this
   int min_points = 150;
   int min_tip_points = 20;
   double inlier_distance_m = 50e-6;         // for the inlier RMS and fraction
@@ -109,6 +109,12 @@ class NeedleRegistration {
   // X_ON_guess: where the needle is believed to be (from the current calibration)
   IcpResult Register(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
                      const IcpOptions& options) const;
+  // The same from several starts: the guess and the guess with the needle
+  // slid along its own circle by each of slides_m (the arc's self-similar
+  // direction, where a guess millimetres off goes wrong first); the fit
+  // with the most points on the model wins (ties: the smaller inlier RMS).
+  IcpResult RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
+                               const std::vector<double>& slides_m, const IcpOptions& options) const;
   const std::vector<NeedleSurfacePoint>& model() const { return model_; }
 
  private:

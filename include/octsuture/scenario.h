@@ -53,7 +53,7 @@ struct Scenario {
   } robot;
 
   NeedleGeometry needle;
-  double needle_cloud_spacing_m = 20e-6;  // model cloud for ICP
+  double needle_cloud_spacing_m = 40e-6;  // model cloud for ICP (point to plane needs no denser)
 
   struct GraspSetting {
     Grasp nominal;  // where the needle is meant to be held
