@@ -78,7 +78,7 @@ endforeach()
 find_library(FLANN_CPP_LIBRARY flann_cpp REQUIRED)
 list(APPEND PCL_LIBRARIES ${FLANN_CPP_LIBRARY})
 find_path(FLANN_INCLUDE_DIR flann/flann.hpp REQUIRED)
-add_library(octsuture_calibration src/calibration.cc src/needle_segmentation.cc src/needle_registration.cc)
+add_library(octsuture_calibration src/calibration.cc src/calibration_procedure.cc src/needle_segmentation.cc src/needle_registration.cc)
 # PCL's ICP templates trip GCC 12's -Warray-bounds inside Eigen's SSE loads
 set_source_files_properties(src/needle_registration.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
 target_include_directories(octsuture_calibration SYSTEM PRIVATE ${OPENCV_INCLUDE_DIR} ${PCL_INCLUDE_DIR} ${FLANN_INCLUDE_DIR})
@@ -111,6 +111,13 @@ if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
   # supernodal Cholesky for the tissue's stiffness; Eigen's own LDLᵀ otherwise
   target_include_directories(octsuture_sim PRIVATE ${CHOLMOD_INCLUDE_DIR})
   target_link_libraries(octsuture_sim PRIVATE ${CHOLMOD_LIBRARY})
+  # OpenBLAS named right after CHOLMOD, so that in a binary that also links
+  # Ceres (whose Debian build links ATLAS's libf77blas) the BLAS symbols
+  # CHOLMOD calls resolve to OpenBLAS
+  find_library(OPENBLAS_LIBRARY NAMES openblas libopenblas.so.0 PATHS /usr/lib/x86_64-linux-gnu/openblas-pthread)
+  if(OPENBLAS_LIBRARY)
+    target_link_libraries(octsuture_sim PRIVATE ${OPENBLAS_LIBRARY})
+  endif()
   target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_CHOLMOD)
 endif()
 target_compile_options(octsuture_sim PRIVATE ${OCTSUTURE_WARNINGS})
@@ -132,8 +139,10 @@ add_executable(octsuture
   src/cli/cmd_render.cc
   src/cli/cmd_insertions.cc
   src/cli/cmd_scan.cc
+  src/cli/cmd_calibrate.cc
 )
-target_link_libraries(octsuture PRIVATE octsuture_core octsuture_sim octsuture_hil CLI11::CLI11 nlohmann_json::nlohmann_json)
+# octsuture_sim before octsuture_calibration: OpenBLAS (CHOLMOD's) ahead of Ceres' ATLAS BLAS
+target_link_libraries(octsuture PRIVATE octsuture_core octsuture_sim octsuture_hil octsuture_calibration CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(octsuture PRIVATE ${OCTSUTURE_WARNINGS})
 target_compile_definitions(octsuture PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUTURE_SOURCE_DIR}")
 

@@ -127,13 +127,13 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
   // normals); true when it stopped on a convergence criterion (or, when
   // may_stop_at_limit, also on the iteration limit)
   auto run = [&](const pcl::PointCloud<pcl::PointNormal>::Ptr& source, Eigen::Matrix4f* T_NO, double corr_m,
-                 bool plane, int* iterations, bool may_stop_at_limit) {
+                 bool plane, int* iterations, bool may_stop_at_limit, int max_iterations) {
     auto go = [&](auto& icp) {
       icp.setInputSource(source);
       icp.setInputTarget(impl_->model);
       icp.setSearchMethodTarget(impl_->tree, true);
       icp.setMaxCorrespondenceDistance(corr_m * 1e3);
-      icp.setMaximumIterations(o.max_iterations);
+      icp.setMaximumIterations(max_iterations);
       // converged: a step under 1 µm and 0.14 mrad (0.6 µm at the radius);
       // a stage on the way to a finer one only needs to come within 10 µm
       icp.setTransformationEpsilon(may_stop_at_limit ? 1e-4 : 1e-6);  // mm²
@@ -162,7 +162,7 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
                     bool plane, int* iterations) {
     for (double corr = corr0;; corr = std::max(o.fine_correspondence_m, corr / 3.0)) {
       const bool last = corr <= o.fine_correspondence_m;
-      if (!run(source, T_NO, corr, plane, iterations, !last)) return false;
+      if (!run(source, T_NO, corr, plane, iterations, !last, o.max_iterations)) return false;
       if (last) return true;
     }
   };
@@ -264,12 +264,24 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
     for (size_t i = 0; i < cloud_O.size(); ++i)
       if ((X_NO * cloud_O[i] - tip).norm() < o.tip_region_m)
         for (int k = 0; k < extra; ++k) weighted->push_back((*src)[i]);
-    conv = run(weighted, &T, o.fine_correspondence_m, true, &r.iterations_tip, false);
+    // The weighted points' pull along the taper is slow and their
+    // correspondences can alternate between two sets, so PCL's criteria may
+    // not fire: converged here means that ten more iterations move the
+    // fitted tip by less than tip_settle_m.
+    run(weighted, &T, o.fine_correspondence_m, true, &r.iterations_tip, true, 3 * o.max_iterations);
+    const Eigen::Vector3d tip_before = FromMm(T).inverse() * tip;
+    Eigen::Matrix4f T_more = T;
+    run(weighted, &T_more, o.fine_correspondence_m, true, &r.iterations_tip, true, 10);
+    const double settle = (FromMm(T_more).inverse() * tip - tip_before).norm();
+    conv = settle < o.tip_settle_m;
     r.X_ON = FromMm(T).inverse();
     r.converged = conv;
     score(r.X_ON, &r);
     if (!conv) {
-      r.message = "ICP's tip-weighted pass did not converge in " + std::to_string(o.max_iterations) + " iterations";
+      std::ostringstream m;
+      m << "ICP's tip-weighted pass did not converge: after " << 3 * o.max_iterations
+        << " iterations ten more still move the tip " << settle * 1e6 << " µm (limit " << o.tip_settle_m * 1e6 << " µm)";
+      r.message = m.str();
       return r;
     }
   }

@@ -345,7 +345,9 @@ Volume8 ReadNrrd(const std::string& path) {
 
 // ---- pictures
 
-void WritePngGray(const std::string& path, const std::uint8_t* pixels, int rows, int cols) {
+namespace {
+
+void WritePng(const std::string& path, const std::uint8_t* pixels, int rows, int cols, int channels) {
   FILE* f = std::fopen(path.c_str(), "wb");
   if (!f) throw std::runtime_error(path + ": cannot open for writing");
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
@@ -356,13 +358,25 @@ void WritePngGray(const std::string& path, const std::uint8_t* pixels, int rows,
     throw std::runtime_error(path + ": PNG encoding failed");
   }
   png_init_io(png, f);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(cols), static_cast<png_uint_32>(rows), 8, PNG_COLOR_TYPE_GRAY,
-               PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(cols), static_cast<png_uint_32>(rows), 8,
+               channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
   png_write_info(png, info);
-  for (int r = 0; r < rows; ++r) png_write_row(png, const_cast<png_bytep>(pixels + static_cast<size_t>(r) * cols));
+  for (int r = 0; r < rows; ++r)
+    png_write_row(png, const_cast<png_bytep>(pixels + static_cast<size_t>(r) * cols * channels));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
   std::fclose(f);
+}
+
+}  // namespace
+
+void WritePngGray(const std::string& path, const std::uint8_t* pixels, int rows, int cols) {
+  WritePng(path, pixels, rows, cols, 1);
+}
+
+void WritePngRgb(const std::string& path, const std::uint8_t* rgb, int rows, int cols) {
+  WritePng(path, rgb, rows, cols, 3);
 }
 
 std::vector<std::uint8_t> BscanImage(const Volume8& v, int b) {

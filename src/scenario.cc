@@ -213,6 +213,12 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Flag("errors.repeatability", s.errors.repeatability, "robot repeatability error on");
   vis.Flag("errors.tissue_deformation", s.errors.tissue_deformation, "tissue deforms under the needle (off: rigid)");
 
+  f.Int("calibration.views", s.calibration.views, 3, 100, "m: desired needle poses scanned after the rough calibration");
+  vis.Real("calibration.view_spread_rad", s.calibration.view_spread_rad, Between(0.0, 1.0),
+           "the desired poses' orientations: up to this far from the view orientation (rad)");
+  vis.Real("calibration.rough_turn_rad", s.calibration.rough_turn_rad, Between(0.09, 0.5),
+           "the rough calibration's two small moves turn the needle this much (rad)");
+
   vis.Real("collision.padding_m", s.collision.padding_m, Between(0.0, 0.05), "clearance demanded between all bodies (m)");
   vis.Real("collision.path_resolution_m", s.collision.path_resolution_m, Between(1e-6, 0.01),
            "largest motion of any point between checked path samples (m)");

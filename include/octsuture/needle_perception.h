@@ -82,6 +82,7 @@ struct IcpOptions {
   int max_points = 1000;                    // larger clouds are thinned evenly to this
   int min_points = 150;
   int min_tip_points = 20;
+  double tip_settle_m = 2e-6;               // converged: ten more iterations move the fitted tip less than this
   double inlier_distance_m = 50e-6;         // for the inlier RMS and fraction
   double max_inlier_rms_m = 35e-6;          // a fit worse than this is refused
   double min_inlier_fraction = 0.8;

@@ -230,6 +230,8 @@ class RawReplayScanner : public OctScanner {
 
 // PNG of an 8-bit image (rows × cols, row-major), grey.
 void WritePngGray(const std::string& path, const std::uint8_t* pixels, int rows, int cols);
+// PNG of an RGB image (rows × cols × 3, row-major).
+void WritePngRgb(const std::string& path, const std::uint8_t* rgb, int rows, int cols);
 // One B-scan of a volume as an image (depth down, A-scans across).
 std::vector<std::uint8_t> BscanImage(const Volume8& v, int bscan);
 // Maximum-intensity projection along depth: bscans rows × ascans columns.

@@ -180,6 +180,13 @@ struct Scenario {
     bool tissue_deformation = true;  // off: the needle cuts a rigid tissue
   } errors;
 
+  // the calibration procedure (DESIGN.md §1 step 1)
+  struct Calibration {
+    int views = 9;                  // m: desired needle poses after the rough calibration (paper: 9)
+    double view_spread_rad = 0.3;   // their orientations: up to this far from the view orientation
+    double rough_turn_rad = 0.15;   // the rough calibration's two small moves turn the needle this much
+  } calibration;
+
   struct CollisionSetting {
     double padding_m = 0.0;             // extra clearance demanded everywhere
     double path_resolution_m = 0.2e-3;  // largest motion of any point between path samples

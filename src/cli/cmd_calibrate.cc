@@ -1,0 +1,259 @@
+// octsuture calibrate: the calibration procedure in the simulated world, one
+// trial or a study of many, each graded against the trial's ground truth
+// (which the procedure never sees): the paper's residuals, the true errors
+// of X_EN and X_WO, and the needle tip's true position error in O.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <memory>
+
+#include "common.h"
+#include "oct_sim.h"
+#include "octsuture/calibration_procedure.h"
+#include "octsuture/ik.h"
+#include "octsuture/progress.h"
+#include "octsuture/workcell.h"
+#include "scene.h"
+#include "sim_arm.h"
+#include "tissue.h"
+#include "truth.h"
+
+namespace octsuture::cli {
+namespace {
+
+using nlohmann::json;
+
+struct Args {
+  CommonArgs common;
+  int trials = 1;
+  int views = 0;        // 0: the scenario's calibration.views
+  int validation = 50;  // poses at which the calibrated tip is checked
+  bool pictures = true;
+};
+
+json PoseJson(const Pose& X) {
+  const Eigen::Quaterniond q(X.linear());
+  return {{"xyz_m", {X.translation().x(), X.translation().y(), X.translation().z()}},
+          {"quat_wxyz", {q.w(), q.x(), q.y(), q.z()}}};
+}
+
+double Rms(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x * x;
+  return v.empty() ? NAN : std::sqrt(s / static_cast<double>(v.size()));
+}
+
+// the MIP grey, the needle's component red, what was removed as the driver blue
+void SegmentationPicture(const std::string& path, const SegmentationResult& seg) {
+  std::vector<std::uint8_t> rgb(static_cast<size_t>(seg.rows) * seg.cols * 3);
+  for (size_t i = 0; i < static_cast<size_t>(seg.rows) * seg.cols; ++i) {
+    const std::uint8_t g = seg.mip.empty() ? 0 : seg.mip[i];
+    std::uint8_t r = g, gr = g, b = g;
+    if (!seg.component.empty() && seg.component[i]) r = 255, gr = static_cast<std::uint8_t>(g / 3), b = static_cast<std::uint8_t>(g / 3);
+    else if (!seg.binary.empty() && seg.binary[i] && !seg.clipped[i]) r = static_cast<std::uint8_t>(g / 3), gr = static_cast<std::uint8_t>(g / 2), b = 255;
+    rgb[3 * i] = r, rgb[3 * i + 1] = gr, rgb[3 * i + 2] = b;
+  }
+  WritePngRgb(path, rgb.data(), seg.rows, seg.cols);
+}
+
+// observed cloud (yellow) and the fitted model (blue), seen from above
+// (x_O across, z_O down) and from the side (x_O across, y_O down), 20 µm pixels
+void IcpPicture(const std::string& path, const Scenario& s, const std::vector<Eigen::Vector3d>& cloud,
+                const std::vector<NeedleSurfacePoint>& model, const Pose& X_ON) {
+  const double px = 20e-6;
+  const int W = static_cast<int>(s.oct.field_of_view_m.x() / px);
+  const int H1 = static_cast<int>(s.oct.field_of_view_m.z() / px), H2 = static_cast<int>(s.oct.field_of_view_m.y() / px);
+  const int H = H1 + 4 + H2;
+  std::vector<std::uint8_t> rgb(static_cast<size_t>(W) * H * 3, 16);
+  for (int c = 0; c < W; ++c)
+    for (int r = H1; r < H1 + 4; ++r) rgb[(static_cast<size_t>(r) * W + c) * 3] = rgb[(static_cast<size_t>(r) * W + c) * 3 + 1] = rgb[(static_cast<size_t>(r) * W + c) * 3 + 2] = 90;
+  auto dot = [&](const Eigen::Vector3d& p, std::uint8_t R, std::uint8_t G, std::uint8_t B) {
+    const int c = static_cast<int>(p.x() / px);
+    const int r1 = static_cast<int>(p.z() / px), r2 = H1 + 4 + static_cast<int>(p.y() / px);
+    for (int r : {r1, r2}) {
+      if (c < 0 || c >= W || r < 0 || r >= H || (r == r1 && r >= H1) || (r == r2 && r < H1 + 4)) continue;
+      std::uint8_t* q = &rgb[(static_cast<size_t>(r) * W + c) * 3];
+      q[0] = R, q[1] = G, q[2] = B;
+    }
+  };
+  for (const NeedleSurfacePoint& m : model) dot(X_ON * m.p_N, 60, 110, 255);
+  for (const Eigen::Vector3d& p : cloud) dot(p, 255, 220, 0);
+  WritePngRgb(path, rgb.data(), H, W);
+}
+
+void Run(const Args& a) {
+  const Scenario base = LoadFromArgs(a.common);
+  const std::string dir = PrepareOutDir(a.common, "calibrate", base);
+  std::ofstream csv(dir + "/calibration_trials.csv");
+  csv << "trial,seed,ok,message,views_used,poses_replaced,residual_translation_rmse_m,residual_rotation_rmse_rad,"
+         "X_EN_translation_error_m,X_EN_rotation_error_rad,X_WO_translation_error_m,X_WO_rotation_error_rad,"
+         "tip_error_views_rmse_m,tip_error_validation_rmse_m,plain_icp_tip_error_m,closed_form_tip_error_m,"
+         "m3_tip_error_m,m6_tip_error_m,m9_tip_error_m,m15_tip_error_m,view_tip_icp_error_rmse_m,"
+         "view_plain_icp_error_rmse_m,wall_s\n"
+      << std::setprecision(9);
+  std::map<std::string, std::vector<double>> col;
+  int ok_count = 0;
+  json trials = json::array();
+  Progress progress("calibrate", a.trials);
+  for (int t = 0; t < a.trials; ++t) {
+    Scenario s = base;
+    s.seed = base.seed + static_cast<std::uint64_t>(t);
+    if (a.views > 0) s.calibration.views = a.views;
+    // the tissue is not imaged during calibration: a coarse mesh will do
+    s.tissue.mesh.fine_spacing_m = std::max(s.tissue.mesh.fine_spacing_m, 1.0e-3);
+    s.tissue.mesh.top_spacing_m = std::max(s.tissue.mesh.top_spacing_m, 0.5e-3);
+    const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
+    const sim::TrialTruth truth = sim::SampleTruth(s, w);
+    sim::Tissue tissue(s, w.X_LW.inverse() * sim::TissueFrameInBench(s));
+    sim::SceneOptions so;
+    so.has_true_X_WO = true;
+    so.true_X_WO = truth.X_WO;
+    sim::Scene scene(s, w, truth.X_EN, tissue, so);
+    scene.SetJointPositions(s.robot.q_home_rad);
+    sim::SimArmOptions ao;
+    ao.repeatability_m = s.errors.repeatability ? s.robot.repeatability_m : 0.0;
+    ao.seed = s.seed ^ 0xa53ULL;
+    sim::SimArm arm(&scene, w.robot, nullptr, ao);
+    sim::SimOctScanner scanner(s, scene, tissue, truth.X_WO);
+    scanner.set_image_tissue(false);
+    const CalibrationProcedureOptions opt = CalibrationProcedureOptions::FromScenario(s);
+    // the true flange pose of every view (evaluation only)
+    std::vector<Pose> X_WE_true;
+    int pictures_done = 0;
+    const NeedleRegistration model(s.needle, 40e-6);
+    const CalibrationRun run = RunCalibration(arm, scanner, w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
+      X_WE_true.push_back(w.robot.FramePose(scene.JointPositions(), w.tool_link));
+      if (a.pictures && t == 0 && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
+        const std::string tag = r.stage + std::to_string(r.index);
+        SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);
+        if (r.icp.ok) IcpPicture(dir + "/icp_" + tag + ".png", s, r.segmentation.cloud_O, model.model(), r.icp.X_ON);
+        ++pictures_done;
+      }
+    });
+    progress.Update(t + 1);
+    json rec = {{"trial", t}, {"seed", s.seed}, {"ok", run.ok}, {"message", run.message}, {"wall_s", run.wall_s},
+                {"poses_replaced", run.poses_replaced}, {"true_X_EN", PoseJson(truth.X_EN)},
+                {"true_X_WO", PoseJson(truth.X_WO)}};
+    const Eigen::Vector3d tip = s.needle.p_NTip();
+    // the tip as the robot believes it (estimates, commanded joints) against
+    // where it is, over validation poses across the volume
+    std::vector<Pose> val = SampleWorkspaceX_ON(s, a.validation, 6e-3, 0.3, s.seed ^ 0x7a1ULL);
+    auto validation_tip = [&](const Pose& X_EN, const Pose& X_WO) {
+      std::vector<double> e;
+      for (const Pose& X_ON : val) {
+        JointVector q = s.robot.q_home_rad;
+        if (!SolveIk(w.robot, w.tool_link, X_EN, X_WO * X_ON, s.robot.q_home_rad, &q, s.ik).converged) continue;
+        const Pose X_ON_true = truth.X_WO.inverse() * w.robot.FramePose(q, w.tool_link) * truth.X_EN;
+        e.push_back((X_ON * tip - X_ON_true * tip).norm());
+      }
+      return Rms(e);
+    };
+    std::map<std::string, double> m;
+    if (run.ok) {
+      ++ok_count;
+      const CalibrationResult& f = run.final_result;
+      m["residual_translation_rmse_m"] = f.residuals.translation_rmse_m;
+      m["residual_rotation_rmse_rad"] = f.residuals.rotation_rmse_rad;
+      m["X_EN_translation_error_m"] = TranslationError(f.X_EN, truth.X_EN);
+      m["X_EN_rotation_error_rad"] = RotationError(f.X_EN, truth.X_EN);
+      m["X_WO_translation_error_m"] = TranslationError(f.X_WO, truth.X_WO);
+      m["X_WO_rotation_error_rad"] = RotationError(f.X_WO, truth.X_WO);
+      std::vector<double> tv, icp_tip, icp_plain;
+      for (size_t i = 0; i < run.views.size(); ++i) {
+        const CalibrationViewRecord& r = run.views[i];
+        if (i >= X_WE_true.size() || !r.used) continue;
+        const Pose X_ON_true = truth.X_WO.inverse() * X_WE_true[i] * truth.X_EN;
+        icp_tip.push_back((r.icp.X_ON * tip - X_ON_true * tip).norm());
+        icp_plain.push_back((r.icp.X_ON_plain * tip - X_ON_true * tip).norm());
+        if (r.stage == "view") tv.push_back(((f.X_WO.inverse() * r.X_WE * f.X_EN) * tip - X_ON_true * tip).norm());
+      }
+      m["tip_error_views_rmse_m"] = Rms(tv);
+      m["view_tip_icp_error_rmse_m"] = Rms(icp_tip);
+      m["view_plain_icp_error_rmse_m"] = Rms(icp_plain);
+      m["tip_error_validation_rmse_m"] = validation_tip(f.X_EN, f.X_WO);
+      // ablations on the same views
+      const CalibrationResult plain = Calibrate(UsedViews(run, false), opt.solver);
+      m["plain_icp_tip_error_m"] = plain.ok ? validation_tip(plain.X_EN, plain.X_WO) : NAN;
+      m["closed_form_tip_error_m"] = run.closed_form.ok ? validation_tip(run.closed_form.X_EN, run.closed_form.X_WO) : NAN;
+      for (int mv : {3, 6, 9, 15}) {
+        const std::vector<CalibrationView> sub = UsedViews(run, true, mv);
+        double e = NAN;
+        if (static_cast<int>(sub.size()) == mv && CalibrationViewsProblem(sub).empty()) {
+          const CalibrationResult c = Calibrate(sub, opt.solver);
+          if (c.ok) e = validation_tip(c.X_EN, c.X_WO);
+        }
+        m["m" + std::to_string(mv) + "_tip_error_m"] = e;
+      }
+      rec["X_EN"] = PoseJson(f.X_EN);
+      rec["X_WO"] = PoseJson(f.X_WO);
+      rec["residual_per_view_m"] = f.residuals.translation_m;
+      rec["residual_per_view_rad"] = f.residuals.rotation_rad;
+    }
+    json vj = json::array();
+    int used = 0;
+    for (const CalibrationViewRecord& r : run.views) {
+      used += r.used && r.stage == "view";
+      vj.push_back({{"stage", r.stage}, {"index", r.index}, {"used", r.used}, {"message", r.message},
+                    {"points", r.segmentation.cloud_O.size()}, {"icp_iterations", r.icp.iterations_plain + r.icp.iterations_tip},
+                    {"inlier_rms_m", r.icp.inlier_rms_m}, {"inlier_fraction", r.icp.inlier_fraction},
+                    {"tip_points", r.icp.tip_points}, {"tip_residual_m", r.icp.tip_residual_m},
+                    {"scan_s", r.scan_s}, {"segment_s", r.segment_s}, {"icp_s", r.icp_s}});
+    }
+    rec["views"] = vj;
+    rec["metrics"] = m;
+    trials.push_back(rec);
+    csv << t << ',' << s.seed << ',' << run.ok << ",\"" << run.message << "\"," << used << ',' << run.poses_replaced;
+    for (const char* k : {"residual_translation_rmse_m", "residual_rotation_rmse_rad", "X_EN_translation_error_m",
+                          "X_EN_rotation_error_rad", "X_WO_translation_error_m", "X_WO_rotation_error_rad",
+                          "tip_error_views_rmse_m", "tip_error_validation_rmse_m", "plain_icp_tip_error_m",
+                          "closed_form_tip_error_m", "m3_tip_error_m", "m6_tip_error_m", "m9_tip_error_m",
+                          "m15_tip_error_m", "view_tip_icp_error_rmse_m", "view_plain_icp_error_rmse_m"}) {
+      const double v = m.count(k) ? m[k] : NAN;
+      csv << ',' << v;
+      if (std::isfinite(v)) col[k].push_back(v);
+    }
+    csv << ',' << run.wall_s << '\n' << std::flush;
+    if (a.trials == 1) {
+      std::cout << (run.ok ? "calibrated" : "calibration failed: " + run.message) << "\n";
+      for (const auto& [k, v] : m) std::cout << "  " << k << " = " << v << "\n";
+    }
+  }
+  // the study's summary: RMSE over trials of each error, range of the residuals
+  json summary = {{"trials", a.trials}, {"ok", ok_count}};
+  for (const auto& [k, v] : col) {
+    const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
+    summary[k] = {{"rms", Rms(v)}, {"min", *lo}, {"max", *hi}, {"n", v.size()}};
+  }
+  std::ofstream(dir + "/calibration_summary.json") << summary.dump(2) << "\n";
+  std::ofstream(dir + "/calibration_trials.json") << trials.dump(1) << "\n";
+  std::cout << ok_count << " of " << a.trials << " calibrations succeeded\n";
+  for (const auto& [k, v] : col)
+    std::cout << "  " << std::left << std::setw(30) << k << " rms " << Rms(v) << "  [" << *std::min_element(v.begin(), v.end())
+              << ", " << *std::max_element(v.begin(), v.end()) << "]\n";
+  std::cout << "wrote " << dir << "/calibration_trials.{csv,json}, calibration_summary.json"
+            << (a.pictures ? ", segmentation_*.png, icp_*.png" : "") << "\n";
+}
+
+const Register reg{{"calibrate",
+                    "Robot–OCT–needle calibration in the simulated world, graded against its ground truth",
+                    [](CLI::App* sub) {
+                      auto a = std::make_shared<Args>();
+                      AddCommonOptions(sub, &a->common);
+                      sub->add_option("--trials", a->trials, "independent trials (seeds seed … seed+N−1)")
+                          ->capture_default_str()->check(CLI::Range(1, 10000));
+                      sub->add_option("--views", a->views, "m, the desired poses (default: calibration.views)")
+                          ->check(CLI::Range(3, 100));
+                      sub->add_option("--validation", a->validation, "poses at which the calibrated tip is checked")
+                          ->capture_default_str()->check(CLI::Range(1, 10000));
+                      sub->add_flag("!--no-pictures", a->pictures, "skip the segmentation and ICP pictures");
+                      sub->callback([a] { Run(*a); });
+                    }}};
+
+}  // namespace
+}  // namespace octsuture::cli
