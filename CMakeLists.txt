@@ -103,6 +103,7 @@ add_library(octsuture_sim
   sim/needle_tissue.cc
   sim/insertion.cc
   sim/oct_sim.cc
+  sim/calibration_bench.cc
 )
 target_include_directories(octsuture_sim PUBLIC sim)
 find_library(OSMESA_LIBRARY OSMesa REQUIRED)

@@ -180,8 +180,13 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     } else {
       t0 = std::chrono::steady_clock::now();
       const Pose guess = X_WO.inverse() * r.X_WE * X_EN;
-      r.icp = slides.empty() ? reg.Register(r.segmentation.cloud_O, guess, o.icp)
-                             : reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, o.icp);
+      if (slides.empty()) {
+        r.icp = reg.Register(r.segmentation.cloud_O, guess, o.icp);
+      } else {  // millimetres off: wider correspondences, several starts
+        IcpOptions wide = o.icp;
+        wide.coarse_correspondence_m = std::max(wide.coarse_correspondence_m, 1.5e-3);
+        r.icp = reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, wide);
+      }
       r.icp_s = Seconds(t0);
       r.used = r.icp.ok;
       if (!r.icp.ok) r.message = r.icp.message;
@@ -201,21 +206,58 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     Pose X0 = Pose::Identity();
     if (!PlaceTip(s, o, R0.linear(), 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), 0.5, &X0))
       throw std::runtime_error("calibration: the needle in the view orientation does not fit the volume's depth");
-    std::vector<Pose> rough = {X0};
+    // the jog (the paper moves the tip to the volume's centre by hand): scan,
+    // find the tip as the cloud's far end along the needle's expected tip
+    // direction, and correct the scanner's estimated place by the offset,
+    // until the tip sits within 0.3 mm of where it was sent
+    for (int jog = 0; jog < 3; ++jog) {
+      JointVector q;
+      std::string why;
+      if (!plan(X0, &q, &why)) throw std::runtime_error("calibration: the centre view: " + why);
+      move(q);
+      const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
+      const SegmentationResult seg = SegmentNeedle(v, o.segmentation);
+      if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
+      Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();
+      dir.y() = 0.0;
+      dir.normalize();
+      std::vector<std::pair<double, int>> along;
+      for (size_t i = 0; i < seg.cloud_O.size(); ++i) along.push_back({-seg.cloud_O[i].dot(dir), static_cast<int>(i)});
+      const size_t k = std::min<size_t>(5, along.size());
+      std::partial_sort(along.begin(), along.begin() + static_cast<long>(k), along.end());
+      Eigen::Vector3d p_obs = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < k; ++i) p_obs += seg.cloud_O[static_cast<size_t>(along[i].second)];
+      p_obs /= static_cast<double>(k);
+      const Eigen::Vector3d delta = X0 * s.needle.p_NTip() - p_obs;
+      ++run.jogs;
+      if (delta.norm() < 0.3e-3) break;
+      X_WO.translation() += X_WO.linear() * delta;
+    }
     const Eigen::Vector3d tip0 = X0 * s.needle.p_NTip();
     const Eigen::Vector3d axes[2] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()};
     const Eigen::Vector3d shifts[2] = {Eigen::Vector3d(o.rough_shift_m, 0, 0), Eigen::Vector3d(0, 0, o.rough_shift_m)};
-    for (int k = 0; k < 2; ++k) {
+    // rough view k > 0: X0 turned about axes[k − 1] through the tip, by +turn or (unreachable) −turn
+    auto rough_pose = [&](int k, double sign) {
+      if (k == 0) return X0;
       Pose turn = Pose::Identity();
-      turn.linear() = Eigen::AngleAxisd(o.rough_turn_rad, axes[k]).toRotationMatrix();
-      turn.translation() = tip0 + shifts[k] - turn.linear() * tip0;
-      rough.push_back(turn * X0);
-    }
+      turn.linear() = Eigen::AngleAxisd(sign * o.rough_turn_rad, axes[k - 1]).toRotationMatrix();
+      turn.translation() = tip0 + sign * shifts[k - 1] - turn.linear() * tip0;
+      return turn * X0;
+    };
     for (int k = 0; k < 3; ++k) {
       JointVector q;
       std::string why;
-      if (!plan(rough[k], &q, &why)) throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why);
-      take("rough", k, rough[k], q, o.rough_slides_m);
+      Pose X_ON_k = rough_pose(k, 1.0);
+      if (!plan(X_ON_k, &q, &why) && k > 0) X_ON_k = rough_pose(k, -1.0);
+      if (!plan(X_ON_k, &q, &why)) throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why);
+      // the first view from several starts; once it is registered, the
+      // scanner's place follows from it (with the nominal grasp), and the
+      // next views, small moves away, are predicted to a few tenths of a mm
+      const bool first = run.views.empty() || !run.views.front().used;
+      if (take("rough", k, X_ON_k, q, first ? o.rough_slides_m : std::vector<double>{}) && first) {
+        const CalibrationViewRecord& r = run.views.back();
+        X_WO = r.X_WE * X_EN * r.icp.X_ON.inverse();
+      }
     }
     std::vector<CalibrationView> rv;
     for (const CalibrationViewRecord& r : run.views)
@@ -227,6 +269,8 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       throw std::runtime_error("calibration: the rough calibration needs its three views;" + why);
     }
     run.rough = Calibrate(rv, o.solver);
+    if (!run.rough.ok)  // the closed form can fail on three close views: LM from the nominal grasp
+      run.rough = RefineCalibration(rv, w.X_EN_nominal, X_WO, o.solver);
     if (!run.rough.ok) throw std::runtime_error("calibration: rough solve: " + run.rough.message);
     X_EN = run.rough.X_EN, X_WO = run.rough.X_WO;
 

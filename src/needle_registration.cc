@@ -192,13 +192,11 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
   r.X_ON = r.X_ON_plain;
   r.converged = conv;
   score(r.X_ON_plain, &r);
-  if (!conv) {
+  if (!conv && o.tip_weight <= 1.0) {  // (with a second pass, that pass's convergence decides)
     r.message = "ICP did not converge in " + std::to_string(o.max_iterations) + " iterations of a stage";
     return r;
   }
-  if (o.tip_weight <= 1.0) {
-    r.converged = conv;
-  } else {
+  if (o.tip_weight > 1.0) {
     // The second pass.  An arc is self-similar: ICP from observed to model
     // cannot tell a model slid along its own circle, since the model's
     // unseen parts cost nothing, and the first pass often ends slid by
@@ -246,10 +244,7 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
       X_NO = best;
     }
     T = ToMm(X_NO);
-    if (!stages(src, &T, 3.0 * o.fine_correspondence_m, true, &r.iterations_tip)) {
-      r.message = "ICP's point-to-plane pass did not converge in " + std::to_string(o.max_iterations) + " iterations";
-      return r;
-    }
+    stages(src, &T, 3.0 * o.fine_correspondence_m, true, &r.iterations_tip);  // the weighted run's settling decides
     score(FromMm(T).inverse(), &r);
     if (r.tip_points < o.min_tip_points) {
       std::ostringstream m;

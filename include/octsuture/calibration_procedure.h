@@ -65,6 +65,7 @@ struct CalibrationRun {
   CalibrationResult closed_form;  // the closed form alone on the m views
   std::vector<CalibrationViewRecord> views;  // rough ones first
   int poses_replaced = 0;         // desired poses drawn again (unreachable, colliding, outside the volume)
+  int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
   double wall_s = 0.0;
 };
 

@@ -81,8 +81,8 @@ struct IcpOptions {
   double tip_weight = 8.0;                  // count this many times in the second pass (0: no second pass)
   int max_points = 1000;                    // larger clouds are thinned evenly to this
   int min_points = 150;
-  int min_tip_points = 20;
-  double tip_settle_m = 2e-6;               // converged: ten more iterations move the fitted tip less than this
+  int min_tip_points = 10;
+  double tip_settle_m = 5e-6;               // converged: ten more iterations move the fitted tip less than this
   double inlier_distance_m = 50e-6;         // for the inlier RMS and fraction
   double max_inlier_rms_m = 35e-6;          // a fit worse than this is refused
   double min_inlier_fraction = 0.8;

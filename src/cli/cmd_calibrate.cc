@@ -13,16 +13,12 @@
 #include <map>
 #include <memory>
 
+#include "calibration_bench.h"
 #include "common.h"
-#include "oct_sim.h"
 #include "octsuture/calibration_procedure.h"
 #include "octsuture/ik.h"
 #include "octsuture/progress.h"
 #include "octsuture/workcell.h"
-#include "scene.h"
-#include "sim_arm.h"
-#include "tissue.h"
-#include "truth.h"
 
 namespace octsuture::cli {
 namespace {
@@ -102,33 +98,20 @@ void Run(const Args& a) {
   json trials = json::array();
   Progress progress("calibrate", a.trials);
   for (int t = 0; t < a.trials; ++t) {
-    Scenario s = base;
-    s.seed = base.seed + static_cast<std::uint64_t>(t);
-    if (a.views > 0) s.calibration.views = a.views;
-    // the tissue is not imaged during calibration: a coarse mesh will do
-    s.tissue.mesh.fine_spacing_m = std::max(s.tissue.mesh.fine_spacing_m, 1.0e-3);
-    s.tissue.mesh.top_spacing_m = std::max(s.tissue.mesh.top_spacing_m, 0.5e-3);
-    const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
-    const sim::TrialTruth truth = sim::SampleTruth(s, w);
-    sim::Tissue tissue(s, w.X_LW.inverse() * sim::TissueFrameInBench(s));
-    sim::SceneOptions so;
-    so.has_true_X_WO = true;
-    so.true_X_WO = truth.X_WO;
-    sim::Scene scene(s, w, truth.X_EN, tissue, so);
-    scene.SetJointPositions(s.robot.q_home_rad);
-    sim::SimArmOptions ao;
-    ao.repeatability_m = s.errors.repeatability ? s.robot.repeatability_m : 0.0;
-    ao.seed = s.seed ^ 0xa53ULL;
-    sim::SimArm arm(&scene, w.robot, nullptr, ao);
-    sim::SimOctScanner scanner(s, scene, tissue, truth.X_WO);
-    scanner.set_image_tissue(false);
+    Scenario st = base;
+    st.seed = base.seed + static_cast<std::uint64_t>(t);
+    if (a.views > 0) st.calibration.views = a.views;
+    sim::CalibrationBench bench(st, a.common.scenario_path);
+    const Scenario& s = bench.s;
+    const Workcell& w = bench.w;
+    const sim::TrialTruth& truth = bench.truth;
     const CalibrationProcedureOptions opt = CalibrationProcedureOptions::FromScenario(s);
     // the true flange pose of every view (evaluation only)
     std::vector<Pose> X_WE_true;
     int pictures_done = 0;
     const NeedleRegistration model(s.needle, 40e-6);
-    const CalibrationRun run = RunCalibration(arm, scanner, w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
-      X_WE_true.push_back(w.robot.FramePose(scene.JointPositions(), w.tool_link));
+    const CalibrationRun run = RunCalibration(bench.arm, bench.scanner, w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
+      X_WE_true.push_back(w.robot.FramePose(bench.scene.JointPositions(), w.tool_link));
       if (a.pictures && t == 0 && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
         const std::string tag = r.stage + std::to_string(r.index);
         SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);
