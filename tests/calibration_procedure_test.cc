@@ -1,5 +1,5 @@
 // The whole calibration procedure in the simulated world at test resolution
-// (volumes of 200 × 1327 × 180, all artefacts on, grasp and scanner errors
+// (volumes of 400 × 1327 × 360, all artefacts on, grasp and scanner errors
 // drawn): it succeeds, and the calibrated tip lands where the needle is.
 #include <cmath>
 
@@ -12,14 +12,14 @@
 namespace octsuture::sim {
 namespace {
 
-// at 50 µm A-scan spacing (four times the paper's), a tip error this size
-// is still four times under the 50 µm target at full resolution
+// at 25 µm A-scan spacing (twice the paper's) the calibrated tip must land
+// within 40 µm (the target at full resolution is 50 µm)
 constexpr double kTipError_m = 40e-6;
 constexpr double kResidualTranslation_m = 40e-6;
 
 TEST(CalibrationProcedure, CalibratesTheNeedleTipAtTestResolution) {
   Scenario s;
-  s.oct.samples = Eigen::Vector3i(200, 1327, 180);
+  s.oct.samples = Eigen::Vector3i(400, 1327, 360);
   s.calibration.views = 6;
   CalibrationBench bench(s, "(test)");
   const CalibrationProcedureOptions o = CalibrationProcedureOptions::FromScenario(bench.s);

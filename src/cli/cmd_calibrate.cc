@@ -87,12 +87,20 @@ void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const std::string dir = PrepareOutDir(a.common, "calibrate", base);
   std::ofstream csv(dir + "/calibration_trials.csv");
-  csv << "trial,seed,ok,message,views_used,poses_replaced,residual_translation_rmse_m,residual_rotation_rmse_rad,"
-         "X_EN_translation_error_m,X_EN_rotation_error_rad,X_WO_translation_error_m,X_WO_rotation_error_rad,"
-         "tip_error_views_rmse_m,tip_error_validation_rmse_m,plain_icp_tip_error_m,closed_form_tip_error_m,"
-         "m3_tip_error_m,m6_tip_error_m,m9_tip_error_m,m15_tip_error_m,view_tip_icp_error_rmse_m,"
-         "view_plain_icp_error_rmse_m,wall_s\n"
-      << std::setprecision(9);
+  // the metric columns
+  std::vector<std::string> keys = {"residual_translation_rmse_m", "residual_rotation_rmse_rad", "X_EN_translation_error_m",
+                                   "X_EN_rotation_error_rad", "X_WO_translation_error_m", "X_WO_rotation_error_rad",
+                                   "tip_error_views_rmse_m", "tip_error_validation_rmse_m", "plain_icp_tip_error_m",
+                                   "closed_form_tip_error_m", "view_tip_icp_error_rmse_m", "view_plain_icp_error_rmse_m"};
+  for (int mv : {3, 6, 9, 15})
+    for (const char* k : {"tip_error_m", "residual_translation_rmse_m", "residual_rotation_rmse_rad",
+                          "X_EN_translation_error_m", "X_EN_rotation_error_rad", "X_WO_translation_error_m",
+                          "X_WO_rotation_error_rad", "closed_form_tip_error_m", "plain_icp_tip_error_m"})
+      keys.push_back("m" + std::to_string(mv) + "_" + k);
+  csv << "trial,seed,ok,message,views_used,poses_replaced,jogs";
+  for (const std::string& k : keys) csv << ',' << k;
+  csv << ",wall_s\n" << std::setprecision(9);
+
   std::map<std::string, std::vector<double>> col;
   int ok_count = 0;
   json trials = json::array();
@@ -164,14 +172,27 @@ void Run(const Args& a) {
       const CalibrationResult plain = Calibrate(UsedViews(run, false), opt.solver);
       m["plain_icp_tip_error_m"] = plain.ok ? validation_tip(plain.X_EN, plain.X_WO) : NAN;
       m["closed_form_tip_error_m"] = run.closed_form.ok ? validation_tip(run.closed_form.X_EN, run.closed_form.X_WO) : NAN;
+      // m = 3, 6, 9, 15: the first m views (a prefix of the Halton-ordered
+      // poses covers the volume evenly), each with the whole set of figures
       for (int mv : {3, 6, 9, 15}) {
         const std::vector<CalibrationView> sub = UsedViews(run, true, mv);
-        double e = NAN;
-        if (static_cast<int>(sub.size()) == mv && CalibrationViewsProblem(sub).empty()) {
-          const CalibrationResult c = Calibrate(sub, opt.solver);
-          if (c.ok) e = validation_tip(c.X_EN, c.X_WO);
-        }
-        m["m" + std::to_string(mv) + "_tip_error_m"] = e;
+        const std::string p = "m" + std::to_string(mv) + "_";
+        m[p + "tip_error_m"] = NAN;
+        if (static_cast<int>(sub.size()) != mv || !CalibrationViewsProblem(sub).empty()) continue;
+        const CalibrationResult c = Calibrate(sub, opt.solver);
+        if (!c.ok) continue;
+        m[p + "tip_error_m"] = validation_tip(c.X_EN, c.X_WO);
+        m[p + "residual_translation_rmse_m"] = c.residuals.translation_rmse_m;
+        m[p + "residual_rotation_rmse_rad"] = c.residuals.rotation_rmse_rad;
+        m[p + "X_EN_translation_error_m"] = TranslationError(c.X_EN, truth.X_EN);
+        m[p + "X_EN_rotation_error_rad"] = RotationError(c.X_EN, truth.X_EN);
+        m[p + "X_WO_translation_error_m"] = TranslationError(c.X_WO, truth.X_WO);
+        m[p + "X_WO_rotation_error_rad"] = RotationError(c.X_WO, truth.X_WO);
+        const CalibrationResult cf = ClosedFormCalibration(sub);
+        m[p + "closed_form_tip_error_m"] = cf.ok ? validation_tip(cf.X_EN, cf.X_WO) : NAN;
+        std::vector<CalibrationView> sub_plain = UsedViews(run, false, mv);
+        const CalibrationResult pl = Calibrate(sub_plain, opt.solver);
+        m[p + "plain_icp_tip_error_m"] = pl.ok ? validation_tip(pl.X_EN, pl.X_WO) : NAN;
       }
       rec["X_EN"] = PoseJson(f.X_EN);
       rec["X_WO"] = PoseJson(f.X_WO);
@@ -191,12 +212,9 @@ void Run(const Args& a) {
     rec["views"] = vj;
     rec["metrics"] = m;
     trials.push_back(rec);
-    csv << t << ',' << s.seed << ',' << run.ok << ",\"" << run.message << "\"," << used << ',' << run.poses_replaced;
-    for (const char* k : {"residual_translation_rmse_m", "residual_rotation_rmse_rad", "X_EN_translation_error_m",
-                          "X_EN_rotation_error_rad", "X_WO_translation_error_m", "X_WO_rotation_error_rad",
-                          "tip_error_views_rmse_m", "tip_error_validation_rmse_m", "plain_icp_tip_error_m",
-                          "closed_form_tip_error_m", "m3_tip_error_m", "m6_tip_error_m", "m9_tip_error_m",
-                          "m15_tip_error_m", "view_tip_icp_error_rmse_m", "view_plain_icp_error_rmse_m"}) {
+    csv << t << ',' << s.seed << ',' << run.ok << ",\"" << run.message << "\"," << used << ',' << run.poses_replaced
+        << ',' << run.jogs;
+    for (const std::string& k : keys) {
       const double v = m.count(k) ? m[k] : NAN;
       csv << ',' << v;
       if (std::isfinite(v)) col[k].push_back(v);
