@@ -78,7 +78,7 @@ std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationPro
   const Eigen::Matrix3d R0 = ViewOrientation(o).linear();
   const double fx = s.oct.field_of_view_m.x(), fz = s.oct.field_of_view_m.z(), m = o.fov_margin_m;
   std::vector<Pose> out;
-  int halton = 1, attempts = 0, refused = 0;
+  int halton = 1, attempts = 0, refused = 0, here_refused = 0;
   while (static_cast<int>(out.size()) < count) {
     if (++attempts > o.max_attempts) {
       std::ostringstream e;
@@ -100,8 +100,12 @@ std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationPro
     if (!visible || !PlaceTip(s, o, R, m + hx * (fx - 2 * m), m + hz * (fz - 2 * m), u01(rng), &X) ||
         (accept && !accept(X))) {
       ++refused;
-      continue;  // the same tip place again, another orientation
+      // the same tip place again with another orientation; after 20 tries
+      // there, the next place of the sequence
+      if (++here_refused >= 20) ++halton, here_refused = 0;
+      continue;
     }
+    here_refused = 0;
     out.push_back(X);
     ++halton;
   }
@@ -213,7 +217,14 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     for (int jog = 0; jog < 3; ++jog) {
       JointVector q;
       std::string why;
-      if (!plan(X0, &q, &why)) throw std::runtime_error("calibration: the centre view: " + why);
+      // as deep as the depth range's middle, shallower if the needle would
+      // touch the stage under the volume (the scanner's place is uncertain)
+      bool planned = false;
+      for (double f : {0.5, 0.3, 0.1, 0.0}) {
+        PlaceTip(s, o, R0.linear(), 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X0);
+        if ((planned = plan(X0, &q, &why))) break;
+      }
+      if (!planned) throw std::runtime_error("calibration: the centre view: " + why);
       move(q);
       const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
       const SegmentationResult seg = SegmentNeedle(v, o.segmentation);

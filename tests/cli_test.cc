@@ -34,7 +34,7 @@ TEST(Cli, HelpListsTheSubcommands) {
   EXPECT_EQ(r.status, 0);
   EXPECT_NE(r.output.find("check-scenario"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("ik"), std::string::npos);
-  for (const char* sub : {"check-scenario", "ik", "needle-model"}) {
+  for (const char* sub : {"check-scenario", "ik", "needle-model", "calibrate"}) {
     const Result h = RunCli(std::string(sub) + " --help");
     EXPECT_EQ(h.status, 0) << sub;
     EXPECT_NE(h.output.find("--set"), std::string::npos) << h.output;
@@ -57,6 +57,13 @@ TEST(Cli, BadInputGivesAClearErrorAndFailure) {
   EXPECT_NE(bad_set.output.find("unknown key 'robot.speed'"), std::string::npos) << bad_set.output;
   const Result no_sub = RunCli("");
   EXPECT_NE(no_sub.status, 0);
+  // a calibration needs at least three views: refused before anything runs
+  const Result few = RunCli("calibrate " + kDefault + " --views 2");
+  EXPECT_NE(few.status, 0);
+  EXPECT_NE(few.output.find("--views"), std::string::npos) << few.output;
+  const Result few_key = RunCli("check-scenario " + kDefault + " --set calibration.views=2");
+  EXPECT_EQ(few_key.status, 1);
+  EXPECT_NE(few_key.output.find("calibration.views"), std::string::npos) << few_key.output;
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {

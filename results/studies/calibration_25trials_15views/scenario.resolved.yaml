@@ -1,6 +1,6 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate scenarios/default.yaml
-# At: 2026-12-14 04:47:05 UTC
+# At: 2026-12-14 04:49:35 UTC
 
 name: default
 seed: 1
