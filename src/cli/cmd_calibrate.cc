@@ -115,11 +115,11 @@ void Run(const Args& a) {
     const sim::TrialTruth& truth = bench.truth;
     const CalibrationProcedureOptions opt = CalibrationProcedureOptions::FromScenario(s);
     // the true flange pose of every view (evaluation only)
-    std::vector<Pose> X_WE_true;
+    std::map<std::pair<std::string, int>, Pose> X_WE_true;  // by (stage, index)
     int pictures_done = 0;
     const NeedleRegistration model(s.needle, 40e-6);
     const CalibrationRun run = RunCalibration(bench.arm, bench.scanner, w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
-      X_WE_true.push_back(w.robot.FramePose(bench.scene.JointPositions(), w.tool_link));
+      X_WE_true[{r.stage, r.index}] = w.robot.FramePose(bench.scene.JointPositions(), w.tool_link);
       if (a.pictures && t == 0 && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
         const std::string tag = r.stage + std::to_string(r.index);
         SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);
@@ -156,10 +156,10 @@ void Run(const Args& a) {
       m["X_WO_translation_error_m"] = TranslationError(f.X_WO, truth.X_WO);
       m["X_WO_rotation_error_rad"] = RotationError(f.X_WO, truth.X_WO);
       std::vector<double> tv, icp_tip, icp_plain;
-      for (size_t i = 0; i < run.views.size(); ++i) {
-        const CalibrationViewRecord& r = run.views[i];
-        if (i >= X_WE_true.size() || !r.used) continue;
-        const Pose X_ON_true = truth.X_WO.inverse() * X_WE_true[i] * truth.X_EN;
+      for (const CalibrationViewRecord& r : run.views) {
+        const auto it = X_WE_true.find({r.stage, r.index});
+        if (it == X_WE_true.end() || !r.used) continue;
+        const Pose X_ON_true = truth.X_WO.inverse() * it->second * truth.X_EN;
         icp_tip.push_back((r.icp.X_ON * tip - X_ON_true * tip).norm());
         icp_plain.push_back((r.icp.X_ON_plain * tip - X_ON_true * tip).norm());
         if (r.stage == "view") tv.push_back(((f.X_WO.inverse() * r.X_WE * f.X_EN) * tip - X_ON_true * tip).norm());
