@@ -31,6 +31,7 @@ struct Args {
   int views = 0;        // 0: the scenario's calibration.views
   int validation = 50;  // poses at which the calibrated tip is checked
   bool pictures = true;
+  bool ply = false;     // the segmented clouds of the pictured views as PLY
 };
 
 json PoseJson(const Pose& X) {
@@ -58,28 +59,32 @@ void SegmentationPicture(const std::string& path, const SegmentationResult& seg)
   WritePngRgb(path, rgb.data(), seg.rows, seg.cols);
 }
 
-// observed cloud (yellow) and the fitted model (blue), seen from above
-// (x_O across, z_O down) and from the side (x_O across, y_O down), 20 µm pixels
+// observed cloud (yellow), the fitted model (blue), both in one pixel
+// (green), seen from above (x_O across, z_O down) and from the side (x_O
+// across, y_O down), 20 µm pixels
 void IcpPicture(const std::string& path, const Scenario& s, const std::vector<Eigen::Vector3d>& cloud,
                 const std::vector<NeedleSurfacePoint>& model, const Pose& X_ON) {
   const double px = 20e-6;
   const int W = static_cast<int>(s.oct.field_of_view_m.x() / px);
   const int H1 = static_cast<int>(s.oct.field_of_view_m.z() / px), H2 = static_cast<int>(s.oct.field_of_view_m.y() / px);
   const int H = H1 + 4 + H2;
-  std::vector<std::uint8_t> rgb(static_cast<size_t>(W) * H * 3, 16);
-  for (int c = 0; c < W; ++c)
-    for (int r = H1; r < H1 + 4; ++r) rgb[(static_cast<size_t>(r) * W + c) * 3] = rgb[(static_cast<size_t>(r) * W + c) * 3 + 1] = rgb[(static_cast<size_t>(r) * W + c) * 3 + 2] = 90;
-  auto dot = [&](const Eigen::Vector3d& p, std::uint8_t R, std::uint8_t G, std::uint8_t B) {
-    const int c = static_cast<int>(p.x() / px);
-    const int r1 = static_cast<int>(p.z() / px), r2 = H1 + 4 + static_cast<int>(p.y() / px);
-    for (int r : {r1, r2}) {
-      if (c < 0 || c >= W || r < 0 || r >= H || (r == r1 && r >= H1) || (r == r2 && r < H1 + 4)) continue;
-      std::uint8_t* q = &rgb[(static_cast<size_t>(r) * W + c) * 3];
-      q[0] = R, q[1] = G, q[2] = B;
-    }
+  std::vector<std::uint8_t> mask(static_cast<size_t>(W) * H, 0);  // bit 1: observed, bit 2: model
+  auto mark = [&](const Eigen::Vector3d& p, std::uint8_t bit) {
+    const int c = static_cast<int>(std::floor(p.x() / px));
+    const int r1 = static_cast<int>(std::floor(p.z() / px)), r2 = H1 + 4 + static_cast<int>(std::floor(p.y() / px));
+    if (c < 0 || c >= W) return;
+    if (r1 >= 0 && r1 < H1) mask[static_cast<size_t>(r1) * W + c] |= bit;
+    if (r2 >= H1 + 4 && r2 < H) mask[static_cast<size_t>(r2) * W + c] |= bit;
   };
-  for (const NeedleSurfacePoint& m : model) dot(X_ON * m.p_N, 60, 110, 255);
-  for (const Eigen::Vector3d& p : cloud) dot(p, 255, 220, 0);
+  for (const NeedleSurfacePoint& m : model) mark(X_ON * m.p_N, 2);
+  for (const Eigen::Vector3d& p : cloud) mark(p, 1);
+  std::vector<std::uint8_t> rgb(static_cast<size_t>(W) * H * 3, 16);
+  const std::uint8_t colour[4][3] = {{16, 16, 16}, {255, 220, 0}, {60, 110, 255}, {40, 220, 90}};
+  for (size_t i = 0; i < mask.size(); ++i)
+    for (int k = 0; k < 3; ++k) rgb[3 * i + k] = colour[mask[i]][k];
+  for (int r = H1; r < H1 + 4; ++r)
+    for (int c = 0; c < W; ++c)
+      for (int k = 0; k < 3; ++k) rgb[(static_cast<size_t>(r) * W + c) * 3 + k] = 90;
   WritePngRgb(path, rgb.data(), H, W);
 }
 
@@ -124,6 +129,7 @@ void Run(const Args& a) {
         const std::string tag = r.stage + std::to_string(r.index);
         SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);
         if (r.icp.ok) IcpPicture(dir + "/icp_" + tag + ".png", s, r.segmentation.cloud_O, model.model(), r.icp.X_ON);
+        if (a.ply) WriteCloudPly(r.segmentation.cloud_O, dir + "/cloud_" + tag + ".ply");
         ++pictures_done;
       }
     });
@@ -253,6 +259,7 @@ const Register reg{{"calibrate",
                       sub->add_option("--validation", a->validation, "poses at which the calibrated tip is checked")
                           ->capture_default_str()->check(CLI::Range(1, 10000));
                       sub->add_flag("!--no-pictures", a->pictures, "skip the segmentation and ICP pictures");
+                      sub->add_flag("--ply", a->ply, "also write the pictured views' segmented clouds (PLY, mm, in O)");
                       sub->callback([a] { Run(*a); });
                     }}};
 
