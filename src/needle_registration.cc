@@ -7,7 +7,6 @@
 #include <functional>
 #include <sstream>
 
-#include <pcl/kdtree/kdtree_flann.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
 #include <pcl/registration/icp.h>
@@ -59,6 +58,15 @@ struct IcpPoint : pcl::IterativeClosestPoint<pcl::PointNormal, pcl::PointNormal>
 struct IcpPlane : pcl::IterativeClosestPointWithNormals<pcl::PointNormal, pcl::PointNormal> {
   int iterations() const { return nr_iterations_; }
 };
+
+// a turn by angle about the needle circle's axis (through its centre, along
+// z_N): points on the arc move r·angle along it
+Pose TurnAboutCircleAxis(const NeedleGeometry& g, double angle_rad) {
+  Pose turn = Pose::Identity();
+  turn.linear() = Eigen::AngleAxisd(angle_rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  turn.translation() = g.p_NC() - turn.linear() * g.p_NC();
+  return turn;
+}
 
 }  // namespace
 
@@ -234,10 +242,7 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
       Pose best = X_NO;
       double best_err = std::abs(gap);
       for (double sgn : {-1.0, 1.0}) {
-        Pose turn = Pose::Identity();
-        turn.linear() = Eigen::AngleAxisd(sgn * gap / rad, Eigen::Vector3d::UnitZ()).toRotationMatrix();
-        turn.translation() = centre - turn.linear() * centre;
-        const Pose cand = turn * X_NO;
+        const Pose cand = TurnAboutCircleAxis(g_, sgn * gap / rad) * X_NO;
         const double err = std::abs(g_.tip_length_m - tip_most(cand));
         if (err < best_err) best = cand, best_err = err;
       }
@@ -295,14 +300,10 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
 IcpResult NeedleRegistration::RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
                                                  const std::vector<double>& slides_m, const IcpOptions& o) const {
   IcpResult best = Register(cloud_O, X_ON_guess, o);
-  const Eigen::Vector3d centre = g_.p_NC();
   for (double s : slides_m) {
     if (s == 0.0) continue;
     // the needle turned about its circle's axis: its points move s along the arc
-    Pose turn = Pose::Identity();
-    turn.linear() = Eigen::AngleAxisd(s / g_.radius_m(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
-    turn.translation() = centre - turn.linear() * centre;
-    const IcpResult r = Register(cloud_O, X_ON_guess * turn, o);
+    const IcpResult r = Register(cloud_O, X_ON_guess * TurnAboutCircleAxis(g_, s / g_.radius_m()), o);
     const bool better = (r.ok && !best.ok) ||
                         (r.ok == best.ok && (r.inlier_fraction > best.inlier_fraction + 1e-3 ||
                                              (std::abs(r.inlier_fraction - best.inlier_fraction) <= 1e-3 &&

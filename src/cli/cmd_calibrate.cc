@@ -122,13 +122,13 @@ void Run(const Args& a) {
     // the true flange pose of every view (evaluation only)
     std::map<std::pair<std::string, int>, Pose> X_WE_true;  // by (stage, index)
     int pictures_done = 0;
-    const NeedleRegistration model(s.needle, 40e-6);
+    const std::vector<NeedleSurfacePoint> model = SampleNeedleSurface(s.needle, s.needle_cloud_spacing_m);
     const CalibrationRun run = RunCalibration(bench.arm, bench.scanner, w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
       X_WE_true[{r.stage, r.index}] = w.robot.FramePose(bench.scene.JointPositions(), w.tool_link);
       if (a.pictures && t == 0 && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
         const std::string tag = r.stage + std::to_string(r.index);
         SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);
-        if (r.icp.ok) IcpPicture(dir + "/icp_" + tag + ".png", s, r.segmentation.cloud_O, model.model(), r.icp.X_ON);
+        if (r.icp.ok) IcpPicture(dir + "/icp_" + tag + ".png", s, r.segmentation.cloud_O, model, r.icp.X_ON);
         if (a.ply) WriteCloudPly(r.segmentation.cloud_O, dir + "/cloud_" + tag + ".ply");
         ++pictures_done;
       }
