@@ -165,7 +165,7 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   o.grading.group_index =
       s.tissue.material == "porcine_skin" ? s.materials.porcine_skin.group_index : s.materials.phantom.group_index;
   rec.grading_volume = ScanVolume(scanner, GradingPattern(rec.plan, rec.wound, s.oct, o.grading), pc, X_WO);
-  rec.grade = GradeSuture(rec.grading_volume, rec.plan, &rec.wound, o.grading);
+  rec.grade = GradeSuture(rec.grading_volume, rec.plan, o.grading);
   rec.grade_s = Since(t0);
   if (!rec.grade.ok) return fail("grading: " + rec.grade.message);
   for (int i = 0; i < 4; ++i) rec.grader_error_O[i] = rec.grade.points_O[i] - rec.insertion.p_O_relaxed[i];
@@ -173,6 +173,60 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   rec.ok = true;
   rec.wall_s = Since(wall0);
   return rec;
+}
+
+ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan_offset_O, SutureGradingOptions o) {
+  ScriptedGrade out;
+  const Workcell w = Workcell::FromScenario(s, "(scripted stitch)");
+  const TrialTruth truth = SampleTruth(s, w);
+  Tissue tissue(s, w.X_LW.inverse() * TissueFrameInBench(s));
+  SceneOptions so;
+  so.has_true_X_WO = true;
+  so.true_X_WO = truth.X_WO;
+  Scene scene(s, w, truth.X_EN, tissue, so);
+  const Pose X_OT = truth.X_WO.inverse() * tissue.X_WT();
+  const ProcessorConfig processing = ProcessorConfig::FromScenario(s.oct);
+  // the wound's B-scan before the stitch (the arm turned away): the plane
+  JointVector away = s.robot.q_home_rad;
+  away[0] -= 0.5;
+  scene.SetJointPositions(away);
+  WoundAnalysis before;
+  {
+    SimOctScanner scanner(s, scene, tissue, truth.X_WO);
+    const Eigen::Vector3d c = X_OT * Eigen::Vector3d(tissue.wound().CentreX(0.0), 0.0, 0.0);
+    const Volume8 v = ScanVolume(
+        scanner, ScanPattern::Bscan(c.x(), c.z(), 0.0, s.oct.field_of_view_m.x(), s.oct.samples.x()), processing, truth.X_WO);
+    before = AnalyzeWound(v, 0);
+  }
+  if (!before.ok) {
+    out.message = "wound analysis: " + before.message;
+    return out;
+  }
+  scene.SetJointPositions(s.robot.q_home_rad);
+  out.stitch = RunInsertion(s, w, truth, tissue, scene);
+  if (!out.stitch.ok) {
+    out.message = "stitch: " + out.stitch.message;
+    return out;
+  }
+  scene.SetJointPositions(away);
+  SuturePlan plan;
+  plan.ok = true;
+  plan.points_O = out.stitch.p_O_relaxed;
+  for (auto& p : plan.points_O) p += plan_offset_O;
+  plan.centre_O = X_OT * out.stitch.p_TC + plan_offset_O;
+  plan.radius_m = std::hypot(s.needle.radius_m(), s.needle.tip_length_m);
+  o.group_index =
+      s.tissue.material == "porcine_skin" ? s.materials.porcine_skin.group_index : s.materials.phantom.group_index;
+  SimOctScanner scanner(s, scene, tissue, truth.X_WO);
+  const Volume8 v = ScanVolume(scanner, GradingPattern(plan, before, s.oct, o), processing, truth.X_WO);
+  out.grade = GradeSuture(v, plan, o);
+  if (!out.grade.ok) {
+    out.message = "grading: " + out.grade.message;
+    return out;
+  }
+  for (int i = 0; i < 4; ++i) out.error_m[i] = (out.grade.points_O[i] - out.stitch.p_O_relaxed[i]).norm();
+  out.ok = true;
+  return out;
 }
 
 }  // namespace octsuture::sim

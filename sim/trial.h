@@ -56,4 +56,21 @@ struct TrialRecord {
 
 TrialRecord RunTrial(const Scenario& s, const std::string& scenario_source, const TrialOptions& options = {});
 
+// The grader measured on a stitch whose track is known: the scripted stitch
+// of RunInsertion (its path made from the truth, not the planner), then the
+// region volume graded against a plan made from that stitch (its circle and
+// true relaxed crossings) moved by plan_offset_O, so that the grader has to
+// find the thread itself.  With s.errors.tissue_deformation off the suture
+// lies on the tip's circle (a known circular track); with it on, on the
+// relaxed track.
+struct ScriptedGrade {
+  bool ok = false;
+  std::string message;
+  InsertionResult stitch;
+  SutureGrade grade;
+  std::array<double, 4> error_m{};  // |found − true relaxed crossing| per point
+};
+ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan_offset_O,
+                                  SutureGradingOptions options = {});
+
 }  // namespace octsuture::sim

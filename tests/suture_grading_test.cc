@@ -1,70 +1,54 @@
-// Grading from OCT on a stitch whose track is known: a scripted stitch (its
-// path made from the truth, not the planner), the suture pulled through and
-// the tissue relaxed; the crossings the grader finds in the region volume
-// against the true relaxed crossing points.
+// Grading from OCT on stitches whose track is known (sim::GradeScriptedStitch:
+// a scripted stitch, its path made from the truth, not the planner; the
+// suture pulled through and the tissue relaxed): the crossings the grader
+// finds in the region volume against the true crossing points.
+//
+// - Known circular track: the tissue does not deform, so the suture lies on
+//   the tip's circle and the true crossings are where that circle meets the
+//   surface.  The grader is told a plan ~100 µm off the true track (as an
+//   executed stitch is off its plan), so it has to find the thread itself.
+//   All OCT artefacts are on.  Target: within 30 µm (the issue's).
+// - Relaxed track: the tissue deforms under the needle and relaxes back; the
+//   relaxed track bends away from the circle near the walls and the surface,
+//   and the grader, which follows the circle's bend, is off by more there.
 #include <gtest/gtest.h>
 
-#include "insertion.h"
-#include "oct_sim.h"
-#include "octsuture/suture_grading.h"
-#include "scene.h"
-#include "tissue.h"
-#include "truth.h"
+#include "trial.h"
 
 namespace octsuture::sim {
 namespace {
 
-// the grader's present accuracy at the scenario's sampling (12.5 µm A-scans,
-// B-scans 25 µm apart); the target is 30 µm
-constexpr double kGrader_m = 60e-6;
+constexpr double kCircularTrack_m = 30e-6;
+// a guard for the relaxed track of the default scenario (measured 22 µm at
+// most; over other seeds and porcine skin the worst point is 34–91 µm)
+constexpr double kRelaxedTrack_m = 45e-6;
 
-TEST(SutureGrading, FindsTheCrossingsOfAKnownSutureTrack) {
-  Scenario s;
-  const Workcell w = Workcell::FromScenario(s, "(test)");
-  const TrialTruth truth = SampleTruth(s, w);
-  Tissue tissue(s, w.X_LW.inverse() * TissueFrameInBench(s));
-  SceneOptions so;
-  so.has_true_X_WO = true;
-  so.true_X_WO = truth.X_WO;
-  Scene scene(s, w, truth.X_EN, tissue, so);
-  const Pose X_OT = truth.X_WO.inverse() * tissue.X_WT();
-  // the rest surface, from a B-scan before the stitch (the arm turned away)
-  JointVector away = s.robot.q_home_rad;
-  away[0] -= 0.5;
-  scene.SetJointPositions(away);
-  WoundAnalysis before;
-  {
-    SimOctScanner scanner(s, scene, tissue, truth.X_WO);
-    const Eigen::Vector3d c = X_OT * Eigen::Vector3d(tissue.wound().CentreX(0.0), 0.0, 0.0);
-    const Volume8 v = ScanVolume(scanner, ScanPattern::Bscan(c.x(), c.z(), 0.0, s.oct.field_of_view_m.x(), s.oct.samples.x()),
-                                 ProcessorConfig::FromScenario(s.oct), truth.X_WO);
-    before = AnalyzeWound(v, 0);
-    ASSERT_TRUE(before.ok) << before.message;
-  }
-  scene.SetJointPositions(s.robot.q_home_rad);
-  const InsertionResult r = RunInsertion(s, w, truth, tissue, scene);
+void ExpectWithin(const ScriptedGrade& r, double tolerance_m) {
   ASSERT_TRUE(r.ok) << r.message;
-  scene.SetJointPositions(away);
-  // what the grader is told: where to look (the stitch's circle and its
-  // crossings, as a plan would give them)
-  SuturePlan plan;
-  plan.ok = true;
-  plan.points_O = r.p_O_relaxed;
-  plan.centre_O = X_OT * r.p_TC;
-  plan.radius_m = std::hypot(s.needle.radius_m(), s.needle.tip_length_m);
-  SutureGradingOptions go;
-  go.group_index = s.materials.phantom.group_index;
-  SimOctScanner scanner(s, scene, tissue, truth.X_WO);
-  const Volume8 v = ScanVolume(scanner, GradingPattern(plan, before, s.oct, go), ProcessorConfig::FromScenario(s.oct),
-                               truth.X_WO);
-  const SutureGrade g = GradeSuture(v, plan, &before, go);
-  ASSERT_TRUE(g.ok) << g.message;
   for (int i = 0; i < 4; ++i)
-    EXPECT_LT((g.points_O[i] - r.p_O_relaxed[i]).norm(), kGrader_m)
-        << SuturePointName(i) << ": found " << g.points_O[i].transpose() * 1e3 << " mm, true "
-        << r.p_O_relaxed[i].transpose() * 1e3 << " mm";
-  EXPECT_GT(g.thread_points[0], 50);
-  EXPECT_GT(g.thread_points[1], 50);
+    EXPECT_LT(r.error_m[i], tolerance_m) << SuturePointName(i) << ": found " << r.grade.points_O[i].transpose() * 1e3
+                                         << " mm, true " << r.stitch.p_O_relaxed[i].transpose() * 1e3 << " mm";
+  EXPECT_GT(r.grade.thread_points[0], 50);
+  EXPECT_GT(r.grade.thread_points[1], 50);
+}
+
+const Eigen::Vector3d kPlanOffset_O(80e-6, -56e-6, 24e-6);
+
+TEST(SutureGrading, FindsTheCrossingsOfAKnownCircularTrackInPhantom) {
+  Scenario s;
+  s.errors.tissue_deformation = false;
+  ExpectWithin(GradeScriptedStitch(s, kPlanOffset_O), kCircularTrack_m);
+}
+
+TEST(SutureGrading, FindsTheCrossingsOfAKnownCircularTrackInPorcineSkin) {
+  Scenario s;
+  s.tissue.material = "porcine_skin";
+  s.errors.tissue_deformation = false;
+  ExpectWithin(GradeScriptedStitch(s, -kPlanOffset_O), kCircularTrack_m);
+}
+
+TEST(SutureGrading, FollowsARelaxedTrack) {
+  ExpectWithin(GradeScriptedStitch(Scenario{}, Eigen::Vector3d::Zero()), kRelaxedTrack_m);
 }
 
 }  // namespace

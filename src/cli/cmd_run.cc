@@ -77,6 +77,9 @@ void PostPicture(const sim::TrialRecord& r, const std::string& path) {
   auto px = [&](const Eigen::Vector3d& p) {
     return Eigen::Vector2d((p.x() - o.x()) / v.pattern.LateralStep_m(), p.y() / v.depth_pixel_m);
   };
+  std::vector<Eigen::Vector2d> surface;  // the tissue's surface the crossings were taken on
+  for (const auto& p : r.grade.surface_O) surface.push_back(px(Eigen::Vector3d(p.x(), p.y(), o.z())));
+  pic.Polyline(surface, kYellow, 1.0);
   for (const auto& p : r.grade.thread_O) {
     const Eigen::Vector2d q = px(p);
     pic.Dot(q.x(), q.y(), 1.0, kCyan);

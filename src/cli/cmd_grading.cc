@@ -1,0 +1,106 @@
+// octsuture grading: the OCT grader measured on scripted stitches whose track
+// is known (sim::GradeScriptedStitch): per stitch the four crossings found
+// from the region volume against the true relaxed crossings.
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <algorithm>
+#include <cmath>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+
+#include "common.h"
+#include "insertion.h"
+#include "octsuture/progress.h"
+#include "trial.h"
+
+namespace octsuture::cli {
+namespace {
+
+struct Args {
+  CommonArgs common;
+  int count = 10;
+  int start = 0;
+  bool random_wounds = false;
+  bool rigid = false;
+  std::vector<double> plan_offset_um{80.0, -56.0, 24.0};
+  double tolerance_m = 30e-6;
+};
+
+void Run(const Args& a) {
+  const Scenario base = LoadFromArgs(a.common);
+  const std::string dir = PrepareOutDir(a.common, "grading", base);
+  const Eigen::Vector3d offset(a.plan_offset_um[0] * 1e-6, a.plan_offset_um[1] * 1e-6, a.plan_offset_um[2] * 1e-6);
+  std::ofstream csv(dir + "/grading.csv");
+  csv << "i,seed,material,shape,width_m,depth_m,roll_rad,pitch_rad,ok,message,thread_points_right,thread_points_left";
+  for (int k = 0; k < 4; ++k) {
+    const std::string n = SuturePointName(k);
+    csv << ",error_" << n << "_m,error_" << n << "_x_m,error_" << n << "_y_m,error_" << n << "_z_m";
+  }
+  csv << "\n" << std::setprecision(9);
+  std::vector<double> errors[4];
+  int ok = 0;
+  Progress progress("grading", a.count);
+  for (int i = a.start; i < a.start + a.count; ++i) {
+    Scenario s = a.random_wounds ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
+    if (a.rigid) s.errors.tissue_deformation = false;
+    const sim::ScriptedGrade r = sim::GradeScriptedStitch(s, offset);
+    ok += r.ok;
+    std::string msg = r.message;
+    std::replace(msg.begin(), msg.end(), ',', ';');
+    csv << i << ',' << s.seed << ',' << s.tissue.material << ',' << s.wound.shape << ',' << s.wound.width_m << ','
+        << s.wound.depth_m << ',' << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ','
+        << r.ok << ",\"" << msg << "\"," << r.grade.thread_points[0] << ',' << r.grade.thread_points[1];
+    for (int k = 0; k < 4; ++k) {
+      const Eigen::Vector3d e = r.ok ? Eigen::Vector3d(r.grade.points_O[k] - r.stitch.p_O_relaxed[k])
+                                     : Eigen::Vector3d::Constant(NAN);
+      if (r.ok) errors[k].push_back(e.norm());
+      csv << ',' << e.norm() << ',' << e.x() << ',' << e.y() << ',' << e.z();
+    }
+    csv << "\n" << std::flush;
+    progress.Update(i - a.start + 1);
+  }
+  progress.Finish();
+  auto stats = [&](const std::vector<double>& v) {
+    if (v.empty()) return nlohmann::json{{"n", 0}};
+    double ss = 0.0, mx = 0.0;
+    int over = 0;
+    for (double x : v) ss += x * x, mx = std::max(mx, x), over += x > a.tolerance_m;
+    return nlohmann::json{{"n", v.size()}, {"rms_m", std::sqrt(ss / static_cast<double>(v.size()))}, {"max_m", mx},
+                          {"over_tolerance", over}};
+  };
+  std::vector<double> all;
+  for (const auto& e : errors) all.insert(all.end(), e.begin(), e.end());
+  nlohmann::json j = {{"material", base.tissue.material}, {"count", a.count}, {"ok", ok},
+                      {"random_wounds", a.random_wounds}, {"rigid", a.rigid}, {"plan_offset_um", a.plan_offset_um},
+                      {"tolerance_m", a.tolerance_m}, {"all_points", stats(all)}};
+  for (int k = 0; k < 4; ++k) j["points"][SuturePointName(k)] = stats(errors[k]);
+  std::ofstream(dir + "/grading.json") << j.dump(2) << "\n";
+  const auto sa = stats(all);
+  std::cout << a.count << " graded stitches (" << base.tissue.material << (a.rigid ? ", rigid tissue" : "") << "): " << ok
+            << " graded\n";
+  if (sa["n"] != 0)
+    std::cout << std::fixed << std::setprecision(1) << "  grader against the truth, " << sa["n"].get<int>()
+              << " points: RMS " << sa["rms_m"].get<double>() * 1e6 << " um, max " << sa["max_m"].get<double>() * 1e6
+              << " um, " << sa["over_tolerance"].get<int>() << " above " << a.tolerance_m * 1e6 << " um\n";
+  std::cout << "wrote " << dir << "/grading.csv and grading.json\n";
+}
+
+const Register reg{{"grading", "Measure the OCT grader on scripted stitches whose track is known",
+                    [](CLI::App* sub) {
+                      auto a = std::make_shared<Args>();
+                      AddCommonOptions(sub, &a->common);
+                      sub->add_option("--count", a->count, "number of stitches")->capture_default_str()->check(CLI::Range(1, 100000));
+                      sub->add_option("--start", a->start, "index of the first stitch")->capture_default_str()->check(CLI::NonNegativeNumber);
+                      sub->add_flag("--random-wounds", a->random_wounds, "draw shape, width, depth and tilt per stitch (else the scenario's wound)");
+                      sub->add_flag("--rigid", a->rigid, "the tissue does not deform: the suture lies on the tip's circle (a known circular track)");
+                      sub->add_option("--plan-offset", a->plan_offset_um, "the plan the grader is told, moved from the true track by X,Y,Z (um, O)")
+                          ->expected(3)->delimiter(',')->capture_default_str();
+                      sub->add_option("--tolerance", a->tolerance_m, "count points farther off than this (m)")->capture_default_str()
+                          ->check(CLI::PositiveNumber);
+                      sub->callback([a] { Run(*a); });
+                    }}};
+
+}  // namespace
+}  // namespace octsuture::cli
