@@ -15,6 +15,7 @@
 
 #include "calibration_bench.h"
 #include "common.h"
+#include "json_records.h"
 #include "octsuture/calibration_procedure.h"
 #include "octsuture/ik.h"
 #include "octsuture/progress.h"
@@ -33,12 +34,6 @@ struct Args {
   bool pictures = true;
   bool ply = false;     // the segmented clouds of the pictured views as PLY
 };
-
-json PoseJson(const Pose& X) {
-  const Eigen::Quaterniond q(X.linear());
-  return {{"xyz_m", {X.translation().x(), X.translation().y(), X.translation().z()}},
-          {"quat_wxyz", {q.w(), q.x(), q.y(), q.z()}}};
-}
 
 // the MIP grey, the needle's component red, what was removed as the driver blue
 void SegmentationPicture(const std::string& path, const SegmentationResult& seg) {

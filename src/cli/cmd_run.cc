@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "common.h"
+#include "json_records.h"
 #include "octsuture/picture.h"
 #include "octsuture/progress.h"
 #include "trial.h"
@@ -27,13 +28,6 @@ struct Args {
   bool reduced = false;
   bool pictures = true;
 };
-
-json Vec(const Eigen::Vector3d& v) { return json::array({v.x(), v.y(), v.z()}); }
-json Vec2(const Eigen::Vector2d& v) { return json::array({v.x(), v.y()}); }
-json PoseJson(const Pose& X) {
-  const Eigen::Quaterniond q(X.linear());
-  return {{"p_m", Vec(X.translation())}, {"q_wxyz", {q.w(), q.x(), q.y(), q.z()}}};
-}
 
 // O → (column, row) of a B-scan image of the wound analysis
 Eigen::Vector2d WoundPixel(const WoundAnalysis& w, const Eigen::Vector3d& p_O) {
