@@ -377,7 +377,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       }
       Eigen::VectorXd cl, cz;
       double u_best = 0.0;
-      if (us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
+      if (o.local_reach_m > 0.0 && us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
         auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (cl[0] + cl[1] * u - u * u / (2.0 * R)) * nv); };
         // the curve's height under the surface at u; its zero nearest u = 0
         auto below = [&](double u) {

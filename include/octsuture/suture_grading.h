@@ -58,7 +58,7 @@ struct SutureGradingOptions {
   double end_clearance_m = 60e-6;          // thread points this close to the surface are left out of the fits
   double trim_floor_m = 25e-6;             // the thread's fits drop points farther off than max(this, 3 × spread)
   double local_fit_m = 0.75e-3;            // each crossing refined on the thread within this of it,
-  double local_reach_m = 0.3e-3;           //   the refined crossing at most this far along the thread from the circle's
+  double local_reach_m = 0.3e-3;           //   the refined crossing at most this far along the thread from the circle's (0: none)
   int min_local_points = 10;               //   and only with at least this many thread points there
   WoundAnalysisOptions layer;              // the top layer's graph search
 };

@@ -1,6 +1,6 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run scenarios/default.yaml --set tissue.material=porcine_skin
-# At: 2026-12-16 15:40:02 UTC
+# At: 2026-12-16 17:24:28 UTC
 
 name: default
 seed: 1
