@@ -34,7 +34,7 @@ TEST(Cli, HelpListsTheSubcommands) {
   EXPECT_EQ(r.status, 0);
   EXPECT_NE(r.output.find("check-scenario"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("ik"), std::string::npos);
-  for (const char* sub : {"check-scenario", "ik", "needle-model", "calibrate", "wound-analysis", "run"}) {
+  for (const char* sub : {"check-scenario", "ik", "needle-model", "calibrate", "wound-analysis", "run", "grading"}) {
     const Result h = RunCli(std::string(sub) + " --help");
     EXPECT_EQ(h.status, 0) << sub;
     EXPECT_NE(h.output.find("--set"), std::string::npos) << h.output;
@@ -74,6 +74,21 @@ TEST(Cli, BadInputGivesAClearErrorAndFailure) {
   const Result bad_material = RunCli("wound-analysis " + kDefault + " --materials steel");
   EXPECT_NE(bad_material.status, 0);
   EXPECT_NE(bad_material.output.find("--materials"), std::string::npos) << bad_material.output;
+}
+
+TEST(Cli, GradingMeasuresTheGraderOnAKnownTrack) {
+  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_grading";
+  std::filesystem::remove_all(out);
+  // a plan offset needs three components: refused before anything runs
+  const Result bad = RunCli("grading " + kDefault + " --plan-offset=80,-56");
+  EXPECT_NE(bad.status, 0);
+  EXPECT_NE(bad.output.find("--plan-offset"), std::string::npos) << bad.output;
+  const Result r = RunCli("grading " + kDefault + " --rigid --count 1 --out " + out);
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("1 graded"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("0 above 30.0 um"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(out + "/grading.csv"));
+  EXPECT_TRUE(std::filesystem::exists(out + "/grading.json"));
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {
