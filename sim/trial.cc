@@ -15,6 +15,15 @@ double Since(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// the arm out of the beam's way for a scan (home holds the needle over the
+// volume's centre): turned away about joint 1, clear of the stage and the
+// scanner head
+JointVector ParkPose(const Scenario& s) {
+  JointVector q = s.robot.q_home_rad;
+  q[0] -= 0.5;
+  return q;
+}
+
 }  // namespace
 
 TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const TrialOptions& opt) {
@@ -65,10 +74,7 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   in_tissue.allow_needle_in_tissue = true;
   const CollisionChecker world_stitch_checker = w.MakeChecker(rec.truth.X_EN, in_tissue);
   const CollisionChecker approach_checker = w.MakeChecker(X_EN), stitch_checker = w.MakeChecker(X_EN, in_tissue);
-  // the arm out of the beam's way (home holds the needle over the volume's
-  // centre): turned away about joint 1, clear of the stage and the scanner head
-  JointVector q_park = s.robot.q_home_rad;
-  q_park[0] -= 0.5;
+  const JointVector q_park = ParkPose(s);
   try {
     const JointVector q = arm.JointPositions();
     arm.Execute({{0.0, 3.0, 5.0}, {q, s.robot.q_home_rad, q_park}});
@@ -162,8 +168,7 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   stage("grade");
   t0 = std::chrono::steady_clock::now();
   TrialOptions o = opt;
-  o.grading.group_index =
-      s.tissue.material == "porcine_skin" ? s.materials.porcine_skin.group_index : s.materials.phantom.group_index;
+  o.grading.group_index = TissueGroupIndex(s);
   rec.grading_volume = ScanVolume(scanner, GradingPattern(rec.plan, rec.wound, s.oct, o.grading), pc, X_WO);
   rec.grade = GradeSuture(rec.grading_volume, rec.plan, o.grading);
   rec.grade_s = Since(t0);
@@ -187,8 +192,7 @@ ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan
   const Pose X_OT = truth.X_WO.inverse() * tissue.X_WT();
   const ProcessorConfig processing = ProcessorConfig::FromScenario(s.oct);
   // the wound's B-scan before the stitch (the arm turned away): the plane
-  JointVector away = s.robot.q_home_rad;
-  away[0] -= 0.5;
+  const JointVector away = ParkPose(s);
   scene.SetJointPositions(away);
   WoundAnalysis before;
   {
@@ -215,8 +219,7 @@ ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan
   for (auto& p : plan.points_O) p += plan_offset_O;
   plan.centre_O = X_OT * out.stitch.p_TC + plan_offset_O;
   plan.radius_m = std::hypot(s.needle.radius_m(), s.needle.tip_length_m);
-  o.group_index =
-      s.tissue.material == "porcine_skin" ? s.materials.porcine_skin.group_index : s.materials.phantom.group_index;
+  o.group_index = TissueGroupIndex(s);
   SimOctScanner scanner(s, scene, tissue, truth.X_WO);
   const Volume8 v = ScanVolume(scanner, GradingPattern(plan, before, s.oct, o), processing, truth.X_WO);
   out.grade = GradeSuture(v, plan, o);

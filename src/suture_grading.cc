@@ -57,7 +57,7 @@ bool FitCentre(std::vector<Eigen::Vector2d> p, double r, const Eigen::Vector2d& 
 // points; at least trim_floor), repeated until the set holds; false with
 // fewer than degree + 3 points
 bool FitPolynomial(const std::vector<double>& x, const std::vector<double>& y, int degree, double trim_floor,
-                   Eigen::VectorXd* c, int* used = nullptr) {
+                   Eigen::VectorXd* c) {
   const size_t n = x.size();
   if (n < static_cast<size_t>(degree) + 3) return false;
   auto eval = [&](double t) {
@@ -81,13 +81,11 @@ bool FitPolynomial(const std::vector<double>& x, const std::vector<double>& y, i
       r[j++] = y[i];
     }
     *c = M.colPivHouseholderQr().solve(r);
-    if (used) *used = m;
     return true;
   };
   std::vector<char> keep(n, 1);
   if (degree == 0) {
     *c = Eigen::VectorXd::Constant(1, median(y));
-    if (used) *used = static_cast<int>(n);
   } else if (degree == 1) {
     std::vector<double> slopes, icpt;
     for (size_t i = 0; i < n; ++i)
@@ -97,7 +95,6 @@ bool FitPolynomial(const std::vector<double>& x, const std::vector<double>& y, i
     const double b = median(slopes);
     for (size_t i = 0; i < n; ++i) icpt.push_back(y[i] - b * x[i]);
     *c = Eigen::Vector2d(median(icpt), b);
-    if (used) *used = static_cast<int>(n);
   } else if (!least_squares(keep)) {
     return false;
   }
@@ -376,7 +373,6 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         zs.push_back(q.z());
       }
       Eigen::VectorXd cl, cz;
-      double u_best = 0.0;
       if (o.local_reach_m > 0.0 && us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
         auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (cl[0] + cl[1] * u - u * u / (2.0 * R)) * nv); };
         // the curve's height under the surface at u; its zero nearest u = 0
@@ -385,6 +381,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
           return q.y() - surface_at(q.x());
         };
         const double step = 2e-6;
+        double u_best = 0.0;
         bool found = false;
         for (double r = 0.0; r <= o.local_reach_m && !found; r += step)
           for (double sgn : {1.0, -1.0}) {
@@ -397,7 +394,6 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
             }
           }
         if (found) best = curve(u_best);
-        else u_best = 0.0;
       }
       double z = z_at_column(std::clamp(static_cast<int>(std::lround((best.x() - v.PointO(0, 0, 0).x()) / v.pattern.LateralStep_m())), 0, A - 1));
       if (us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz)) z = cz[0];

@@ -65,11 +65,10 @@ void Run(const Args& a) {
   progress.Finish();
   auto stats = [&](const std::vector<double>& v) {
     if (v.empty()) return nlohmann::json{{"n", 0}};
-    double ss = 0.0, mx = 0.0;
+    double mx = 0.0;
     int over = 0;
-    for (double x : v) ss += x * x, mx = std::max(mx, x), over += x > a.tolerance_m;
-    return nlohmann::json{{"n", v.size()}, {"rms_m", std::sqrt(ss / static_cast<double>(v.size()))}, {"max_m", mx},
-                          {"over_tolerance", over}};
+    for (double x : v) mx = std::max(mx, x), over += x > a.tolerance_m;
+    return nlohmann::json{{"n", v.size()}, {"rms_m", Rms(v)}, {"max_m", mx}, {"over_tolerance", over}};
   };
   std::vector<double> all;
   for (const auto& e : errors) all.insert(all.end(), e.begin(), e.end());
