@@ -36,21 +36,21 @@ set(OCTSUTURE_SOURCE_DIR "${CMAKE_CURRENT_SOURCE_DIR}")
 
 # ---- core: geometry, robot, needle, collision, scenario (no MuJoCo, no hardware)
 add_library(octsuture_core
-  src/se3.cc
-  src/robot_model.cc
-  src/ik.cc
-  src/collision.cc
-  src/needle.cc
-  src/scenario.cc
-  src/workcell.cc
-  src/progress.cc
-  src/oct_processor.cc
-  src/oct_io.cc
-  src/picture.cc
+  src/kinematics/se3.cc
+  src/kinematics/robot_model.cc
+  src/kinematics/ik.cc
+  src/kinematics/collision.cc
+  src/kinematics/needle.cc
+  src/kinematics/workcell.cc
+  src/common/scenario.cc
+  src/common/progress.cc
+  src/oct/oct_processor.cc
+  src/oct/oct_io.cc
+  src/oct/picture.cc
 )
 target_include_directories(octsuture_core PUBLIC include)
 # float selects in the OCT's inner loops vectorise only without trapping-math
-set_source_files_properties(src/oct_processor.cc sim/oct_sim.cc PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
+set_source_files_properties(src/oct/oct_processor.cc sim/oct_sim.cc PROPERTIES COMPILE_OPTIONS "-fno-trapping-math")
 target_link_libraries(octsuture_core PUBLIC Eigen3::Eigen Threads::Threads
                       PRIVATE PkgConfig::URDFDOM yaml-cpp PkgConfig::FFTW3F PNG::PNG nlohmann_json::nlohmann_json)
 target_compile_options(octsuture_core PRIVATE ${OCTSUTURE_WARNINGS})
@@ -79,19 +79,23 @@ endforeach()
 find_library(FLANN_CPP_LIBRARY flann_cpp REQUIRED)
 list(APPEND PCL_LIBRARIES ${FLANN_CPP_LIBRARY})
 find_path(FLANN_INCLUDE_DIR flann/flann.hpp REQUIRED)
-add_library(octsuture_calibration src/calibration.cc src/calibration_procedure.cc src/needle_segmentation.cc src/needle_registration.cc)
+add_library(octsuture_calibration src/calibration/calibration.cc src/calibration/calibration_procedure.cc
+            src/perception/needle_segmentation.cc src/perception/needle_registration.cc)
 # PCL's ICP templates trip GCC 12's -Warray-bounds inside Eigen's SSE loads
-set_source_files_properties(src/needle_registration.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
+set_source_files_properties(src/perception/needle_registration.cc PROPERTIES COMPILE_OPTIONS "-Wno-array-bounds")
 target_include_directories(octsuture_calibration SYSTEM PRIVATE ${OPENCV_INCLUDE_DIR} ${PCL_INCLUDE_DIR} ${FLANN_INCLUDE_DIR})
 target_link_libraries(octsuture_calibration PUBLIC octsuture_core
                       PRIVATE Ceres::ceres ${OPENCV_CALIB3D_LIBRARY} ${OPENCV_IMGPROC_LIBRARY} ${OPENCV_CORE_LIBRARY}
                               ${PCL_LIBRARIES})
 target_compile_options(octsuture_calibration PRIVATE ${OCTSUTURE_WARNINGS})
 
-# ---- procedure: wound analysis, suture planning, grading (OpenCV's image filters)
-add_library(octsuture_procedure src/wound_analysis.cc src/suture_planner.cc src/suture_path.cc src/suture_grading.cc)
+# ---- procedure: wound analysis, suture planning, grading (OpenCV's image
+# filters), and the whole procedure over the Arm and the OctScanner
+add_library(octsuture_procedure src/perception/wound_analysis.cc src/perception/suture_grading.cc
+            src/procedure/suture_planner.cc src/procedure/suture_path.cc src/procedure/procedure.cc)
 target_include_directories(octsuture_procedure SYSTEM PRIVATE ${OPENCV_INCLUDE_DIR})
-target_link_libraries(octsuture_procedure PUBLIC octsuture_core PRIVATE ${OPENCV_IMGPROC_LIBRARY} ${OPENCV_CORE_LIBRARY})
+target_link_libraries(octsuture_procedure PUBLIC octsuture_core octsuture_calibration
+                      PRIVATE ${OPENCV_IMGPROC_LIBRARY} ${OPENCV_CORE_LIBRARY})
 target_compile_options(octsuture_procedure PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- sim: the simulated world (MuJoCo)
@@ -108,12 +112,13 @@ add_library(octsuture_sim
   sim/truth.cc
   sim/sim_arm.cc
   sim/needle_tissue.cc
-  sim/insertion.cc
   sim/oct_sim.cc
-  sim/calibration_bench.cc
   sim/wound_truth.cc
+  sim/world.cc
+  sim/insertion.cc
 )
-target_include_directories(octsuture_sim PUBLIC sim)
+# the simulator's headers are included as "sim/…" (the project root)
+target_include_directories(octsuture_sim PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 find_library(OSMESA_LIBRARY OSMesa REQUIRED)
 target_link_libraries(octsuture_sim PUBLIC octsuture_core mujoco::mujoco PRIVATE ${OSMESA_LIBRARY} PNG::PNG PkgConfig::FFTW3F)
 if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
@@ -142,7 +147,7 @@ target_compile_options(octsuture_trial PRIVATE ${OCTSUTURE_WARNINGS})
 add_library(octsuture_hil
   hil/egm_stream.cc
 )
-target_include_directories(octsuture_hil PUBLIC hil)
+target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(octsuture_hil PUBLIC octsuture_core)
 target_compile_options(octsuture_hil PRIVATE ${OCTSUTURE_WARNINGS})
 
@@ -179,17 +184,17 @@ if(OCTSUTURE_BUILD_BENCHMARKS)
     target_compile_options(${name} PRIVATE ${OCTSUTURE_WARNINGS})
     set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY "${CMAKE_BINARY_DIR}/bench")
   endfunction()
-  octsuture_benchmark(se3_benchmark src/se3_benchmark.cc)
-  octsuture_benchmark(ik_benchmark src/ik_benchmark.cc)
+  octsuture_benchmark(se3_benchmark bench/se3_benchmark.cc)
+  octsuture_benchmark(ik_benchmark bench/ik_benchmark.cc)
   target_link_libraries(ik_benchmark PRIVATE ${orocos_kdl_LIBRARIES} PkgConfig::URDFDOM)
   target_include_directories(ik_benchmark PRIVATE ${orocos_kdl_INCLUDE_DIRS})
-  octsuture_benchmark(collision_benchmark src/collision_benchmark.cc)
-  octsuture_benchmark(insertion_benchmark sim/insertion_benchmark.cc)
+  octsuture_benchmark(collision_benchmark bench/collision_benchmark.cc)
+  octsuture_benchmark(insertion_benchmark bench/insertion_benchmark.cc)
   target_link_libraries(insertion_benchmark PRIVATE octsuture_sim)
-  octsuture_benchmark(oct_benchmark sim/oct_benchmark.cc)
+  octsuture_benchmark(oct_benchmark bench/oct_benchmark.cc)
   target_link_libraries(oct_benchmark PRIVATE octsuture_sim)
-  octsuture_benchmark(perception_benchmark sim/perception_benchmark.cc)
+  octsuture_benchmark(perception_benchmark bench/perception_benchmark.cc)
   target_link_libraries(perception_benchmark PRIVATE octsuture_sim octsuture_calibration)
-  octsuture_benchmark(procedure_benchmark sim/procedure_benchmark.cc)
+  octsuture_benchmark(procedure_benchmark bench/procedure_benchmark.cc)
   target_link_libraries(procedure_benchmark PRIVATE octsuture_sim octsuture_procedure)
 endif()

@@ -1,4 +1,4 @@
-#include "egm_stream.h"
+#include "hil/egm_stream.h"
 #include <algorithm>
 
 #include <array>

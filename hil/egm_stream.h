@@ -6,7 +6,7 @@
 #include <array>
 #include <vector>
 
-#include "octsuture/arm.h"
+#include "octsuture/kinematics/arm.h"
 
 namespace octsuture::hil {
 

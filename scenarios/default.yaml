@@ -83,7 +83,7 @@ materials:
     epidermis_backscatter: 1.5
     dermis_backscatter: 1.0
 
-errors:                          # each error source on its own (DESIGN.md §4)
+errors:                          # each error source on its own (docs/design.md §4)
   grasp: true
   repeatability: true
   tissue_deformation: true

@@ -1,14 +1,11 @@
-#include "insertion.h"
+#include "sim/insertion.h"
 
 #include <chrono>
 #include <cmath>
 #include <numbers>
 #include <random>
 
-#include <mujoco/mujoco.h>
-
-#include "octsuture/ik.h"
-#include "sim_arm.h"
+#include "octsuture/kinematics/ik.h"
 
 namespace octsuture::sim {
 
@@ -45,10 +42,13 @@ Scenario RandomStitchScenario(const Scenario& base, int i) {
   return s;
 }
 
-InsertionResult RunInsertion(const Scenario& s, const Workcell& w, const TrialTruth& truth, Tissue& tissue,
-                             Scene& scene, const InsertionOptions& opt) {
+InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   InsertionResult res;
+  const Scenario& s = world.scenario();
+  const Workcell& w = world.workcell();
+  const TrialTruth& truth = world.truth();
+  const Tissue& tissue = world.tissue();
   const NeedleGeometry& g = s.needle;
   const double r = g.radius_m();
   // The stitch frame S: the OCT's axes (x across, y up = −y_O, z = −z_O, as
@@ -104,145 +104,25 @@ InsertionResult RunInsertion(const Scenario& s, const Workcell& w, const TrialTr
     res.p_TC = X_TS * p_SC;
   }
   if (stitch.empty()) return res;
-  SimArmOptions arm_opt;
-  arm_opt.repeatability_m = s.errors.repeatability ? s.robot.repeatability_m : 0.0;
-  arm_opt.seed = s.seed;
-  const CollisionChecker approach_checker = w.MakeChecker(truth.X_EN);
-  SimArm arm(&scene, w.robot, &approach_checker, arm_opt);
-  JointTrajectory approach{{0.0, 2.0}, {arm.JointPositions(), stitch.front()}};
+  SimArm& arm = world.arm();
   JointTrajectory tr;
   const double dt = dphi / opt.angular_speed_rad_s;
   for (size_t i = 0; i < stitch.size(); ++i) {
     tr.t_s.push_back(dt * static_cast<double>(i));
     tr.q_rad.push_back(stitch[i]);
   }
-  const Eigen::Vector3d p_TC = res.p_TC;
-  const double depth_fraction = res.depth_fraction, end_angle = res.end_angle_rad;
-  res = ExecuteStitch(s, truth, tissue, scene, arm, approach, tr, stitch_checker, opt);
-  res.p_TC = p_TC;
-  res.depth_fraction = depth_fraction;
-  res.end_angle_rad = end_angle;
-  res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
-  return res;
-}
-
-InsertionResult ExecuteStitch(const Scenario& s, const TrialTruth& truth, Tissue& tissue, Scene& scene,
-                              SimArm& arm, const JointTrajectory& approach, const JointTrajectory& stitch_path,
-                              const CollisionChecker& stitch_checker, const InsertionOptions& opt) {
-  const auto wall0 = std::chrono::steady_clock::now();
-  InsertionResult res;
-  const NeedleGeometry& g = s.needle;
-  const Pose X_WT = tissue.X_WT();
-  NeedleTissueParams np;
-  const bool skin = s.tissue.material == "porcine_skin";
-  np.puncture_force_n = skin ? s.materials.porcine_skin.puncture_force_n : s.materials.phantom.puncture_force_n;
-  np.friction_n_per_m = skin ? s.materials.porcine_skin.friction_n_per_m : s.materials.phantom.friction_n_per_m;
-  np.deformable = s.errors.tissue_deformation;
-  NeedleTissue contact(&tissue, g, np);
-
-  const mjModel* m = scene.model();
-  const int needle_body = mj_name2id(m, mjOBJ_BODY, "needle");
-  const Pose X_TW = X_WT.inverse();
-  double next_update = 0.0, next_frame = 0.0;
-  const char* phase = "approach";
-  bool in_stitch = false;
-  long updates = 0;
-  arm.SetStepCallback([&](double t) {
-    mjData* d = scene.data();
-    if (in_stitch && t >= next_update) {
-      next_update = t + opt.update_period_s;
-      const Pose X_WN = scene.BodyPose("needle");
-      contact.Update(X_TW * X_WN, t);
-      const Eigen::Vector3d F_W = X_WT.linear() * contact.Force_T();
-      const Eigen::Vector3d tip_W = X_WN * g.p_NTip();
-      // the tissue's force on the needle, applied at the tip, into MuJoCo
-      const Eigen::Vector3d com(d->xipos[3 * needle_body], d->xipos[3 * needle_body + 1], d->xipos[3 * needle_body + 2]);
-      const Eigen::Vector3d torque = (tip_W - com).cross(F_W);
-      for (int a = 0; a < 3; ++a) {
-        d->xfrc_applied[6 * needle_body + a] = F_W[a];
-        d->xfrc_applied[6 * needle_body + 3 + a] = torque[a];
-      }
-      res.max_force_n = std::max(res.max_force_n, contact.Force_T().norm());
-      if (++updates % 10 == 0) {
-        res.max_track_displacement_m = std::max(res.max_track_displacement_m, contact.MaxTrackDisplacement());
-        double sigma = 0.0;
-        const double pen = contact.UntrackedPenetration(&sigma);
-        if (pen > res.max_untracked_penetration_m) {
-          res.max_untracked_penetration_m = pen;
-          res.untracked_sigma_m = sigma;
-          res.untracked_time_s = t;
-          const NeedleTissue::Tip tip = contact.tip_state();
-          res.untracked_tip = tip == NeedleTissue::Tip::kOutside     ? "outside"
-                              : tip == NeedleTissue::Tip::kIndenting ? "indenting"
-                                                                     : "inside";
-        }
-      }
-      res.finite = res.finite && contact.Force_T().allFinite();
-    }
-    if (opt.on_frame && opt.frame_period_s > 0.0 && t >= next_frame) {
-      next_frame = t + opt.frame_period_s;
-      if (in_stitch) {
-        contact.SyncTissue();
-        scene.SyncTissue(tissue);
-      }
-      opt.on_frame(scene, t, phase);
-    }
-  });
   try {
-    // approach to the stitch's first pose
-    arm.Execute(approach);
-    // the stitch; the needle may now enter the tissue
-    phase = "stitch";
-    in_stitch = true;
-    const CollisionChecker* before = arm.checker();
-    arm.SetChecker(&stitch_checker);
-    JointTrajectory tr = stitch_path;
+    arm.Execute({{0.0, 2.0}, {arm.JointPositions(), stitch.front()}});
     tr.q_rad.front() = arm.JointPositions();
-    try {
-      arm.Execute(tr);
-    } catch (...) {
-      arm.SetChecker(before);
-      arm.SetStepCallback({});
-      throw;
-    }
-    arm.SetChecker(before);
+    arm.Execute(tr);
   } catch (const std::exception& e) {
-    arm.SetStepCallback({});
     res.message = e.what();
     return res;
   }
-  arm.SetStepCallback({});
-  in_stitch = false;
-  res.crossings = contact.crossings();
-  // withdrawal and pull-through: the track lets go, the tissue relaxes
-  contact.WithdrawAndRelax(s.tissue.residual_deformation);
-  scene.SyncTissue(tissue);
-  scene.HideNeedle();
-  const std::vector<Eigen::Vector3d> suture_T = contact.Suture_T();
-  {
-    std::vector<Eigen::Vector3d> suture_W;
-    for (const Eigen::Vector3d& p : suture_T) suture_W.push_back(X_WT * p);
-    scene.ShowSuture(suture_W);
-  }
-  phase = "relaxed";
-  if (opt.on_frame) opt.on_frame(scene, scene.data()->time, phase);
-  const Pose X_OT = truth.X_WO.inverse() * X_WT;
-  const size_t n = res.crossings.size();
-  if (n >= 4 && n % 2 == 0) {
-    // first bite and exit, last bite and exit (a notch's floor or a dragged wall can add pairs between)
-    const size_t pick[4] = {0, 1, n - 2, n - 1};
-    for (int i = 0; i < 4; ++i) {
-      const Crossing& c = res.crossings[pick[i]];
-      res.p_O_crossing[i] = X_OT * c.p_T;
-      res.p_O_relaxed[i] = X_OT * (c.X_T + contact.DisplacementAt(c.X_T));
-    }
-  }
-  for (const Eigen::Vector3d& p : suture_T) res.suture_O.push_back(X_OT * p);
-  for (const auto& p : res.suture_O) res.finite = res.finite && p.allFinite();
-  res.finite = res.finite && tissue.displacement().allFinite();
-  if (n < 4 || n % 2 != 0)
-    res.message = "the tip crossed the tissue's surface " + std::to_string(n) + " times, not 4 or more in pairs";
-  res.ok = n >= 4 && n % 2 == 0 && res.finite;
+  world.ReleaseNeedle();
+  res.account = world.stitch();
+  res.ok = res.account.OneTrack();
+  if (!res.ok) res.message = "not one track: " + res.account.Describe();
   res.wall_time_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
   return res;
 }

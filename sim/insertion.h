@@ -6,17 +6,11 @@
 #pragma once
 
 #include <array>
-#include <functional>
 #include <string>
 #include <vector>
 
-#include "needle_tissue.h"
 #include "octsuture/scenario.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
-#include "sim_arm.h"
-#include "tissue.h"
-#include "truth.h"
+#include "sim/world.h"
 
 namespace octsuture::sim {
 
@@ -30,29 +24,15 @@ struct InsertionOptions {
   double start_angle_rad = -0.45;
   double depth_fraction = 0.8;        // of the wound's depth, as the paper's planner
   double overturn_rad = 0.2;          // beyond the angle where the tip leaves the rest surface
-  double update_period_s = 0.004;     // needle–tissue solve interval (the tip moves ~6 µm)
-  double frame_period_s = 0.0;        // > 0: call on_frame this often
-  std::function<void(const Scene&, double t_s, const char* phase)> on_frame;
 };
 
 struct InsertionResult {
-  bool ok = false;
+  bool ok = false;                          // the stitch ran and made one track (StitchAccount::OneTrack)
   std::string message;
-  Eigen::Vector3d p_TC;                     // the stitch circle's centre, T
+  Eigen::Vector3d p_TC = Eigen::Vector3d::Zero();  // the stitch circle's centre, T
   double end_angle_rad = 0.0;
-  double depth_fraction = 0.0;              // of the wound's depth, as made (see RunInsertion)
-  std::vector<Crossing> crossings;          // in the order the tip made them
-  // the four grading points (right bite, right exit, left bite, left exit):
-  // the first two and the last two crossings, at the moment of crossing and
-  // after relaxation, in the true O frame
-  std::array<Eigen::Vector3d, 4> p_O_crossing{}, p_O_relaxed{};
-  std::vector<Eigen::Vector3d> suture_O;    // the suture after relaxation
-  double max_track_displacement_m = 0.0;    // during the stitch
-  double max_force_n = 0.0;
-  double max_untracked_penetration_m = 0.0;  // NeedleTissue::UntrackedPenetration, worst over the stitch
-  double untracked_sigma_m = 0.0, untracked_time_s = 0.0;  // where on the needle and when
-  std::string untracked_tip;                // the tip's state then: outside, indenting, inside
-  bool finite = true;                       // no NaN or infinity anywhere
+  double depth_fraction = 0.0;              // of the wound's depth, as made
+  StitchAccount account;                    // the world's account of the stitch
   double wall_time_s = 0.0;
 };
 
@@ -62,18 +42,9 @@ struct InsertionResult {
 Scenario StitchScenario(const Scenario& base, int i);
 Scenario RandomStitchScenario(const Scenario& base, int i);
 
-// Runs approach, stitch, withdrawal and relaxation in `scene` with `tissue`.
-InsertionResult RunInsertion(const Scenario& s, const Workcell& w, const TrialTruth& truth, Tissue& tissue,
-                             Scene& scene, const InsertionOptions& options = {});
-
-// Runs a planned stitch open loop: the arm executes `approach` (with its own
-// collision checker) and then `stitch` (with stitch_checker, under which the
-// needle may enter the tissue) while the needle–tissue interaction acts on
-// the tissue and the needle; then withdrawal, pull-through and relaxation.
-// The crossings are graded in the true O (truth is read for that alone).
-// p_TC, depth_fraction and end_angle_rad are left for the caller.
-InsertionResult ExecuteStitch(const Scenario& s, const TrialTruth& truth, Tissue& tissue, Scene& scene,
-                              SimArm& arm, const JointTrajectory& approach, const JointTrajectory& stitch,
-                              const CollisionChecker& stitch_checker, const InsertionOptions& options = {});
+// The scripted stitch in `world` (its tissue placed, the arm at home):
+// approach, stitch, then the world's release of the needle (withdrawal,
+// pull-through, relaxation).
+InsertionResult RunInsertion(World& world, const InsertionOptions& options = {});
 
 }  // namespace octsuture::sim

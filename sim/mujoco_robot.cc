@@ -1,4 +1,4 @@
-#include "mujoco_robot.h"
+#include "sim/mujoco_robot.h"
 
 #include <stdexcept>
 

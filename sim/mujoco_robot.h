@@ -7,7 +7,7 @@
 #include <string>
 #include <vector>
 
-#include "octsuture/robot_model.h"
+#include "octsuture/kinematics/robot_model.h"
 
 namespace octsuture::sim {
 

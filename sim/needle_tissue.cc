@@ -1,4 +1,4 @@
-#include "needle_tissue.h"
+#include "sim/needle_tissue.h"
 
 #include <algorithm>
 #include <cmath>

@@ -27,9 +27,9 @@
 
 #include <Eigen/Core>
 
-#include "octsuture/needle.h"
-#include "octsuture/se3.h"
-#include "tissue.h"
+#include "octsuture/kinematics/needle.h"
+#include "octsuture/kinematics/se3.h"
+#include "sim/tissue.h"
 
 namespace octsuture::sim {
 

@@ -1,4 +1,4 @@
-#include "oct_sim.h"
+#include "sim/oct_sim.h"
 
 #include <algorithm>
 #include <array>

@@ -21,10 +21,10 @@
 
 #include <Eigen/Core>
 
-#include "octsuture/oct.h"
+#include "octsuture/oct/oct.h"
 #include "octsuture/scenario.h"
-#include "scene.h"
-#include "tissue.h"
+#include "sim/scene.h"
+#include "sim/tissue.h"
 
 namespace octsuture::sim {
 

@@ -1,4 +1,4 @@
-#include "render.h"
+#include "sim/render.h"
 
 #include <GL/osmesa.h>
 #include <png.h>

@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "octsuture/scenario.h"
-#include "octsuture/workcell.h"
-#include "tissue.h"
+#include "octsuture/kinematics/workcell.h"
+#include "sim/tissue.h"
 
 struct mjModel_;
 struct mjData_;

@@ -1,4 +1,4 @@
-#include "sim_arm.h"
+#include "sim/sim_arm.h"
 
 #include <algorithm>
 #include <cmath>
@@ -86,6 +86,7 @@ void SimArm::Execute(const JointTrajectory& tr) {
                                r.at_first.closest.body_a + " / " + r.at_first.closest.body_b + ")");
   }
   stop_ = false;
+  ++moves_;
   // a new repeatability offset for this move, faded in along it
   const JointVector old_offset = offset_;
   NewOffset(tr.q_rad.back());

@@ -9,9 +9,9 @@
 #include <random>
 #include <vector>
 
-#include "octsuture/arm.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
+#include "octsuture/kinematics/arm.h"
+#include "octsuture/kinematics/workcell.h"
+#include "sim/scene.h"
 
 namespace octsuture::sim {
 
@@ -42,6 +42,8 @@ class SimArm : public Arm {
   // the hidden joint offset of the current move (true − encoder), rad
   const JointVector& repeatability_offset() const { return offset_; }
   double time_s() const;
+  // how many moves have started (each Execute that passed its checks)
+  int moves() const { return moves_; }
 
  private:
   void Step(const JointVector& q_ref, const JointVector& qd_ref);
@@ -54,6 +56,7 @@ class SimArm : public Arm {
   std::mt19937_64 rng_;
   JointVector offset_ = JointVector::Zero();
   bool stop_ = false;
+  int moves_ = 0;
   std::function<void(double)> on_step_;
   std::vector<double> M_;  // mass matrix work space, (nv x nv)
 };

@@ -1,4 +1,4 @@
-#include "tissue.h"
+#include "sim/tissue.h"
 
 #include <stdexcept>
 

@@ -7,10 +7,10 @@
 #include <vector>
 
 #include "octsuture/scenario.h"
-#include "octsuture/se3.h"
-#include "tissue_fem.h"
-#include "tissue_mesh.h"
-#include "wound.h"
+#include "octsuture/kinematics/se3.h"
+#include "sim/tissue_fem.h"
+#include "sim/tissue_mesh.h"
+#include "sim/wound.h"
 
 namespace octsuture::sim {
 

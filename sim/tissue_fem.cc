@@ -1,4 +1,4 @@
-#include "tissue_fem.h"
+#include "sim/tissue_fem.h"
 
 #include <algorithm>
 #include <cmath>

@@ -17,7 +17,7 @@
 #include <Eigen/Core>
 #include <Eigen/SparseCore>
 
-#include "tissue_mesh.h"
+#include "sim/tissue_mesh.h"
 
 namespace octsuture::sim {
 

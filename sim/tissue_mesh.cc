@@ -1,4 +1,4 @@
-#include "tissue_mesh.h"
+#include "sim/tissue_mesh.h"
 
 #include <algorithm>
 #include <cmath>

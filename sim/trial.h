@@ -1,57 +1,56 @@
-// One whole trial in the simulated world (DESIGN.md §1): calibrate on the
-// bare stage, place the tissue, analyse the wound in a B-scan, plan the
-// suture and its joint path, execute it open loop, withdraw, pull the suture
-// through, let the tissue relax, and grade the stitch from OCT.  The pipeline
-// sees only the Arm and the OctScanner; the trial's ground truth is read
-// afterwards, to grade the estimates and the grader.
+// One whole trial in the simulated world: the world is built, the core's
+// procedure runs on its arm and scanner (the world carries out the
+// procedure's hooks: it places the tissue and releases the needle), and the
+// result is evaluated against the world's truth.  The record keeps what the
+// pipeline estimated (ProcedureRecord) apart from what evaluation found.
 #pragma once
 
 #include <array>
 #include <functional>
 #include <string>
 
-#include "insertion.h"
-#include "octsuture/calibration_procedure.h"
+#include "octsuture/procedure/procedure.h"
 #include "octsuture/scenario.h"
-#include "octsuture/suture_grading.h"
-#include "octsuture/suture_path.h"
-#include "octsuture/suture_planner.h"
-#include "octsuture/wound_analysis.h"
-#include "truth.h"
-#include "wound_truth.h"
+#include "sim/insertion.h"
+#include "sim/truth.h"
+#include "sim/world.h"
+#include "sim/wound_truth.h"
 
 namespace octsuture::sim {
 
 struct TrialOptions {
-  SutureGradingOptions grading;    // group_index is taken from the scenario's material
-  SuturePathOptions path;
-  WoundAnalysisOptions wound;
   std::function<void(const std::string& stage)> on_stage;  // progress
 };
 
-struct TrialRecord {
-  bool ok = false;
-  std::string stage;    // the stage reached (calibrate, analyse, plan, path, execute, grade, done)
-  std::string message;  // why it stopped, when !ok
-  Scenario s;
+// What evaluation found, from the world's truth.
+struct TrialEvaluation {
   TrialTruth truth;
-  // the pipeline
-  CalibrationRun calibration;
-  Volume8 wound_bscan;
-  WoundAnalysis wound;
-  SuturePlan plan;
-  SuturePath path;
-  InsertionResult insertion;  // the world's account of the stitch (truth)
-  Volume8 grading_volume;
-  SutureGrade grade;
-  // evaluation
+  StitchAccount stitch;                               // the world's account of the needle's track
   TrueWoundProfile true_wound;
+  bool has_keypoints = false;
   std::array<double, 3> keypoint_error_m{};           // start, end, deepest against the rest shape
-  std::array<Eigen::Vector3d, 4> truth_error_O{};     // true relaxed crossings − plan
-  std::array<Eigen::Vector3d, 4> grader_error_O{};    // OCT-found − true relaxed crossings
+  bool has_calibration = false;
   double X_EN_error_m = 0.0, X_EN_error_rad = 0.0, X_WO_error_m = 0.0, X_WO_error_rad = 0.0;
-  // seconds per stage
-  double calibrate_s = 0.0, analyse_s = 0.0, plan_s = 0.0, execute_s = 0.0, grade_s = 0.0, wall_s = 0.0;
+  bool has_crossings = false;                         // one track: the four true relaxed crossings exist
+  std::array<Eigen::Vector3d, 4> truth_error_O{};     // true relaxed crossings − plan
+  bool has_grader_error = false;
+  std::array<Eigen::Vector3d, 4> grader_error_O{};    // OCT-found − true relaxed crossings
+};
+
+// complete: graded and one track.  Otherwise the procedure's outcome
+// (refused, stopped, failed), or failed when the procedure finished but the
+// needle did not cut one track.
+enum class TrialOutcome { kComplete, kRefused, kStopped, kFailed };
+const char* TrialOutcomeName(TrialOutcome o);  // complete | refused | stopped | failed
+
+struct TrialRecord {
+  Scenario s;
+  TrialOutcome outcome = TrialOutcome::kFailed;
+  std::string message;       // why not complete
+  ProcedureRecord estimates;  // the pipeline
+  TrialEvaluation evaluation;  // against truth
+  double wall_s = 0.0;
+  bool complete() const { return outcome == TrialOutcome::kComplete; }
 };
 
 TrialRecord RunTrial(const Scenario& s, const std::string& scenario_source, const TrialOptions& options = {});
@@ -71,6 +70,8 @@ struct ScriptedGrade {
   std::array<double, 4> error_m{};  // |found − true relaxed crossing| per point
 };
 ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan_offset_O,
-                                  SutureGradingOptions options = {});
+                                  SutureGradingOptions options);
+// with the scenario's grading options
+ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan_offset_O);
 
 }  // namespace octsuture::sim

@@ -1,4 +1,4 @@
-#include "truth.h"
+#include "sim/truth.h"
 
 #include <random>
 

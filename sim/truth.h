@@ -5,7 +5,7 @@
 #pragma once
 
 #include "octsuture/scenario.h"
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture::sim {
 

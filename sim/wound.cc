@@ -1,4 +1,4 @@
-#include "wound.h"
+#include "sim/wound.h"
 
 #include <algorithm>
 #include <cmath>

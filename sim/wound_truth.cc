@@ -1,4 +1,4 @@
-#include "wound_truth.h"
+#include "sim/wound_truth.h"
 
 #include <algorithm>
 #include <cmath>

@@ -10,10 +10,10 @@
 
 #include <Eigen/Core>
 
-#include "octsuture/oct.h"
-#include "octsuture/se3.h"
-#include "oct_sim.h"
-#include "tissue.h"
+#include "octsuture/oct/oct.h"
+#include "octsuture/kinematics/se3.h"
+#include "sim/oct_sim.h"
+#include "sim/tissue.h"
 
 namespace octsuture::sim {
 

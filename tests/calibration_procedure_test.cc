@@ -5,9 +5,9 @@
 
 #include <gtest/gtest.h>
 
-#include "calibration_bench.h"
-#include "octsuture/calibration_procedure.h"
-#include "octsuture/ik.h"
+#include "sim/world.h"
+#include "octsuture/calibration/calibration_procedure.h"
+#include "octsuture/kinematics/ik.h"
 
 namespace octsuture::sim {
 namespace {
@@ -21,30 +21,34 @@ TEST(CalibrationProcedure, CalibratesTheNeedleTipAtTestResolution) {
   Scenario s;
   s.oct.samples = Eigen::Vector3i(400, 1327, 360);
   s.calibration.views = 6;
-  CalibrationBench bench(s, "(test)");
-  const CalibrationProcedureOptions o = CalibrationProcedureOptions::FromScenario(bench.s);
-  const CalibrationRun run = RunCalibration(bench.arm, bench.scanner, bench.w, bench.s, o);
+  WorldOptions wo;
+  wo.tissue_placed = false;  // the bare stage
+  World world(WithCoarseTissue(s), "(test)", wo);
+  const Scenario& bs = world.scenario();
+  const Workcell& bw = world.workcell();
+  const CalibrationProcedureOptions o = CalibrationProcedureOptions::FromScenario(bs);
+  const CalibrationRun run = RunCalibration(world.arm(), world.scanner(), bw, bs, o);
   ASSERT_TRUE(run.ok) << run.message;
   EXPECT_EQ(UsedViews(run).size(), 6u);
   EXPECT_LT(run.final_result.residuals.translation_rmse_m, kResidualTranslation_m);
   // the tip where the calibration believes it, at poses across the volume,
   // against where it is
-  const Eigen::Vector3d tip = bench.s.needle.p_NTip();
+  const Eigen::Vector3d tip = bs.needle.p_NTip();
   double sum = 0.0;
   int n = 0;
-  for (const Pose& X_ON : SampleWorkspaceX_ON(bench.s, 20, 6e-3, 0.3, 11)) {
-    JointVector q = bench.s.robot.q_home_rad;
-    if (!SolveIk(bench.w.robot, bench.w.tool_link, run.final_result.X_EN, run.final_result.X_WO * X_ON,
-                 bench.s.robot.q_home_rad, &q, bench.s.ik)
+  for (const Pose& X_ON : SampleWorkspaceX_ON(bs, 20, 6e-3, 0.3, 11)) {
+    JointVector q = bs.robot.q_home_rad;
+    if (!SolveIk(bw.robot, bw.tool_link, run.final_result.X_EN, run.final_result.X_WO * X_ON,
+                 bs.robot.q_home_rad, &q, bs.ik)
              .converged)
       continue;
-    const Pose X_ON_true = bench.truth.X_WO.inverse() * bench.w.robot.FramePose(q, bench.w.tool_link) * bench.truth.X_EN;
+    const Pose X_ON_true = world.truth().X_WO.inverse() * bw.robot.FramePose(q, bw.tool_link) * world.truth().X_EN;
     sum += (X_ON * tip - X_ON_true * tip).squaredNorm(), ++n;
   }
   ASSERT_GT(n, 15);
   EXPECT_LT(std::sqrt(sum / n), kTipError_m);
   // the nominal grasp and scanner place, uncalibrated, are millimetres off
-  EXPECT_GT(TranslationError(bench.w.X_WO, bench.truth.X_WO), 10 * kTipError_m);
+  EXPECT_GT(TranslationError(bw.X_WO, world.truth().X_WO), 10 * kTipError_m);
 }
 
 }  // namespace

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "octsuture/calibration.h"
+#include "octsuture/calibration/calibration.h"
 
 namespace octsuture {
 namespace {

@@ -48,6 +48,18 @@ TEST(Cli, ChecksTheDefaultScenario) {
   EXPECT_NE(r.output.find("collision-free"), std::string::npos) << r.output;
 }
 
+TEST(Cli, TheBenchBackendIsRefusedUntilItIsBuilt) {
+  // at once, before any trial starts, naming the key and where it was set
+  const Result r = RunCli("run " + kDefault + " --set backend=hil --out " + testing::TempDir() + "/hil_refused");
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("--set backend=hil: key 'backend'"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("bench"), std::string::npos) << r.output;
+  EXPECT_EQ(r.output.find("trial 0"), std::string::npos) << r.output;
+  const Result check = RunCli("check-scenario " + kDefault + " --set backend=hil");
+  EXPECT_EQ(check.status, 1) << check.output;
+  EXPECT_NE(check.output.find("key 'backend'"), std::string::npos) << check.output;
+}
+
 TEST(Cli, BadInputGivesAClearErrorAndFailure) {
   const Result missing = RunCli("check-scenario /nonexistent/x.yaml");
   EXPECT_EQ(missing.status, 1);

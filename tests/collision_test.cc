@@ -1,11 +1,11 @@
-#include "octsuture/collision.h"
+#include "octsuture/kinematics/collision.h"
 
 #include <random>
 
 #include <gtest/gtest.h>
 
-#include "octsuture/ik.h"
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture {
 namespace {

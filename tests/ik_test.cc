@@ -1,11 +1,11 @@
-#include "octsuture/ik.h"
+#include "octsuture/kinematics/ik.h"
 
 #include <numbers>
 #include <random>
 
 #include <gtest/gtest.h>
 
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/workcell.h"
 #include "test_util.h"
 
 namespace octsuture {

@@ -4,7 +4,7 @@
 
 #include <gtest/gtest.h>
 
-#include "insertion.h"
+#include "sim/insertion.h"
 
 namespace octsuture::sim {
 namespace {
@@ -26,21 +26,18 @@ Scenario Exact() {
 
 struct Stitch {
   Scenario s;
-  Workcell w;
-  TrialTruth truth;
-  Tissue tissue;
-  Scene scene;
+  World world;
+  const Tissue& tissue;
   InsertionResult r;
+  const StitchAccount& st;
   explicit Stitch(const Scenario& sc)
-      : s(sc), w(Workcell::FromScenario(s, "(test)")), truth(SampleTruth(s, w)),
-        tissue(s, w.X_LW.inverse() * TissueFrameInBench(s)), scene(s, w, truth.X_EN, tissue),
-        r(RunInsertion(s, w, truth, tissue, scene)) {}
+      : s(sc), world(s, "(test)"), tissue(world.tissue()), r(RunInsertion(world)), st(r.account) {}
 };
 
 TEST(Insertion, RigidCrossingsAreTheArcSurfaceIntersections) {
   const Stitch run(Exact());
   ASSERT_TRUE(run.r.ok) << run.r.message;
-  ASSERT_EQ(run.r.crossings.size(), 4u);
+  ASSERT_EQ(run.st.crossings.size(), 4u);
   // the tip point turns about the centre on a circle of radius √(r² + L²)
   const NeedleGeometry& g = run.s.needle;
   const double rho = std::hypot(g.radius_m(), g.tip_length_m);
@@ -58,12 +55,12 @@ TEST(Insertion, RigidCrossingsAreTheArcSurfaceIntersections) {
                                        {cx - u_wall, -D * (1.0 - u_wall / hw), 0.0},
                                        {cx - x_top, 0.0, 0.0}};
   for (int i = 0; i < 4; ++i) {
-    EXPECT_EQ(run.r.crossings[i].entry, i % 2 == 0);
-    EXPECT_LT((run.r.crossings[i].X_T - expected[i]).norm(), kCrossingTol_m)
-        << "crossing " << i << ": " << run.r.crossings[i].X_T.transpose() << " vs " << expected[i].transpose();
+    EXPECT_EQ(run.st.crossings[i].entry, i % 2 == 0);
+    EXPECT_LT((run.st.crossings[i].X_T - expected[i]).norm(), kCrossingTol_m)
+        << "crossing " << i << ": " << run.st.crossings[i].X_T.transpose() << " vs " << expected[i].transpose();
   }
   // rigid: the relaxed points are where they were crossed
-  for (int i = 0; i < 4; ++i) EXPECT_LT((run.r.p_O_relaxed[i] - run.r.p_O_crossing[i]).norm(), 1e-12);
+  for (int i = 0; i < 4; ++i) EXPECT_LT((run.st.p_O_relaxed[i] - run.st.p_O_crossing[i]).norm(), 1e-12);
 }
 
 class DeformableInsertion : public ::testing::TestWithParam<const char*> {};
@@ -76,16 +73,16 @@ TEST_P(DeformableInsertion, RunsStablyAndRelaxes) {
   s.tissue.residual_deformation = 0.0;
   const Stitch run(s);
   ASSERT_TRUE(run.r.ok) << run.r.message;
-  EXPECT_TRUE(run.r.finite);
+  EXPECT_TRUE(run.st.finite);
   // the needle indents, drags and pushes the tissue: the points move, but boundedly
-  EXPECT_GT(run.r.max_track_displacement_m, 10e-6);
-  EXPECT_LT(run.r.max_track_displacement_m, 3e-3);
-  EXPECT_GT(run.r.max_force_n, 0.0);
-  EXPECT_LT(run.r.max_force_n, 1.0);
+  EXPECT_GT(run.st.max_track_displacement_m, 10e-6);
+  EXPECT_LT(run.st.max_track_displacement_m, 3e-3);
+  EXPECT_GT(run.st.max_force_n, 0.0);
+  EXPECT_LT(run.st.max_force_n, 1.0);
   // no residual: after pull-through the tissue is back at rest
   EXPECT_LT(run.tissue.displacement().cwiseAbs().maxCoeff(), 1e-12);
   // and the suture runs through the tissue from the first crossing to the last
-  ASSERT_GT(run.r.suture_O.size(), 10u);
+  ASSERT_GT(run.st.suture_O.size(), 10u);
 }
 
 INSTANTIATE_TEST_SUITE_P(Shapes, DeformableInsertion, ::testing::Values("v", "random"));
@@ -98,12 +95,12 @@ TEST(Insertion, RandomWoundsTiltsAndGraspsRunStably) {
     const Scenario s = RandomStitchScenario(base, i);
     const Stitch run(s);
     EXPECT_TRUE(run.r.ok) << "trial " << i << " (" << s.wound.shape << "): " << run.r.message;
-    EXPECT_TRUE(run.r.finite) << "trial " << i;
+    EXPECT_TRUE(run.st.finite) << "trial " << i;
     // no blow-up: no tissue point is carried as far as the block is thick
-    EXPECT_LT(run.r.max_track_displacement_m, s.scene.tissue_block.size_m.z()) << "trial " << i;
-    EXPECT_LT(run.r.max_force_n, 1.0) << "trial " << i;
+    EXPECT_LT(run.st.max_track_displacement_m, s.scene.tissue_block.size_m.z()) << "trial " << i;
+    EXPECT_LT(run.st.max_force_n, 1.0) << "trial " << i;
     // the needle lies in tissue only along its own track (or on the patch it indents)
-    EXPECT_LT(run.r.max_untracked_penetration_m, kPenetrationTol_m) << "trial " << i << " at t = " << run.r.untracked_time_s;
+    EXPECT_LT(run.st.max_untracked_penetration_m, kPenetrationTol_m) << "trial " << i << " at t = " << run.st.untracked_time_s;
   }
 }
 

@@ -7,8 +7,8 @@
 
 #include <gtest/gtest.h>
 
-#include "mujoco_robot.h"
-#include "octsuture/robot_model.h"
+#include "sim/mujoco_robot.h"
+#include "octsuture/kinematics/robot_model.h"
 #include "test_util.h"
 
 namespace octsuture {

@@ -11,14 +11,12 @@
 
 #include <gtest/gtest.h>
 
-#include "oct_sim.h"
-#include "octsuture/ik.h"
-#include "octsuture/needle_perception.h"
-#include "octsuture/oct.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
-#include "tissue.h"
-#include "truth.h"
+#include "sim/oct_sim.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/perception/needle_perception.h"
+#include "octsuture/oct/oct.h"
+#include "octsuture/kinematics/workcell.h"
+#include "sim/world.h"
 
 namespace octsuture::sim {
 namespace {
@@ -34,10 +32,10 @@ constexpr double kNoArtefact_m = 0.25e-3;
 // The bare stage (no tissue imaged), the needle placed by the truth.
 struct Bench {
   Scenario s;
-  Workcell w;
-  TrialTruth truth;
-  Tissue tissue;
-  Scene scene;
+  World world;  // the bare stage
+  const Workcell& w;
+  const TrialTruth& truth;
+  Scene& scene;
   static Scenario Make(int ascans, int bscans) {
     Scenario s;
     s.oct.samples.x() = ascans;
@@ -45,12 +43,11 @@ struct Bench {
     return s;
   }
   Bench(int ascans = 400, int bscans = 360)
-      : s(Make(ascans, bscans)), w(Workcell::FromScenario(s, "(test)")), truth(SampleTruth(s, w)),
-        tissue(s, w.X_LW.inverse() * TissueFrameInBench(s)), scene(s, w, truth.X_EN, tissue, Options(truth)) {}
-  static SceneOptions Options(const TrialTruth& t) {
-    SceneOptions o;
-    o.has_true_X_WO = true;
-    o.true_X_WO = t.X_WO;
+      : s(Make(ascans, bscans)), world(WithCoarseTissue(s), "(test)", BareStage()), w(world.workcell()),
+        truth(world.truth()), scene(world.scene()) {}
+  static WorldOptions BareStage() {
+    WorldOptions o;
+    o.tissue_placed = false;
     return o;
   }
   // places the needle at X_ON (true O); returns the pose reached
@@ -62,9 +59,7 @@ struct Bench {
     return truth.X_WO.inverse() * w.robot.FramePose(q, w.tool_link) * truth.X_EN;
   }
   Volume8 Scan() {
-    SimOctScanner scanner(s, scene, tissue, truth.X_WO);
-    scanner.set_image_tissue(false);
-    return ScanVolume(scanner, ScanPattern::Volume(s.oct), ProcessorConfig::FromScenario(s.oct), w.X_WO);
+    return ScanVolume(world.scanner(), ScanPattern::Volume(s.oct), ProcessorConfig::FromScenario(s.oct), w.X_WO);
   }
   // the nominal orientation turned by rpy (in O), the tip at (x, z) and the
   // needle's highest point top_m below zero delay

@@ -1,4 +1,4 @@
-#include "octsuture/needle.h"
+#include "octsuture/kinematics/needle.h"
 
 #include <algorithm>
 #include <cmath>

@@ -5,7 +5,7 @@
 
 #include <gtest/gtest.h>
 
-#include "needle_tissue.h"
+#include "sim/needle_tissue.h"
 
 namespace octsuture::sim {
 namespace {

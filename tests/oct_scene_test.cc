@@ -8,13 +8,11 @@
 
 #include <gtest/gtest.h>
 
-#include "oct_sim.h"
-#include "octsuture/ik.h"
-#include "octsuture/oct.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
-#include "tissue.h"
-#include "truth.h"
+#include "sim/oct_sim.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/oct/oct.h"
+#include "octsuture/kinematics/workcell.h"
+#include "sim/world.h"
 
 namespace octsuture::sim {
 namespace {
@@ -24,12 +22,14 @@ constexpr double kDepthTol_px = 2.0;        // peaks located to within two depth
 constexpr double kShadowExcess_db = 2.0;     // under the needle: within this of the noise floor
 constexpr double kTissueAboveFloor_db = 8.0;  // beside it, the tissue at the same depths stands above it
 
-struct World {
+// the simulated world with a needle posed in it
+struct NeedleWorld {
   Scenario s;
-  Workcell w;
-  TrialTruth truth;
-  Tissue tissue;
-  Scene scene;
+  World world;
+  const Workcell& w;
+  const TrialTruth& truth;
+  Tissue& tissue;
+  Scene& scene;
   Eigen::Vector2d lateral;  // where the beam meets the needle's tip segment, O
   double y_surface_O = 0.0;
   static Scenario Make(const std::string& geometry = "telecentric") {
@@ -45,18 +45,12 @@ struct World {
     s.tissue.material = "phantom";
     return s;
   }
-  explicit World(const std::string& geometry = "telecentric")
-      : s(Make(geometry)), w(Workcell::FromScenario(s, "(test)")), truth(SampleTruth(s, w)),
-        tissue(s, w.X_LW.inverse() * TissueFrameInBench(s)), scene(s, w, truth.X_EN, tissue, Options(truth)) {
+  explicit NeedleWorld(const std::string& geometry = "telecentric")
+      : s(Make(geometry)), world(s, "(test)"), w(world.workcell()), truth(world.truth()), tissue(world.tissue()),
+        scene(world.scene()) {
     // beside the wound, on the flat
     lateral = Eigen::Vector2d(0.5 * s.oct.field_of_view_m.x() + s.wound.width_m, 0.5 * s.oct.field_of_view_m.z());
     y_surface_O = SurfaceDepthO(lateral);
-  }
-  static SceneOptions Options(const TrialTruth& t) {
-    SceneOptions o;
-    o.has_true_X_WO = true;
-    o.true_X_WO = t.X_WO;
-    return o;
   }
   // where the vertical beam at `lat` meets the rest surface (y_O), by bisection
   double SurfaceDepthO(const Eigen::Vector2d& lat) const {
@@ -86,7 +80,7 @@ struct World {
 };
 
 TEST(OctScene, NoTissueSignalBelowTheNeedleAndDepthStretchedByTheGroupIndex) {
-  World world;
+  NeedleWorld world;
   ASSERT_NO_FATAL_FAILURE(world.PoseNeedle());
   SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
   // the beam's own account: metal, then nothing
@@ -135,7 +129,7 @@ TEST(OctScene, NoTissueSignalBelowTheNeedleAndDepthStretchedByTheGroupIndex) {
 }
 
 TEST(OctScene, RecordedSpectraReplayToTheSameVolume) {
-  World world;
+  NeedleWorld world;
   SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
   const ScanPattern p = ScanPattern::Region(3e-3, 6e-3, 4e-3, 5e-3, 30, 4);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(world.s.oct);
@@ -162,7 +156,7 @@ TEST(OctScene, RecordedSpectraReplayToTheSameVolume) {
 }
 
 TEST(OctScene, FanBeamsMeetAFlatSurfaceAtTheirSlantDistance) {
-  World world("fan");
+  NeedleWorld world("fan");
   SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
   const auto& op = world.s.oct.optics;
   const Eigen::Vector3d pivot(0.5 * world.s.oct.field_of_view_m.x(), -op.fan_pivot_m, 0.5 * world.s.oct.field_of_view_m.z());

@@ -9,8 +9,8 @@
 
 #include <gtest/gtest.h>
 
-#include "oct_sim.h"
-#include "octsuture/oct.h"
+#include "sim/oct_sim.h"
+#include "octsuture/oct/oct.h"
 
 namespace octsuture::sim {
 namespace {

@@ -1,4 +1,4 @@
-#include "octsuture/robot_model.h"
+#include "octsuture/kinematics/robot_model.h"
 
 #include <random>
 
@@ -22,7 +22,7 @@ TEST_F(RobotModelTest, ReadsTheIrb120Chain) {
   EXPECT_EQ(m.num_joints(), 6);
   EXPECT_EQ(m.joint_names()[0], "joint_1");
   EXPECT_EQ(m.joint_names()[5], "joint_6");
-  // DESIGN.md §5: limits and speeds
+  // docs/design.md §5: limits and speeds
   EXPECT_NEAR(m.limits()[0].upper_rad, 165.0 * M_PI / 180.0, 1e-9);
   EXPECT_NEAR(m.limits()[2].lower_rad, -110.0 * M_PI / 180.0, 1e-9);
   EXPECT_NEAR(m.limits()[2].upper_rad, 70.0 * M_PI / 180.0, 1e-9);

@@ -7,7 +7,7 @@
 
 #include <gtest/gtest.h>
 
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture {
 namespace {

@@ -1,4 +1,4 @@
-#include "octsuture/se3.h"
+#include "octsuture/kinematics/se3.h"
 
 #include <cmath>
 #include <numbers>

@@ -5,12 +5,13 @@
 #include <gtest/gtest.h>
 #include <mujoco/mujoco.h>
 
-#include "octsuture/ik.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
-#include "sim_arm.h"
-#include "tissue.h"
-#include "truth.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/kinematics/workcell.h"
+#include "sim/scene.h"
+#include "sim/sim_arm.h"
+#include "sim/tissue.h"
+#include "sim/truth.h"
+#include "sim/world.h"
 #include "test_util.h"
 
 namespace octsuture::sim {
@@ -26,10 +27,11 @@ class SimWorld : public ::testing::Test {
     x.tissue.mesh.fine_spacing_m = 0.4e-3;  // a coarse tissue keeps the test fast
     return x;
   }();
-  Workcell w = Workcell::FromScenario(s, "(defaults)");
-  TrialTruth truth = SampleTruth(s, w);
-  Tissue tissue{s, w.X_LW.inverse() * TissueFrameInBench(s)};
-  Scene scene{s, w, truth.X_EN, tissue};
+  World world{s, "(defaults)"};
+  const Workcell& w = world.workcell();
+  const TrialTruth& truth = world.truth();
+  Tissue& tissue = world.tissue();
+  Scene& scene = world.scene();
 };
 
 TEST_F(SimWorld, SceneKinematicsAgreeWithTheCore) {

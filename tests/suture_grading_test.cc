@@ -13,7 +13,7 @@
 //   and the grader, which follows the circle's bend, is off by more there.
 #include <gtest/gtest.h>
 
-#include "trial.h"
+#include "sim/trial.h"
 
 namespace octsuture::sim {
 namespace {
@@ -27,7 +27,7 @@ void ExpectWithin(const ScriptedGrade& r, double tolerance_m) {
   ASSERT_TRUE(r.ok) << r.message;
   for (int i = 0; i < 4; ++i)
     EXPECT_LT(r.error_m[i], tolerance_m) << SuturePointName(i) << ": found " << r.grade.points_O[i].transpose() * 1e3
-                                         << " mm, true " << r.stitch.p_O_relaxed[i].transpose() * 1e3 << " mm";
+                                         << " mm, true " << r.stitch.account.p_O_relaxed[i].transpose() * 1e3 << " mm";
   EXPECT_GT(r.grade.thread_points[0], 50);
   EXPECT_GT(r.grade.thread_points[1], 50);
 }

@@ -6,7 +6,7 @@
 #include <cmath>
 #include <functional>
 
-#include "octsuture/suture_planner.h"
+#include "octsuture/procedure/suture_planner.h"
 
 namespace octsuture {
 namespace {

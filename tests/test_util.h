@@ -4,7 +4,7 @@
 #include <random>
 #include <string>
 
-#include "octsuture/robot_model.h"
+#include "octsuture/kinematics/robot_model.h"
 #include "octsuture/scenario.h"
 
 namespace octsuture::testing {

@@ -4,8 +4,8 @@
 
 #include <gtest/gtest.h>
 
-#include "tissue_fem.h"
-#include "tissue_mesh.h"
+#include "sim/tissue_fem.h"
+#include "sim/tissue_mesh.h"
 
 namespace octsuture::sim {
 namespace {

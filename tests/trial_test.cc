@@ -1,45 +1,69 @@
-// One whole trial per material in the simulated world at test resolution
-// (volumes of 400 × 1327 × 360, six calibration views): calibration, wound
-// analysis, plan, joint path, open-loop stitch, withdrawal and relaxation,
-// grading from OCT — each stage checked against the trial's ground truth.
+// Whole trials in the simulated world at test resolution (volumes of
+// 400 × 1327 × 360, six calibration views), five random wounds per material
+// (the paper's ranges of shape, width, depth and tilt): the core procedure
+// runs on the world's arm and scanner, and each trial is evaluated against
+// the world's truth.  The checks are over the five, as a study's would be.
 #include <gtest/gtest.h>
 
-#include "trial.h"
+#include <cmath>
+#include <vector>
+
+#include "sim/trial.h"
 
 namespace octsuture::sim {
 namespace {
 
-constexpr double kKeypoint_m = 50e-6;       // the wound analysis's criterion
-constexpr double kPlanVsTruth_m = 0.2e-3;   // true crossings against the plan (the paper: 0.200 mm RMSE overall)
-// OCT-found against true crossings, 25 µm A-scans: a guard; the grader is
-// weakest at the wall crossings of relaxed tracks (this trial: 0.13 mm at the
-// phantom's left bite; the full-resolution studies reach 0.3 mm, README)
-constexpr double kGraderAtTestResolution_m = 0.2e-3;
-constexpr double kCalibration_m = 60e-6;    // X_EN and X_WO translation errors
+constexpr int kTrials = 5;
+constexpr double kKeypoint_m = 50e-6;       // the wound analysis's criterion, per keypoint
+constexpr double kPlanVsTruth_m = 0.2e-3;   // true crossings against the plan, RMS per point (the paper: 0.200 mm overall)
+constexpr double kGraderRms_m = 50e-6;      // OCT-found against true crossings, RMS per point: two 25 µm A-scan steps
+constexpr double kCalibration_m = 60e-6;    // X_EN and X_WO translation errors, each trial
 
-void RunOne(const std::string& material) {
-  Scenario s;
-  s.tissue.material = material;
-  s.oct.samples = Eigen::Vector3i(400, 1327, 360);
-  s.calibration.views = 6;
-  const TrialRecord r = RunTrial(StitchScenario(s, 0), "(test)");
-  ASSERT_TRUE(r.ok) << material << ": stopped at " << r.stage << ": " << r.message;
-  EXPECT_LT(r.X_EN_error_m, kCalibration_m);
-  EXPECT_LT(r.X_WO_error_m, kCalibration_m);
-  for (int k = 0; k < 3; ++k) EXPECT_LT(r.keypoint_error_m[k], kKeypoint_m) << "keypoint " << k;
-  EXPECT_EQ(r.insertion.crossings.size(), 4u);
-  for (int i = 0; i < 4; ++i) {
-    EXPECT_LT(r.truth_error_O[i].norm(), kPlanVsTruth_m) << material << " " << SuturePointName(i);
-    EXPECT_LT(r.grader_error_O[i].norm(), kGraderAtTestResolution_m) << material << " " << SuturePointName(i);
-  }
-  // the plan's geometry: depth 80 % of the wound's, the path turns right to left
-  EXPECT_NEAR(r.plan.suture_depth_m, 0.8 * r.wound.depth_m, 1e-15);
-  EXPECT_GT(r.plan.points_O[kRightBite].x(), r.plan.points_O[kLeftExit].x());
-  EXPECT_LT(r.path.max_joint_speed_fraction, 1.0);
+double Rms(const std::vector<double>& v) {
+  double s = 0.0;
+  for (double x : v) s += x * x;
+  return std::sqrt(s / static_cast<double>(v.size()));
 }
 
-TEST(Trial, PhantomAtTestResolution) { RunOne("phantom"); }
-TEST(Trial, PorcineSkinAtTestResolution) { RunOne("porcine_skin"); }
+void RunFive(const std::string& material) {
+  Scenario base;
+  base.tissue.material = material;
+  base.oct.samples = Eigen::Vector3i(400, 1327, 360);
+  base.calibration.views = 6;
+  std::vector<double> truth[4], grader[4];
+  for (int i = 0; i < kTrials; ++i) {
+    const Scenario s = RandomStitchScenario(base, i);
+    SCOPED_TRACE(material + " trial " + std::to_string(i) + " (" + s.wound.shape + " " +
+                 std::to_string(s.wound.width_m * 1e3) + " x " + std::to_string(s.wound.depth_m * 1e3) + " mm)");
+    const TrialRecord r = RunTrial(s, "(test)");
+    ASSERT_TRUE(r.complete()) << TrialOutcomeName(r.outcome) << ": " << r.message;
+    const ProcedureRecord& p = r.estimates;
+    const TrialEvaluation& e = r.evaluation;
+    EXPECT_LT(e.X_EN_error_m, kCalibration_m);
+    EXPECT_LT(e.X_WO_error_m, kCalibration_m);
+    ASSERT_TRUE(e.has_keypoints);
+    for (int k = 0; k < 3; ++k) EXPECT_LT(e.keypoint_error_m[k], kKeypoint_m) << "keypoint " << k;
+    EXPECT_TRUE(e.stitch.OneTrack()) << e.stitch.Describe();
+    // the plan's geometry: between the minimum and the paper's 80 % of the
+    // wound's depth, the path turns right to left, within the joints' speeds
+    EXPECT_LE(p.plan.depth_fraction, 0.8 + 1e-12);
+    EXPECT_GE(p.plan.depth_fraction, 0.5 - 1e-12);
+    EXPECT_NEAR(p.plan.suture_depth_m, p.plan.depth_fraction * p.wound.depth_m, 1e-12);
+    EXPECT_GT(p.plan.points_O[kRightBite].x(), p.plan.points_O[kLeftExit].x());
+    EXPECT_LT(p.path.max_joint_speed_fraction, 1.0);
+    for (int k = 0; k < 4; ++k) {
+      truth[k].push_back(e.truth_error_O[k].norm());
+      grader[k].push_back(e.grader_error_O[k].norm());
+    }
+  }
+  for (int k = 0; k < 4; ++k) {
+    EXPECT_LT(Rms(truth[k]), kPlanVsTruth_m) << material << " " << SuturePointName(k);
+    EXPECT_LT(Rms(grader[k]), kGraderRms_m) << material << " " << SuturePointName(k);
+  }
+}
+
+TEST(Trial, PhantomOverFiveRandomWounds) { RunFive("phantom"); }
+TEST(Trial, PorcineSkinOverFiveRandomWounds) { RunFive("porcine_skin"); }
 
 }  // namespace
 }  // namespace octsuture::sim

@@ -7,7 +7,7 @@
 #include <functional>
 #include <random>
 
-#include "octsuture/wound_analysis.h"
+#include "octsuture/perception/wound_analysis.h"
 
 namespace octsuture {
 namespace {

@@ -1,4 +1,4 @@
-// A scenario: one experiment, as data (DESIGN.md §6, STYLE.md 4–5).
+// A scenario: one experiment, as data.
 //
 // Every default lives in the member initialisers below and nowhere else.
 // LoadScenario() starts from them, applies the YAML file, then the
@@ -6,7 +6,7 @@
 // --set) and the key.  WriteScenario() writes the fully resolved scenario.
 //
 // Frames: L is the bench (the lab table); W is the robot base, placed on the
-// bench by X_LW; O is the OCT volume (DESIGN.md §3), placed by X_LO.
+// bench by X_LW; O is the OCT volume (docs/design.md §3), placed by X_LO.
 #pragma once
 
 #include <cstdint>
@@ -16,10 +16,10 @@
 
 #include <Eigen/Core>
 
-#include "octsuture/ik.h"
-#include "octsuture/needle.h"
-#include "octsuture/robot_model.h"
-#include "octsuture/se3.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/kinematics/needle.h"
+#include "octsuture/kinematics/robot_model.h"
+#include "octsuture/kinematics/se3.h"
 
 namespace octsuture {
 
@@ -173,14 +173,24 @@ struct Scenario {
     } porcine_skin;
   } materials;
 
-  // error sources, each switchable on its own (DESIGN.md §4)
+  // the suture grader's beliefs: the group refractive index it divides the
+  // optical depth below the surface by, per material (the simulated tissue's
+  // own is under materials.*; a difference between the two is an error source)
+  struct Grading {
+    struct GroupIndex {
+      double phantom = 1.41;
+      double porcine_skin = 1.40;
+    } group_index;
+  } grading;
+
+  // error sources, each switchable on its own
   struct Errors {
     bool grasp = true;               // X_EN drawn from grasp.error
     bool repeatability = true;       // joint noise of robot.repeatability_m
     bool tissue_deformation = true;  // off: the needle cuts a rigid tissue
   } errors;
 
-  // the calibration procedure (DESIGN.md §1 step 1)
+  // the calibration procedure (docs/design.md §1 step 1)
   struct Calibration {
     int views = 9;                  // m: desired needle poses after the rough calibration (paper: 9)
     double view_spread_rad = 0.3;   // their orientations: up to this far from the view orientation

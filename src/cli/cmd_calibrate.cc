@@ -13,13 +13,13 @@
 #include <map>
 #include <memory>
 
-#include "calibration_bench.h"
+#include "sim/world.h"
 #include "common.h"
 #include "json_records.h"
-#include "octsuture/calibration_procedure.h"
-#include "octsuture/ik.h"
+#include "octsuture/calibration/calibration_procedure.h"
+#include "octsuture/kinematics/ik.h"
 #include "octsuture/progress.h"
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture::cli {
 namespace {
@@ -103,17 +103,19 @@ void Run(const Args& a) {
     Scenario st = base;
     st.seed = base.seed + static_cast<std::uint64_t>(t);
     if (a.views > 0) st.calibration.views = a.views;
-    sim::CalibrationBench bench(st, a.common.scenario_path);
-    const Scenario& s = bench.s;
-    const Workcell& w = bench.w;
-    const sim::TrialTruth& truth = bench.truth;
+    sim::WorldOptions wo;
+    wo.tissue_placed = false;  // the bare stage
+    sim::World world(sim::WithCoarseTissue(st), a.common.scenario_path, wo);
+    const Scenario& s = world.scenario();
+    const Workcell& w = world.workcell();
+    const sim::TrialTruth& truth = world.truth();
     const CalibrationProcedureOptions opt = CalibrationProcedureOptions::FromScenario(s);
     // the true flange pose of every view (evaluation only)
     std::map<std::pair<std::string, int>, Pose> X_WE_true;  // by (stage, index)
     int pictures_done = 0;
     const std::vector<NeedleSurfacePoint> model = SampleNeedleSurface(s.needle, s.needle_cloud_spacing_m);
-    const CalibrationRun run = RunCalibration(bench.arm, bench.scanner, w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
-      X_WE_true[{r.stage, r.index}] = w.robot.FramePose(bench.scene.JointPositions(), w.tool_link);
+    const CalibrationRun run = RunCalibration(world.arm(), world.scanner(), w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
+      X_WE_true[{r.stage, r.index}] = w.robot.FramePose(world.scene().JointPositions(), w.tool_link);
       if (a.pictures && t == 0 && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
         const std::string tag = r.stage + std::to_string(r.index);
         SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);

@@ -5,8 +5,8 @@
 #include <iostream>
 
 #include "common.h"
-#include "octsuture/ik.h"
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture::cli {
 namespace {

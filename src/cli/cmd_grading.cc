@@ -9,11 +9,12 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <optional>
 
 #include "common.h"
-#include "insertion.h"
+#include "sim/insertion.h"
 #include "octsuture/progress.h"
-#include "trial.h"
+#include "sim/trial.h"
 
 namespace octsuture::cli {
 namespace {
@@ -26,7 +27,7 @@ struct Args {
   bool rigid = false;
   std::vector<double> plan_offset_um{80.0, -56.0, 24.0};
   double tolerance_m = 30e-6;
-  SutureGradingOptions grading;
+  std::optional<double> local_reach_m;  // overrides the grader's default
 };
 
 void Run(const Args& a) {
@@ -46,15 +47,15 @@ void Run(const Args& a) {
   for (int i = a.start; i < a.start + a.count; ++i) {
     Scenario s = a.random_wounds ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
     if (a.rigid) s.errors.tissue_deformation = false;
-    const sim::ScriptedGrade r = sim::GradeScriptedStitch(s, offset, a.grading);
+    SutureGradingOptions grading = ProcedureOptions::FromScenario(s).grading;  // the scenario's beliefs
+    if (a.local_reach_m) grading.local_reach_m = *a.local_reach_m;
+    const sim::ScriptedGrade r = sim::GradeScriptedStitch(s, offset, grading);
     ok += r.ok;
-    std::string msg = r.message;
-    std::replace(msg.begin(), msg.end(), ',', ';');
     csv << i << ',' << s.seed << ',' << s.tissue.material << ',' << s.wound.shape << ',' << s.wound.width_m << ','
         << s.wound.depth_m << ',' << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ','
-        << r.ok << ",\"" << msg << "\"," << r.grade.thread_points[0] << ',' << r.grade.thread_points[1];
+        << r.ok << ',' << CsvField(r.message) << ',' << r.grade.thread_points[0] << ',' << r.grade.thread_points[1];
     for (int k = 0; k < 4; ++k) {
-      const Eigen::Vector3d e = r.ok ? Eigen::Vector3d(r.grade.points_O[k] - r.stitch.p_O_relaxed[k])
+      const Eigen::Vector3d e = r.ok ? Eigen::Vector3d(r.grade.points_O[k] - r.stitch.account.p_O_relaxed[k])
                                      : Eigen::Vector3d::Constant(NAN);
       if (r.ok) errors[k].push_back(e.norm());
       csv << ',' << e.norm() << ',' << e.x() << ',' << e.y() << ',' << e.z();
@@ -74,7 +75,7 @@ void Run(const Args& a) {
   for (const auto& e : errors) all.insert(all.end(), e.begin(), e.end());
   nlohmann::json j = {{"material", base.tissue.material}, {"count", a.count}, {"ok", ok},
                       {"random_wounds", a.random_wounds}, {"rigid", a.rigid}, {"plan_offset_um", a.plan_offset_um},
-                      {"tolerance_m", a.tolerance_m}, {"local_reach_m", a.grading.local_reach_m}, {"all_points", stats(all)}};
+                      {"tolerance_m", a.tolerance_m}, {"local_reach_m", a.local_reach_m ? *a.local_reach_m : SutureGradingOptions{}.local_reach_m}, {"all_points", stats(all)}};
   for (int k = 0; k < 4; ++k) j["points"][SuturePointName(k)] = stats(errors[k]);
   std::ofstream(dir + "/grading.json") << j.dump(2) << "\n";
   const auto sa = stats(all);
@@ -97,9 +98,9 @@ const Register reg{{"grading", "Measure the OCT grader on scripted stitches whos
                       sub->add_flag("--rigid", a->rigid, "the tissue does not deform: the suture lies on the tip's circle (a known circular track)");
                       sub->add_option("--plan-offset", a->plan_offset_um, "the plan the grader is told, moved from the true track by X,Y,Z (um, O)")
                           ->expected(3)->delimiter(',')->capture_default_str();
-                      sub->add_option("--local-reach", a->grading.local_reach_m,
-                                      "how far (m) the refinement near each crossing may move it along the thread; 0: the circle's crossing")
-                          ->capture_default_str()->check(CLI::NonNegativeNumber);
+                      sub->add_option("--local-reach", a->local_reach_m,
+                                      "how far (m) the refinement near each crossing may move it along the thread; 0: the circle's crossing (default 0.3e-3)")
+                          ->check(CLI::NonNegativeNumber);
                       sub->add_option("--tolerance", a->tolerance_m, "count points farther off than this (m)")->capture_default_str()
                           ->check(CLI::PositiveNumber);
                       sub->callback([a] { Run(*a); });

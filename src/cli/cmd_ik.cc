@@ -13,9 +13,9 @@
 #include <numbers>
 
 #include "common.h"
-#include "octsuture/ik.h"
+#include "octsuture/kinematics/ik.h"
 #include "octsuture/progress.h"
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture::cli {
 namespace {

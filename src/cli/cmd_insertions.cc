@@ -9,13 +9,14 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 #include <numbers>
 #include <random>
 
 #include "common.h"
-#include "insertion.h"
+#include "sim/insertion.h"
 #include "octsuture/progress.h"
-#include "octsuture/workcell.h"
+#include "octsuture/kinematics/workcell.h"
 
 namespace octsuture::cli {
 namespace {
@@ -37,39 +38,42 @@ void Run(const Args& a) {
   csv << "\n" << std::setprecision(9);
   std::vector<double> moved[4], vs_rigid[4], walls;
   int ok = 0, finite = 0;
+  std::map<size_t, int> by_crossings;  // crossings per stitch → stitches
+  nlohmann::json stitches = nlohmann::json::array();
   Progress progress("insertions", a.count);
   for (int i = a.start; i < a.start + a.count; ++i) {
     const Scenario s = a.randomize ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
-    const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
-    const sim::TrialTruth truth = sim::SampleTruth(s, w);
-    const Pose X_WT = w.X_LW.inverse() * sim::TissueFrameInBench(s);
-    sim::Tissue tissue(s, X_WT);
-    sim::SceneOptions so;
-    so.has_true_X_WO = true;
-    so.true_X_WO = truth.X_WO;
-    sim::Scene scene(s, w, truth.X_EN, tissue, so);
-    const sim::InsertionResult r = sim::RunInsertion(s, w, truth, tissue, scene);
+    sim::World world(s, a.common.scenario_path);
+    const sim::InsertionResult r = sim::RunInsertion(world);
     // the same stitch in a rigid tissue: where the tip would have crossed
     Scenario rigid_s = s;
     rigid_s.errors.tissue_deformation = false;
     rigid_s.errors.repeatability = false;
-    sim::Tissue rigid_tissue(rigid_s, X_WT);
-    sim::Scene rigid_scene(rigid_s, w, truth.X_EN, rigid_tissue, so);
-    const sim::InsertionResult rr = sim::RunInsertion(rigid_s, w, truth, rigid_tissue, rigid_scene);
+    sim::World rigid_world(rigid_s, a.common.scenario_path);
+    const sim::InsertionResult rr = sim::RunInsertion(rigid_world);
+    const sim::StitchAccount& st = r.account;
+    ++by_crossings[st.crossings.size()];
+    {
+      nlohmann::json cj = nlohmann::json::array();
+      for (size_t k = 0; k < st.crossings.size(); ++k) {
+        const sim::Crossing& c = st.crossings[k];
+        cj.push_back({{"entry", c.entry}, {"time_s", c.time_s}, {"move", st.crossing_move[k]},
+                      {"X_T_m", {c.X_T.x(), c.X_T.y(), c.X_T.z()}}, {"p_T_m", {c.p_T.x(), c.p_T.y(), c.p_T.z()}}});
+      }
+      stitches.push_back({{"i", i}, {"seed", s.seed}, {"ok", r.ok}, {"message", r.message}, {"crossings", cj}});
+    }
     ok += r.ok;
-    finite += r.finite;
+    finite += st.finite;
     walls.push_back(r.wall_time_s);
-    std::string msg = r.message;
-    std::replace(msg.begin(), msg.end(), ',', ';');
     csv << i << ',' << s.seed << ',' << s.wound.shape << ',' << s.wound.width_m << ',' << s.wound.depth_m << ','
-        << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ',' << r.ok << ',' << r.finite
-        << ",\"" << msg << "\"," << r.wall_time_s << ',' << r.depth_fraction << ',' << r.crossings.size() << ','
-        << r.max_track_displacement_m << ',' << r.max_force_n << ',' << r.max_untracked_penetration_m
-        << ',' << r.untracked_sigma_m << ',' << r.untracked_time_s << ',' << r.untracked_tip;
+        << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ',' << r.ok << ',' << st.finite
+        << ',' << CsvField(r.message) << ',' << r.wall_time_s << ',' << r.depth_fraction << ',' << st.crossings.size() << ','
+        << st.max_track_displacement_m << ',' << st.max_force_n << ',' << st.max_untracked_penetration_m
+        << ',' << st.untracked_sigma_m << ',' << st.untracked_time_s << ',' << st.untracked_tip;
     for (int k = 0; k < 4; ++k) {
       const bool have = r.ok && rr.ok;
-      const double mv = have ? (r.p_O_crossing[k] - r.p_O_relaxed[k]).norm() : NAN;
-      const double vr = have ? (r.p_O_relaxed[k] - rr.p_O_relaxed[k]).norm() : NAN;
+      const double mv = have ? (st.p_O_crossing[k] - st.p_O_relaxed[k]).norm() : NAN;
+      const double vr = have ? (st.p_O_relaxed[k] - rr.account.p_O_relaxed[k]).norm() : NAN;
       if (have) moved[k].push_back(mv), vs_rigid[k].push_back(vr);
       csv << ',' << mv << ',' << vr;
     }
@@ -85,13 +89,17 @@ void Run(const Args& a) {
   };
   nlohmann::json j = {{"material", base.tissue.material}, {"count", a.count}, {"ok", ok}, {"finite", finite},
                       {"wall_time_s", stats(walls)}};
+  for (const auto& [n, c] : by_crossings) j["stitches_by_crossings"][std::to_string(n)] = c;
+  j["stitches"] = stitches;
   for (int k = 0; k < 4; ++k) {
     j["moved_by_the_needle"][names[k]] = stats(moved[k]);
     j["relaxed_vs_rigid"][names[k]] = stats(vs_rigid[k]);
   }
   std::ofstream(dir + "/insertions.json") << j.dump(2) << "\n";
-  std::cout << a.count << " insertions (" << base.tissue.material << "): " << ok << " complete, " << finite
-            << " free of NaN/inf\n";
+  std::cout << a.count << " insertions (" << base.tissue.material << "): " << ok << " one track, " << finite
+            << " free of NaN/inf; crossings per stitch:";
+  for (const auto& [n, c] : by_crossings) std::cout << ' ' << n << " × " << c;
+  std::cout << "\n";
   for (int k = 0; k < 4; ++k) {
     const auto sm = stats(moved[k]), sr = stats(vs_rigid[k]);
     if (sm["n"] == 0) continue;

@@ -7,7 +7,7 @@
 #include <iostream>
 
 #include "common.h"
-#include "octsuture/needle.h"
+#include "octsuture/kinematics/needle.h"
 
 namespace octsuture::cli {
 namespace {

@@ -7,13 +7,11 @@
 #include <iostream>
 
 #include "common.h"
-#include "octsuture/ik.h"
-#include "octsuture/workcell.h"
-#include "insertion.h"
-#include "render.h"
-#include "scene.h"
-#include "tissue.h"
-#include "truth.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/kinematics/workcell.h"
+#include "sim/insertion.h"
+#include "sim/render.h"
+#include "sim/world.h"
 
 namespace octsuture::cli {
 namespace {
@@ -28,23 +26,21 @@ struct Args {
 };
 
 // a scripted stitch, a frame from the close-up camera every frame_period_s
-void RunInsertionFrames(const Args& a, const Scenario& s, const Workcell& w, const sim::TrialTruth& truth,
-                        sim::Tissue& tissue, sim::Scene& scene, sim::OffscreenRenderer& renderer, const std::string& dir) {
+void RunInsertionFrames(const Args& a, sim::World& world, sim::OffscreenRenderer& renderer, const std::string& dir) {
   std::filesystem::create_directories(dir + "/insertion");
   int frame = 0;
-  sim::InsertionOptions opt;
-  opt.frame_period_s = a.frame_period_s;
-  opt.on_frame = [&](const sim::Scene&, double t, const char* phase) {
+  world.SetFrameCallback(a.frame_period_s, [&](sim::Scene& scene, double t, const char* phase) {
     renderer.UploadMesh(scene.model(), scene.tissue_mesh());
     char name[64];
     std::snprintf(name, sizeof name, "/insertion/frame_%04d.png", frame++);
     sim::WritePng(renderer.Render(scene.model(), scene.data(), "closeup"), dir + name);
     std::fprintf(stderr, "\rinsertion: t = %5.2f s (%s), %d frames", t, phase, frame);
-  };
-  const sim::InsertionResult r = sim::RunInsertion(s, w, truth, tissue, scene, opt);
+  });
+  world.scene().SetJointPositions(world.scenario().robot.q_home_rad);
+  const sim::InsertionResult r = sim::RunInsertion(world);
   std::fprintf(stderr, "\n");
-  std::cout << "insertion: " << (r.ok ? "done" : "FAILED: " + r.message) << ", " << r.crossings.size()
-            << " surface crossings, largest track displacement " << r.max_track_displacement_m * 1e3 << " mm, "
+  std::cout << "insertion: " << (r.ok ? "done" : "FAILED: " + r.message) << ", " << r.account.crossings.size()
+            << " surface crossings, largest track displacement " << r.account.max_track_displacement_m * 1e3 << " mm, "
             << frame << " frames in " << dir << "/insertion/\n";
   if (std::system("command -v ffmpeg > /dev/null 2>&1") == 0) {
     const std::string cmd = "ffmpeg -loglevel error -y -framerate 10 -i '" + dir + "/insertion/frame_%04d.png' -pix_fmt yuv420p '" +
@@ -55,22 +51,18 @@ void RunInsertionFrames(const Args& a, const Scenario& s, const Workcell& w, con
 
 void Run(const Args& a) {
   const Scenario s = LoadFromArgs(a.common);
-  const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
-  const sim::TrialTruth truth = sim::SampleTruth(s, w);
-  const Pose X_WT = w.X_LW.inverse() * sim::TissueFrameInBench(s);
-  sim::Tissue tissue(s, X_WT);
-  sim::SceneOptions opt;
-  opt.offscreen_width = a.width;
-  opt.offscreen_height = a.height;
-  opt.has_true_X_WO = true;
-  opt.true_X_WO = truth.X_WO;
-  sim::Scene scene(s, w, truth.X_EN, tissue, opt);
+  sim::WorldOptions wo;
+  wo.offscreen_width = a.width;
+  wo.offscreen_height = a.height;
+  sim::World world(s, a.common.scenario_path, wo);
+  const Workcell& w = world.workcell();
+  sim::Scene& scene = world.scene();
   JointVector q = s.robot.q_home_rad;
   if (a.pose == "over-wound") {
     // the needle's tip just above the wound's near rim, nominal orientation (IK on the true grasp)
     Pose X_ON = w.NominalX_ON(s);
     X_ON.translation().y() = 1.0e-3;
-    SolveIk(w.robot, w.tool_link, truth.X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
+    SolveIk(w.robot, w.tool_link, world.truth().X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
   }
   scene.SetJointPositions(q);
   const std::string dir = PrepareOutDir(a.common, "render", s);
@@ -81,7 +73,7 @@ void Run(const Args& a) {
     sim::WritePng(renderer.Render(scene.model(), scene.data(), c), path);
     std::cout << "wrote " << path << "\n";
   }
-  if (a.insertion) RunInsertionFrames(a, s, w, truth, tissue, scene, renderer, dir);
+  if (a.insertion) RunInsertionFrames(a, world, renderer, dir);
 }
 
 const Register reg{{"render", "Pictures of the simulated world (PNG) from its cameras, headless",

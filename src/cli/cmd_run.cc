@@ -8,12 +8,13 @@
 #include <fstream>
 #include <iomanip>
 #include <iostream>
+#include <map>
 
 #include "common.h"
 #include "json_records.h"
-#include "octsuture/picture.h"
+#include "octsuture/oct/picture.h"
 #include "octsuture/progress.h"
-#include "trial.h"
+#include "sim/trial.h"
 
 namespace octsuture::cli {
 namespace {
@@ -35,7 +36,7 @@ Eigen::Vector2d WoundPixel(const WoundAnalysis& w, const Eigen::Vector3d& p_O) {
   return {d.dot(w.along_O) / w.step_m, d.dot(w.depth_O) / w.depth_pixel_m};
 }
 
-void WoundPicture(const sim::TrialRecord& r, const std::string& path) {
+void WoundPicture(const ProcedureRecord& r, const std::string& path) {
   const std::vector<std::uint8_t> img = BscanImage(r.wound_bscan, 0);
   Picture pic(img.data(), r.wound_bscan.depth, r.wound_bscan.ascans);
   const WoundAnalysis& w = r.wound;
@@ -62,7 +63,7 @@ void WoundPicture(const sim::TrialRecord& r, const std::string& path) {
   pic.Write(path);
 }
 
-void PostPicture(const sim::TrialRecord& r, const std::string& path) {
+void PostPicture(const ProcedureRecord& r, const std::string& path) {
   const Volume8& v = r.grading_volume;
   const int b = r.grade.surface_bscan;
   const std::vector<std::uint8_t> img = BscanImage(v, b);
@@ -89,53 +90,70 @@ void PostPicture(const sim::TrialRecord& r, const std::string& path) {
   pic.Write(path);
 }
 
-json TrialJson(const sim::TrialRecord& r) {
-  json j = {{"seed", r.s.seed}, {"ok", r.ok}, {"stage", r.stage}, {"message", r.message},
-            {"material", r.s.tissue.material},
-            {"wound", {{"shape", r.s.wound.shape}, {"width_m", r.s.wound.width_m}, {"depth_m", r.s.wound.depth_m},
-                       {"tilt_rpy_rad", Vec(r.s.scene.tissue_block.rpy_rad)}}},
+// what the pipeline estimated
+json EstimatesJson(const ProcedureRecord& r) {
+  json j = {{"outcome", ProcedureOutcomeName(r.outcome)}, {"stage", r.stage}, {"message", r.message},
             {"timings_s", {{"calibrate", r.calibrate_s}, {"analyse", r.analyse_s}, {"plan", r.plan_s},
-                           {"execute", r.execute_s}, {"grade", r.grade_s}, {"wall", r.wall_s}}},
-            {"truth", {{"X_EN", PoseJson(r.truth.X_EN)}, {"X_WO", PoseJson(r.truth.X_WO)}}}};
+                           {"execute", r.execute_s}, {"grade", r.grade_s}, {"wall", r.wall_s}}}};
   const CalibrationResult& c = r.calibration.final_result;
   j["calibration"] = {{"ok", r.calibration.ok}, {"message", r.calibration.message}, {"X_EN", PoseJson(c.X_EN)},
                       {"X_WO", PoseJson(c.X_WO)}, {"residual_m", c.residuals.translation_rmse_m},
-                      {"residual_rad", c.residuals.rotation_rmse_rad},
-                      {"X_EN_error_m", r.X_EN_error_m}, {"X_EN_error_rad", r.X_EN_error_rad},
-                      {"X_WO_error_m", r.X_WO_error_m}, {"X_WO_error_rad", r.X_WO_error_rad}};
+                      {"residual_rad", c.residuals.rotation_rmse_rad}};
   const WoundAnalysis& w = r.wound;
   j["wound_analysis"] = {{"ok", w.ok}, {"message", w.message}, {"search", LayerSearchName(w.search)},
                          {"start_O", Vec(w.start.p_O)}, {"end_O", Vec(w.end.p_O)}, {"deepest_O", Vec(w.deepest.p_O)},
-                         {"depth_m", w.depth_m}, {"width_m", w.width_m}, {"level_angle_rad", w.level_angle_rad},
-                         {"keypoint_error_m", {{"start", r.keypoint_error_m[0]}, {"end", r.keypoint_error_m[1]},
-                                               {"deepest", r.keypoint_error_m[2]}}}};
+                         {"depth_m", w.depth_m}, {"width_m", w.width_m}, {"level_angle_rad", w.level_angle_rad}};
   const SuturePlan& p = r.plan;
-  j["plan"] = {{"ok", p.ok}, {"message", p.message}, {"radius_m", p.radius_m}, {"suture_depth_m", p.suture_depth_m},
-               {"depth_fraction", p.depth_fraction}, {"extrapolated", p.extrapolated},
-               {"rho_m", p.rho_m}, {"centre_O", Vec(p.centre_O)}, {"centre_L", Vec2(p.centre_L)},
-               {"rejected_centre_L", Vec2(p.rejected_centre_L)}};
+  j["plan"] = {{"ok", p.ok}, {"message", p.message}, {"attempts", r.plan_attempts}, {"radius_m", p.radius_m},
+               {"suture_depth_m", p.suture_depth_m}, {"depth_fraction", p.depth_fraction},
+               {"extrapolated", p.extrapolated}, {"rho_m", p.rho_m}, {"centre_O", Vec(p.centre_O)},
+               {"centre_L", Vec2(p.centre_L)}, {"rejected_centre_L", Vec2(p.rejected_centre_L)}};
   for (int i = 0; i < 4; ++i) j["plan"]["points_O"][SuturePointName(i)] = Vec(p.points_O[i]);
   j["path"] = {{"ok", r.path.ok}, {"message", r.path.message}, {"milestones", r.path.milestones.size()},
                {"stitch_s", r.path.stitch.t_s.empty() ? 0.0 : r.path.stitch.t_s.back()},
+               {"approach_knots", r.path.approach.q_rad.size()},
                {"max_joint_speed_fraction", r.path.max_joint_speed_fraction},
                {"min_clearance_m", r.path.min_clearance_m}, {"milestones_cut_past_exit", r.path.truncated}};
-  j["execution"] = {{"ok", r.insertion.ok}, {"message", r.insertion.message}, {"crossings", r.insertion.crossings.size()},
-                    {"max_force_n", r.insertion.max_force_n}};
   j["grade"] = {{"ok", r.grade.ok}, {"message", r.grade.message}, {"thread_points", r.grade.thread_points},
                 {"fit_rms_m", r.grade.fit_rms_m}};
+  if (r.grade.ok)
+    for (int i = 0; i < 4; ++i) {
+      j["grade"]["points_O"][SuturePointName(i)] = Vec(r.grade.points_O[i]);
+      j["grade"]["error_vs_plan_O"][SuturePointName(i)] = Vec(r.grade.error_O[i]);
+    }
+  return j;
+}
+
+// what evaluation against the world's truth found
+json EvaluationJson(const sim::TrialEvaluation& e) {
+  const sim::StitchAccount& st = e.stitch;
+  json j = {{"truth", {{"X_EN", PoseJson(e.truth.X_EN)}, {"X_WO", PoseJson(e.truth.X_WO)}}},
+            {"stitch", {{"released", st.released}, {"crossings", st.crossings.size()}, {"one_track", st.OneTrack()},
+                        {"describe", st.Describe()}, {"max_force_n", st.max_force_n},
+                        {"max_track_displacement_m", st.max_track_displacement_m}, {"finite", st.finite}}}};
+  if (e.has_calibration)
+    j["calibration_error"] = {{"X_EN_m", e.X_EN_error_m}, {"X_EN_rad", e.X_EN_error_rad},
+                              {"X_WO_m", e.X_WO_error_m}, {"X_WO_rad", e.X_WO_error_rad}};
+  if (e.has_keypoints)
+    j["keypoint_error_m"] = {{"start", e.keypoint_error_m[0]}, {"end", e.keypoint_error_m[1]},
+                             {"deepest", e.keypoint_error_m[2]}};
   for (int i = 0; i < 4; ++i) {
     const std::string n = SuturePointName(i);
-    if (r.grade.ok) {
-      j["grade"]["points_O"][n] = Vec(r.grade.points_O[i]);
-      j["grade"]["error_vs_plan_O"][n] = Vec(r.grade.error_O[i]);
-      j["grader_error_vs_truth_O"][n] = Vec(r.grader_error_O[i]);
+    if (e.has_crossings) {
+      j["truth_relaxed_O"][n] = Vec(st.p_O_relaxed[i]);
+      j["truth_error_vs_plan_O"][n] = Vec(e.truth_error_O[i]);
     }
-    if (r.insertion.ok) {
-      j["truth_relaxed_O"][n] = Vec(r.insertion.p_O_relaxed[i]);
-      j["truth_error_vs_plan_O"][n] = Vec(r.truth_error_O[i]);
-    }
+    if (e.has_grader_error) j["grader_error_vs_truth_O"][n] = Vec(e.grader_error_O[i]);
   }
   return j;
+}
+
+json TrialJson(const sim::TrialRecord& r) {
+  return {{"seed", r.s.seed}, {"outcome", sim::TrialOutcomeName(r.outcome)}, {"complete", r.complete()},
+          {"message", r.message}, {"material", r.s.tissue.material},
+          {"wound", {{"shape", r.s.wound.shape}, {"width_m", r.s.wound.width_m}, {"depth_m", r.s.wound.depth_m},
+                     {"tilt_rpy_rad", Vec(r.s.scene.tissue_block.rpy_rad)}}},
+          {"wall_s", r.wall_s}, {"estimates", EstimatesJson(r.estimates)}, {"evaluation", EvaluationJson(r.evaluation)}};
 }
 
 void Run(const Args& a) {
@@ -149,8 +167,9 @@ void Run(const Args& a) {
   // per point, per axis (X, Y, Z, 3-D): OCT-found − plan, and truth − plan
   std::array<std::array<std::vector<double>, 4>, 4> found, truth;
   int ok = 0;
+  std::map<std::string, int> outcomes;
   std::ofstream csv(dir + "/trials.csv");
-  csv << "trial,seed,material,ok,stage,message,wall_s";
+  csv << "trial,seed,material,shape,width_m,depth_m,outcome,stage,message,crossings,wall_s";
   for (int i = 0; i < 4; ++i)
     for (const char* k : {"x", "y", "z", "3d"}) csv << ',' << SuturePointName(i) << "_oct_" << k << "_m";
   for (int i = 0; i < 4; ++i)
@@ -163,34 +182,40 @@ void Run(const Args& a) {
               << s.wound.width_m * 1e3 << " x " << s.wound.depth_m * 1e3 << " mm)\n";
     opt.on_stage = [&](const std::string& st) { std::cerr << "  " << st << "...\n"; };
     const sim::TrialRecord r = sim::RunTrial(s, a.common.scenario_path, opt);
-    ok += r.ok;
+    const ProcedureRecord& est = r.estimates;
+    const sim::TrialEvaluation& ev = r.evaluation;
+    ok += r.complete();
+    ++outcomes[sim::TrialOutcomeName(r.outcome)];
     json j = TrialJson(r);
     j["trial"] = t;
     trials.push_back(j);
-    std::string msg = r.message;
-    for (char& ch : msg)
-      if (ch == ',' || ch == '"') ch = ';';
-    csv << t << ',' << s.seed << ',' << s.tissue.material << ',' << r.ok << ',' << r.stage << ",\"" << msg << "\"," << r.wall_s;
+    csv << t << ',' << s.seed << ',' << CsvField(s.tissue.material) << ',' << CsvField(s.wound.shape) << ','
+        << s.wound.width_m << ',' << s.wound.depth_m << ',' << sim::TrialOutcomeName(r.outcome) << ','
+        << CsvField(est.stage) << ',' << CsvField(r.message) << ',' << ev.stitch.crossings.size() << ',' << r.wall_s;
     for (int pass = 0; pass < 2; ++pass)
       for (int i = 0; i < 4; ++i) {
-        const bool have = pass == 0 ? r.grade.ok : r.insertion.ok;
-        const Eigen::Vector3d e = pass == 0 ? r.grade.error_O[i] : r.truth_error_O[i];
+        const bool have = pass == 0 ? est.grade.ok : ev.has_crossings;
+        const Eigen::Vector3d e = pass == 0 ? est.grade.error_O[i] : ev.truth_error_O[i];
         for (int k = 0; k < 4; ++k) {
           const double v = have ? (k < 3 ? e[k] : e.norm()) : NAN;
           csv << ',' << v;
-          if (have && r.ok) (pass == 0 ? found : truth)[i][k].push_back(v);
+          if (have && r.complete()) (pass == 0 ? found : truth)[i][k].push_back(v);
         }
       }
     csv << "\n" << std::flush;
     if (a.pictures) {
-      if (!r.wound_bscan.voxels.empty()) WoundPicture(r, dir + "/wound_" + std::to_string(t) + ".png");
-      if (!r.grading_volume.voxels.empty()) PostPicture(r, dir + "/post_suture_" + std::to_string(t) + ".png");
+      if (!est.wound_bscan.voxels.empty()) WoundPicture(est, dir + "/wound_" + std::to_string(t) + ".png");
+      if (!est.grading_volume.voxels.empty()) PostPicture(est, dir + "/post_suture_" + std::to_string(t) + ".png");
     }
-    std::cerr << "  " << (r.ok ? "done" : "stopped at " + r.stage + ": " + r.message) << " (" << r.wall_s << " s)\n";
+    std::cerr << "  " << (r.complete() ? std::string("complete") : std::string(sim::TrialOutcomeName(r.outcome)) + ": " + r.message)
+              << " (" << r.wall_s << " s)\n";
   }
-  json summary = {{"trials", a.trials}, {"ok", ok}, {"material", base.tissue.material}};
+  json summary = {{"trials", a.trials}, {"complete", ok}, {"outcomes", outcomes}, {"material", base.tissue.material}};
   const char* axes[4] = {"x", "y", "z", "3d"};
-  std::cout << ok << " of " << a.trials << " trials complete (" << base.tissue.material << ")\n"
+  std::cout << ok << " of " << a.trials << " trials complete (" << base.tissue.material << ")";
+  for (const auto& [k, n] : outcomes)
+    if (k != "complete") std::cout << ", " << n << " " << k;
+  std::cout << "\n"
             << "RMSE (mm), planned vs found from OCT [vs true relaxed crossings]:   X / Y / Z / 3-D\n";
   for (int i = 0; i < 4; ++i) {
     std::cout << "  " << std::setw(10) << SuturePointName(i) << ":";

@@ -11,15 +11,12 @@
 #include <optional>
 
 #include "common.h"
-#include "insertion.h"
-#include "oct_sim.h"
-#include "octsuture/ik.h"
-#include "octsuture/oct.h"
+#include "octsuture/kinematics/ik.h"
+#include "octsuture/kinematics/workcell.h"
+#include "octsuture/oct/oct.h"
 #include "octsuture/progress.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
-#include "tissue.h"
-#include "truth.h"
+#include "sim/insertion.h"
+#include "sim/world.h"
 
 namespace octsuture::cli {
 namespace {
@@ -56,42 +53,32 @@ void Run(const Args& a) {
     if (a.bscans > 0) pattern.bscans = a.bscans;
   }
   std::unique_ptr<OctScanner> scanner;
-  // the simulated world (kept alive while the scanner images it)
-  std::unique_ptr<sim::Tissue> tissue;
-  std::unique_ptr<sim::Scene> scene;
-  std::optional<sim::TrialTruth> truth;
+  std::unique_ptr<sim::World> world;  // kept alive while its scanner images it
   if (!a.replay.empty()) {
     auto replay = std::make_unique<RawReplayScanner>(a.replay);
     pattern = replay->pattern();
     scanner = std::move(replay);
     std::cout << "replaying " << a.replay << ": " << pattern.Describe() << "\n";
   } else {
-    truth = sim::SampleTruth(s, w);
-    const Pose X_WT = w.X_LW.inverse() * sim::TissueFrameInBench(s);
-    tissue = std::make_unique<sim::Tissue>(s, X_WT);
-    sim::SceneOptions so;
-    so.has_true_X_WO = true;
-    so.true_X_WO = truth->X_WO;
-    scene = std::make_unique<sim::Scene>(s, w, truth->X_EN, *tissue, so);
+    world = std::make_unique<sim::World>(s, a.common.scenario_path);
     JointVector q = s.robot.q_home_rad;
     if (a.pose == "over-wound" && a.during_stitch_s < 0.0) {
       Pose X_ON = w.NominalX_ON(s);
       // by default 1 mm above the tissue's nominal surface, over the wound
       X_ON.translation().y() = s.oct.field_of_view_m.y() * 0.35 - 1.0e-3;
       if (a.needle_at.size() == 3) X_ON.translation() = Eigen::Vector3d(a.needle_at[0], a.needle_at[1], a.needle_at[2]);
-      const IkSummary ik = SolveIk(w.robot, w.tool_link, truth->X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
+      const IkSummary ik = SolveIk(w.robot, w.tool_link, world->truth().X_EN, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik);
       if (!ik.converged) throw std::runtime_error("scan: the over-wound pose is out of reach: " + ik.message);
     }
-    scene->SetJointPositions(q);
-    auto sim_scanner = std::make_unique<sim::SimOctScanner>(s, *scene, *tissue, truth->X_WO);
-    sim_scanner->set_image_tissue(!a.no_tissue);
-    scanner = std::move(sim_scanner);
+    world->scene().SetJointPositions(q);
+    world->scanner().set_image_tissue(!a.no_tissue);
     std::cout << "scanning the simulated world (" << a.pose << "): " << pattern.Describe() << "\n";
   }
+  OctScanner& input = world ? static_cast<OctScanner&>(world->scanner()) : *scanner;
   std::unique_ptr<RawWriter> raw;
-  if (a.raw) raw = std::make_unique<RawWriter>(dir + "/spectra.octraw", scanner->sweep(), pattern);
+  if (a.raw) raw = std::make_unique<RawWriter>(dir + "/spectra.octraw", input.sweep(), pattern);
   // record the raw spectra on the way through, if asked
-  RecordingScanner source(scanner.get(), raw.get());
+  RecordingScanner source(&input, raw.get());
   Progress progress("scan", pattern.bscans);
   double wall = 0.0;
   Volume8 v;
@@ -101,21 +88,19 @@ void Run(const Args& a) {
     wall = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
   };
   if (a.during_stitch_s >= 0.0) {
-    if (!scene) throw std::runtime_error("--during-stitch needs the simulated world (not --replay)");
-    // a scripted stitch; the scan is taken once the stitch has run this long
+    if (!world) throw std::runtime_error("--during-stitch needs the simulated world (not --replay)");
+    // a scripted stitch; the scan is taken once the needle has been in the tissue this long
     double stitch_t0 = -1.0;
     bool taken = false;
-    sim::InsertionOptions opt;
-    opt.frame_period_s = 0.02;
-    opt.on_frame = [&](const sim::Scene&, double t, const char* phase) {
-      if (taken || std::string(phase) != "stitch") return;
+    world->SetFrameCallback(0.02, [&](sim::Scene&, double t, const char* phase) {
+      if (taken || std::string(phase) != "in tissue") return;
       if (stitch_t0 < 0.0) stitch_t0 = t;
       if (t - stitch_t0 < a.during_stitch_s) return;
       scan();
       taken = true;
-    };
-    std::cout << "running a scripted stitch; scanning " << a.during_stitch_s << " s into it\n";
-    const sim::InsertionResult r = sim::RunInsertion(s, w, *truth, *tissue, *scene, opt);
+    });
+    std::cout << "running a scripted stitch; scanning " << a.during_stitch_s << " s after the needle enters\n";
+    const sim::InsertionResult r = sim::RunInsertion(*world);
     if (!taken)
       throw std::runtime_error("--during-stitch: the stitch ended before " + std::to_string(a.during_stitch_s) + " s" +
                                (r.message.empty() ? std::string() : ": " + r.message));
@@ -172,7 +157,7 @@ const Register reg{{"scan", "Synthetic OCT of the simulated world (or --replay o
                       sub->add_option("--bscans", a->bscans, "B-scans (volume, region)")->check(CLI::PositiveNumber);
                       sub->add_flag("--reduced", a->reduced, "volume at a quarter of the lateral sampling in each direction");
                       sub->add_flag("--no-tissue", a->no_tissue, "image the needle and driver without the tissue block (calibration on the bare stage)");
-                      sub->add_option("--during-stitch", a->during_stitch_s, "run a scripted stitch and scan this many seconds into it (the needle in the tissue)")
+                      sub->add_option("--during-stitch", a->during_stitch_s, "run a scripted stitch and scan this many seconds after the needle first enters the tissue")
                           ->check(CLI::NonNegativeNumber);
                       sub->add_flag("--raw", a->raw, "also write the raw spectra (spectra.octraw)");
                       sub->add_option("--replay", a->replay, "process a recorded spectra.octraw instead of scanning");

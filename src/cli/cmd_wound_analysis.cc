@@ -12,16 +12,13 @@
 #include <map>
 
 #include "common.h"
-#include "insertion.h"
-#include "oct_sim.h"
-#include "octsuture/picture.h"
+#include "octsuture/kinematics/workcell.h"
+#include "octsuture/oct/picture.h"
+#include "octsuture/perception/wound_analysis.h"
 #include "octsuture/progress.h"
-#include "octsuture/wound_analysis.h"
-#include "octsuture/workcell.h"
-#include "scene.h"
-#include "tissue.h"
-#include "truth.h"
-#include "wound_truth.h"
+#include "sim/insertion.h"
+#include "sim/world.h"
+#include "sim/wound_truth.h"
 
 namespace octsuture::cli {
 namespace {
@@ -117,19 +114,18 @@ void Run(const Args& a) {
     Scenario s = a.randomize ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
     s.tissue.material = materials[static_cast<size_t>(i) % materials.size()];
     s.tissue.mesh.fine_spacing_m = std::min(s.tissue.mesh.fine_spacing_m, a.mesh_m);
-    const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
-    const sim::TrialTruth truth = sim::SampleTruth(s, w);
-    sim::Tissue tissue(s, w.X_LW.inverse() * sim::TissueFrameInBench(s));
-    if (undercut) sim::ApplyUndercut(tissue, a.undercut[0], a.undercut[1]);
-    sim::SceneOptions so;
-    so.has_true_X_WO = true;
-    so.true_X_WO = truth.X_WO;
-    sim::Scene scene(s, w, truth.X_EN, tissue, so);
+    sim::World world(s, a.common.scenario_path);
+    const sim::TrialTruth& truth = world.truth();
+    sim::Tissue& tissue = world.tissue();
+    if (undercut) {
+      sim::ApplyUndercut(tissue, a.undercut[0], a.undercut[1]);
+      world.scene().SyncTissue(tissue);
+    }
     // the arm turned away, so that only the tissue is imaged
     JointVector q_away = s.robot.q_home_rad;
     q_away[0] += 1.0;
-    scene.SetJointPositions(q_away);
-    sim::SimOctScanner scanner(s, scene, tissue, truth.X_WO);
+    world.scene().SetJointPositions(q_away);
+    sim::SimOctScanner& scanner = world.scanner();
     const Pose X_OT = truth.X_WO.inverse() * tissue.X_WT();
     for (int k = 0; k < a.bscans && (a.total <= 0 || analysed < a.total); ++k) {
       // B-scans along x_O across the wound, centred on it, spread over ±2 mm of

@@ -32,6 +32,8 @@ std::string PrepareOutDir(const CommonArgs& args, const std::string& subcommand,
 
 // root mean square of the values; NaN when there are none
 double Rms(const std::vector<double>& v);
+// one CSV field: as it is, or quoted (RFC 4180) when it holds a comma, a quote or a line break
+std::string CsvField(const std::string& text);
 
 // A subcommand registers itself with a name, a one-line help and a setup
 // function that adds its options and sets its callback.

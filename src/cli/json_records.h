@@ -6,7 +6,7 @@
 
 #include <Eigen/Geometry>
 
-#include "octsuture/se3.h"
+#include "octsuture/kinematics/se3.h"
 
 namespace octsuture::cli {
 

@@ -38,6 +38,13 @@ double Rms(const std::vector<double>& v) {
   return v.empty() ? NAN : std::sqrt(s / static_cast<double>(v.size()));
 }
 
+std::string CsvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string q = "\"";
+  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
 std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, const Scenario& s) {
   const std::string dir = !a.out_dir.empty()
                               ? a.out_dir

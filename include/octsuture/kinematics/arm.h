@@ -1,0 +1,29 @@
+// The one interface through which the core moves the robot (docs/design.md §2).
+// Implementations: the simulated arm (sim/) and the ABB EGM link (hil/).
+#pragma once
+
+#include <vector>
+
+#include "octsuture/kinematics/robot_model.h"
+
+namespace octsuture {
+
+// A joint trajectory: knots q_i (rad) reached at times t_i (s), t_0 = 0,
+// strictly increasing; the arm interpolates linearly between knots.
+struct JointTrajectory {
+  std::vector<double> t_s;
+  std::vector<JointVector> q_rad;
+};
+
+class Arm {
+ public:
+  virtual ~Arm() = default;
+  // measured joint positions (rad)
+  virtual JointVector JointPositions() = 0;
+  // runs the trajectory to its end, or throws if the arm refuses or faults
+  virtual void Execute(const JointTrajectory& trajectory) = 0;
+  // stops as soon as possible, holding position
+  virtual void Stop() = 0;
+};
+
+}  // namespace octsuture

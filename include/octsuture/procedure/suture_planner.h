@@ -1,0 +1,89 @@
+// The suture path planner (docs/design.md §1 step 3, paper §IV-C), in the
+// B-scan's levelled frame L of a wound analysis (x along the B-scan, y the
+// height above the unwounded surface; the needle passes from right, +x, to
+// left).
+//
+// 1. The suturing depth is depth_fraction (80 %) of the wound's depth D.
+// 2. The right exit E_r on the right wall and the left bite B_l on the left
+//    wall lie at the same distance ρ from the deepest point P_d, so that the
+//    two sides meet without dead space when the suture is tied; ρ is chosen
+//    so that their mean depth below the level is the suturing depth (for a
+//    symmetric wound both lie exactly at it).
+// 3. The tip's circle through E_r and B_l (radius r = sqrt(R² + t²) for the
+//    body's radius R and the straight taper point's length t: the apex turns
+//    a little outside the body, and the track it cuts is what the suture
+//    follows) has two
+//    centres, either side of the chord; the one below it lies in the tissue
+//    (its path would not come out through the surface to give a right bite
+//    and a left exit) and is rejected.
+// 4. The right bite R_b and the left exit L_e are where that circle meets
+//    the top layer outside the wound (beyond the B-scan's ends the unwounded
+//    surface is taken to continue level; the plan says when it did).
+// When the arc is too long for the needle at 80 %, the plan is made
+// shallower in steps of 5 % down to 50 % (more than half the wound's depth,
+// the standard the paper cites), and says so.
+// The planner refuses, with the reason, when the chord is longer than the
+// needle's diameter (the wound is too wide for the needle), when the circle's
+// centre lies below the surface so that the path never leaves the tissue (too
+// deep), when the arc from bite to exit is longer than the needle can carry
+// past its grasp, or when the wound's walls do not reach the suturing depth.
+#pragma once
+
+#include <array>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "octsuture/kinematics/needle.h"
+#include "octsuture/perception/wound_analysis.h"
+
+namespace octsuture {
+
+struct SuturePlanOptions {
+  double depth_fraction = 0.8;      // of the wound's depth (paper §IV-C)
+  // when that path is too long for the needle, shallower in these steps,
+  // down to this (standard practice: more than half the wound's depth)
+  double depth_step = 0.05;
+  double min_depth_fraction = 0.5;
+  // the arc from the right bite to the left exit, plus this margin, must fit
+  // the needle's arc in front of the grasp (the tip out of the tissue while the
+  // jaws stay clear of it)
+  double grasp_arc_position_m = 10.0e-3;  // the grasped point, arc distance behind N's origin
+  double exit_margin_m = 1.0e-3;          // needle beyond the left exit before the jaws reach the right bite
+  int arc_samples = 181;                  // points per planned arc
+};
+
+enum SuturePoint { kRightBite = 0, kRightExit = 1, kLeftBite = 2, kLeftExit = 3 };
+const char* SuturePointName(int i);  // "right_bite", ...
+
+struct SuturePlan {
+  bool ok = false;
+  std::string message;  // why not, when !ok
+  double radius_m = 0.0;  // of the tip's path
+  double wound_depth_m = 0.0, suture_depth_m = 0.0;
+  double depth_fraction = 0.0;            // of the wound's depth, as planned
+  bool too_long = false;                  // refused: the arc is longer than the needle carries
+  double rho_m = 0.0;                     // |E_r − P_d| = |B_l − P_d|
+  bool extrapolated = false;              // a bite or exit lies beyond the B-scan, on the level's extension
+  Eigen::Vector2d deepest_L = Eigen::Vector2d::Zero();
+  Eigen::Vector2d centre_L = Eigen::Vector2d::Zero();
+  Eigen::Vector2d rejected_centre_L = Eigen::Vector2d::Zero();  // the in-tissue solution
+  std::array<Eigen::Vector2d, 4> points_L{};  // right bite, right exit, left bite, left exit
+  std::array<Eigen::Vector3d, 4> points_O{};
+  Eigen::Vector3d centre_O = Eigen::Vector3d::Zero();
+  // the needle's rotation about the centre, in O: the plane's normal, the
+  // direction of travel at the bottom of the circle being +axis × (p − c)
+  Eigen::Vector3d axis_O = Eigen::Vector3d::UnitZ();
+  // angles about the centre in L (from +x, counter-clockwise) of the right
+  // bite and the left exit; the needle turns clockwise in L (right to left
+  // through the bottom), through bite_angle − exit_angle
+  double bite_angle_rad = 0.0, exit_angle_rad = 0.0;
+  // the arcs, from above the right bite to beyond the left exit, in O: the
+  // needle's inside face (R − w/2), outside face (R + w/2), and the tip (r)
+  std::vector<Eigen::Vector3d> inside_O, outside_O, tip_O;
+};
+
+SuturePlan PlanSuture(const WoundAnalysis& wound, const NeedleGeometry& needle, const SuturePlanOptions& options = {});
+
+}  // namespace octsuture

@@ -1,0 +1,201 @@
+#include "sim/world.h"
+
+#include <algorithm>
+#include <cmath>
+#include <sstream>
+
+#include <mujoco/mujoco.h>
+
+namespace octsuture::sim {
+
+std::string StitchAccount::Describe() const {
+  std::ostringstream o;
+  const size_t n = crossings.size();
+  o << n << (n == 1 ? " crossing" : " crossings");
+  if (n > 0) {
+    o << " (";
+    for (size_t i = 0; i < n; ++i) o << (i ? " " : "") << (crossings[i].entry ? "in" : "out");
+    std::vector<int> moves = crossing_move;
+    moves.erase(std::unique(moves.begin(), moves.end()), moves.end());
+    o << "; move" << (moves.size() > 1 ? "s" : "");
+    for (int m : moves) o << ' ' << m;
+    o << ")";
+  }
+  if (!finite) o << ", not finite";
+  return o.str();
+}
+
+bool StitchAccount::OneTrack() const {
+  if (crossings.size() != 4 || !finite) return false;
+  for (size_t i = 0; i < 4; ++i)
+    if (crossings[i].entry != (i % 2 == 0)) return false;
+  return std::all_of(crossing_move.begin(), crossing_move.end(), [&](int m) { return m == crossing_move.front(); });
+}
+
+namespace {
+
+NeedleTissueParams ContactParams(const Scenario& s) {
+  NeedleTissueParams np;
+  const bool skin = s.tissue.material == "porcine_skin";
+  np.puncture_force_n = skin ? s.materials.porcine_skin.puncture_force_n : s.materials.phantom.puncture_force_n;
+  np.friction_n_per_m = skin ? s.materials.porcine_skin.friction_n_per_m : s.materials.phantom.friction_n_per_m;
+  np.deformable = s.errors.tissue_deformation;
+  return np;
+}
+
+}  // namespace
+
+World::World(const Scenario& s, const std::string& source, const WorldOptions& opt)
+    : s_(s), w_(Workcell::FromScenario(s, source)), truth_(SampleTruth(s_, w_)), opt_(opt) {
+  tissue_ = std::make_unique<Tissue>(s_, w_.X_LW.inverse() * TissueFrameInBench(s_));
+  SceneOptions so;
+  so.offscreen_width = opt.offscreen_width;
+  so.offscreen_height = opt.offscreen_height;
+  so.has_true_X_WO = true;
+  so.true_X_WO = truth_.X_WO;
+  scene_ = std::make_unique<Scene>(s_, w_, truth_.X_EN, *tissue_, so);
+  scene_->SetJointPositions(s_.robot.q_home_rad);
+  // the world's own collision model: the true grasp; the needle may go
+  // into the tissue (the interaction below takes over), nothing else may
+  bare_w_ = w_;
+  std::erase_if(bare_w_.obstacles, [](const Obstacle& ob) { return ob.name == "tissue"; });
+  bare_checker_.emplace(bare_w_.MakeChecker(truth_.X_EN));
+  CollisionOptions in_tissue = w_.collision;
+  in_tissue.allow_needle_in_tissue = true;
+  placed_checker_.emplace(w_.MakeChecker(truth_.X_EN, in_tissue));
+  SimArmOptions ao;
+  ao.repeatability_m = s_.errors.repeatability ? s_.robot.repeatability_m : 0.0;
+  ao.seed = s_.seed ^ 0xa53ULL;
+  arm_ = std::make_unique<SimArm>(scene_.get(), w_.robot, &*bare_checker_, ao);
+  scanner_ = std::make_unique<SimOctScanner>(s_, *scene_, *tissue_, truth_.X_WO);
+  scanner_->set_image_tissue(false);
+  contact_ = std::make_unique<NeedleTissue>(tissue_.get(), s_.needle, ContactParams(s_));
+  needle_body_ = mj_name2id(scene_->model(), mjOBJ_BODY, "needle");
+  const NeedleGeometry& g = s_.needle;
+  probe_N_.push_back(g.p_NTip());
+  const double L = g.body_length_m();
+  const int n = std::max(2, static_cast<int>(std::ceil(L / 0.5e-3)));
+  for (int i = 0; i <= n; ++i) probe_N_.push_back(g.BodyPoint(L * i / n));
+  arm_->SetStepCallback([this](double t) { Step(t); });
+  if (opt.tissue_placed) PlaceTissue();
+}
+
+World::~World() = default;
+
+void World::PlaceTissue() {
+  if (placed_) return;
+  placed_ = true;
+  scanner_->set_image_tissue(true);
+  arm_->SetChecker(&*placed_checker_);
+}
+
+Pose World::X_TN() const { return tissue_->X_WT().inverse() * scene_->BodyPose("needle"); }
+
+Pose World::TrueX_ON() const { return truth_.X_WO.inverse() * scene_->BodyPose("needle"); }
+
+Scenario WithCoarseTissue(Scenario s) {
+  s.tissue.mesh.fine_spacing_m = std::max(s.tissue.mesh.fine_spacing_m, 1.0e-3);
+  s.tissue.mesh.top_spacing_m = std::max(s.tissue.mesh.top_spacing_m, 0.5e-3);
+  return s;
+}
+
+void World::SetFrameCallback(double period_s, FrameCallback cb) {
+  frame_period_s_ = period_s;
+  on_frame_ = std::move(cb);
+  next_frame_s_ = 0.0;
+}
+
+bool World::NeedleNearTissue(const Pose& X_TN) const {
+  const Eigen::Vector3d& size = tissue_->size_T();
+  const double r = opt_.coupling_reach_m + 0.5 * s_.needle.width_m;
+  for (const Eigen::Vector3d& p_N : probe_N_) {
+    const Eigen::Vector3d p = X_TN * p_N;
+    if (p.y() < r && std::abs(p.x()) < 0.5 * size.x() + r && std::abs(p.z()) < 0.5 * size.z() + r) return true;
+  }
+  return false;
+}
+
+void World::Step(double t) {
+  const bool coupled = placed_ && !account_.released;
+  if (coupled && t >= next_update_s_) {
+    next_update_s_ = t + opt_.coupling_period_s;
+    mjData* d = scene_->data();
+    const Pose X_WT = tissue_->X_WT();
+    const Pose X_WN = scene_->BodyPose("needle");
+    const Pose X_TN = X_WT.inverse() * X_WN;
+    // far from the tissue with nothing held, the interaction has nothing to do
+    const bool idle = contact_->tip_state() == NeedleTissue::Tip::kOutside && contact_->track_points() == 0 &&
+                      !NeedleNearTissue(X_TN);
+    Eigen::Vector3d F_W = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
+    if (!idle) {
+      const size_t before = contact_->crossings().size();
+      contact_->Update(X_TN, t);
+      for (size_t k = before; k < contact_->crossings().size(); ++k) account_.crossing_move.push_back(arm_->moves());
+      F_W = X_WT.linear() * contact_->Force_T();
+      // the tissue's force on the needle, applied at the tip
+      const Eigen::Vector3d tip_W = X_WN * s_.needle.p_NTip();
+      const Eigen::Vector3d com(d->xipos[3 * needle_body_], d->xipos[3 * needle_body_ + 1],
+                                d->xipos[3 * needle_body_ + 2]);
+      torque = (tip_W - com).cross(F_W);
+      account_.max_force_n = std::max(account_.max_force_n, contact_->Force_T().norm());
+      if (++updates_ % 10 == 0) {
+        account_.max_track_displacement_m = std::max(account_.max_track_displacement_m, contact_->MaxTrackDisplacement());
+        double sigma = 0.0;
+        const double pen = contact_->UntrackedPenetration(&sigma);
+        if (pen > account_.max_untracked_penetration_m) {
+          account_.max_untracked_penetration_m = pen;
+          account_.untracked_sigma_m = sigma;
+          account_.untracked_time_s = t;
+          const NeedleTissue::Tip tip = contact_->tip_state();
+          account_.untracked_tip = tip == NeedleTissue::Tip::kOutside     ? "outside"
+                                   : tip == NeedleTissue::Tip::kIndenting ? "indenting"
+                                                                          : "inside";
+        }
+      }
+      account_.finite = account_.finite && contact_->Force_T().allFinite();
+    }
+    for (int a = 0; a < 3; ++a) {
+      d->xfrc_applied[6 * needle_body_ + a] = F_W[a];
+      d->xfrc_applied[6 * needle_body_ + 3 + a] = torque[a];
+    }
+  }
+  if (on_frame_ && frame_period_s_ > 0.0 && t >= next_frame_s_) {
+    next_frame_s_ = t + frame_period_s_;
+    if (coupled && contact_->track_points() > 0) {
+      contact_->SyncTissue();
+      scene_->SyncTissue(*tissue_);
+    }
+    on_frame_(*scene_, t, account_.released ? "released" : contact_->track_points() > 0 ? "in tissue" : "moving");
+  }
+}
+
+void World::ReleaseNeedle() {
+  if (account_.released) return;
+  account_.released = true;
+  mjData* d = scene_->data();
+  for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * needle_body_ + a] = 0.0;
+  account_.crossings = contact_->crossings();
+  // the track lets go, the suture is pulled through, the tissue relaxes
+  contact_->WithdrawAndRelax(s_.tissue.residual_deformation);
+  scene_->SyncTissue(*tissue_);
+  scene_->HideNeedle();
+  const Pose X_WT = tissue_->X_WT();
+  const std::vector<Eigen::Vector3d> suture_T = contact_->Suture_T();
+  std::vector<Eigen::Vector3d> suture_W;
+  for (const Eigen::Vector3d& p : suture_T) suture_W.push_back(X_WT * p);
+  scene_->ShowSuture(suture_W);
+  const Pose X_OT = truth_.X_WO.inverse() * X_WT;
+  account_.four_crossings = account_.crossings.size() == 4;
+  if (account_.four_crossings)
+    for (int i = 0; i < 4; ++i) {
+      const Crossing& c = account_.crossings[i];
+      account_.p_O_crossing[i] = X_OT * c.p_T;
+      account_.p_O_relaxed[i] = X_OT * (c.X_T + contact_->DisplacementAt(c.X_T));
+    }
+  for (const Eigen::Vector3d& p : suture_T) account_.suture_O.push_back(X_OT * p);
+  for (const auto& p : account_.suture_O) account_.finite = account_.finite && p.allFinite();
+  account_.finite = account_.finite && tissue_->displacement().allFinite();
+  if (on_frame_) on_frame_(*scene_, d->time, "released");
+}
+
+}  // namespace octsuture::sim

@@ -1,0 +1,352 @@
+// The calibration procedure: rough views, desired poses, moves, scans,
+// segmentation, registration and the solves.
+#include "octsuture/calibration/calibration_procedure.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <numbers>
+#include <random>
+#include <sstream>
+#include <stdexcept>
+
+#include "octsuture/kinematics/ik.h"
+
+namespace octsuture {
+namespace {
+
+double Seconds(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+double Halton(int i, int base) {
+  double f = 1.0, r = 0.0;
+  for (; i > 0; i /= base) f /= base, r += f * (i % base);
+  return r;
+}
+
+// The needle's vertical extent in O under rotation R (y of its surface's
+// highest and lowest points relative to N's origin).
+void VerticalExtent(const NeedleGeometry& g, const Eigen::Matrix3d& R, double* top, double* bottom) {
+  *top = INFINITY, *bottom = -INFINITY;
+  const double a = 0.5 * g.width_m;
+  for (double u = 0.0; u <= g.body_length_m() + 1e-12; u += 0.1e-3) {
+    const double y = (R * g.BodyPoint(u)).y();
+    *top = std::min(*top, y - a), *bottom = std::max(*bottom, y + a);
+  }
+  const double yt = (R * g.p_NTip()).y();
+  *top = std::min(*top, yt), *bottom = std::max(*bottom, yt);
+}
+
+Pose ViewOrientation(const CalibrationProcedureOptions& o) {
+  Pose X = Pose::Identity();
+  X.linear() = PoseFromXyzRpy(Eigen::Vector3d::Zero(), o.view_rpy_rad).linear() * Workcell::NominalR_ON();
+  return X;
+}
+
+// X_ON with rotation R and the tip at lateral (x, z), depth in the middle of
+// its allowed range (false: the needle does not fit the volume's depth)
+bool PlaceTip(const Scenario& s, const CalibrationProcedureOptions& o, const Eigen::Matrix3d& R, double x, double z,
+              double depth_fraction, Pose* X_ON) {
+  double top, bottom;
+  VerticalExtent(s.needle, R, &top, &bottom);
+  const double lo = o.top_margin_m - top, hi = s.oct.field_of_view_m.y() - o.bottom_margin_m - bottom;
+  if (lo > hi) return false;
+  const Eigen::Vector3d tip = R * s.needle.p_NTip();
+  X_ON->linear() = R;
+  X_ON->translation() = Eigen::Vector3d(x - tip.x(), lo + depth_fraction * (hi - lo), z - tip.z());
+  return true;
+}
+
+}  // namespace
+
+CalibrationProcedureOptions CalibrationProcedureOptions::FromScenario(const Scenario& s) {
+  CalibrationProcedureOptions o;
+  o.views = s.calibration.views;
+  o.view_spread_rad = s.calibration.view_spread_rad;
+  o.rough_turn_rad = s.calibration.rough_turn_rad;
+  o.seed = s.seed ^ 0xca11b7a7eULL;
+  return o;
+}
+
+std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationProcedureOptions& o, int count,
+                                         const std::function<bool(const Pose&)>& accept, int* rejected) {
+  std::mt19937_64 rng(o.seed);
+  std::uniform_real_distribution<double> u01(0.0, 1.0);
+  std::normal_distribution<double> g;
+  const double shift_x = u01(rng), shift_z = u01(rng);  // Cranley–Patterson shift of the sequence
+  const Eigen::Matrix3d R0 = ViewOrientation(o).linear();
+  const double fx = s.oct.field_of_view_m.x(), fz = s.oct.field_of_view_m.z(), m = o.fov_margin_m;
+  std::vector<Pose> out;
+  int halton = 1, attempts = 0, refused = 0, here_refused = 0;
+  while (static_cast<int>(out.size()) < count) {
+    if (++attempts > o.max_attempts) {
+      std::ostringstream e;
+      e << "calibration: only " << out.size() << " of " << count << " desired poses after " << o.max_attempts
+        << " draws (unreachable, colliding, or the needle does not fit the volume)";
+      throw std::runtime_error(e.str());
+    }
+    const double hx = std::fmod(Halton(halton, 2) + shift_x, 1.0), hz = std::fmod(Halton(halton, 3) + shift_z, 1.0);
+    // an orientation around the view orientation whose tip stays visible
+    Eigen::Matrix3d R;
+    bool visible = false;
+    for (int k = 0; k < 50 && !visible; ++k) {
+      const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+      R = Eigen::AngleAxisd(o.view_spread_rad * std::cbrt(u01(rng)), axis).toRotationMatrix() * R0;
+      const double tip_angle = std::acos(std::clamp((R * Eigen::Vector3d::UnitX()).y(), -1.0, 1.0));
+      visible = tip_angle >= o.min_tip_angle_rad;
+    }
+    Pose X = Pose::Identity();
+    if (!visible || !PlaceTip(s, o, R, m + hx * (fx - 2 * m), m + hz * (fz - 2 * m), u01(rng), &X) ||
+        (accept && !accept(X))) {
+      ++refused;
+      // the same tip place again with another orientation; after 20 tries
+      // there, the next place of the sequence
+      if (++here_refused >= 20) ++halton, here_refused = 0;
+      continue;
+    }
+    here_refused = 0;
+    out.push_back(X);
+    ++halton;
+  }
+  if (rejected) *rejected = refused;
+  return out;
+}
+
+std::vector<CalibrationView> UsedViews(const CalibrationRun& run, bool tip_pass, int max_views) {
+  std::vector<CalibrationView> v;
+  for (const CalibrationViewRecord& r : run.views) {
+    if (r.stage != "view" || !r.used) continue;
+    if (max_views >= 0 && static_cast<int>(v.size()) >= max_views) break;
+    v.push_back({r.X_WE, tip_pass ? r.icp.X_ON : r.icp.X_ON_plain});
+  }
+  return v;
+}
+
+CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_in, const Scenario& s,
+                              const CalibrationProcedureOptions& o,
+                              const std::function<void(const CalibrationViewRecord&, const Volume8&)>& on_view) {
+  const auto t_start = std::chrono::steady_clock::now();
+  CalibrationRun run;
+  // the bare stage: no tissue block in the collision model
+  Workcell w = w_in;
+  w.obstacles.erase(std::remove_if(w.obstacles.begin(), w.obstacles.end(),
+                                   [](const Obstacle& ob) { return ob.name == "tissue"; }),
+                    w.obstacles.end());
+  const NeedleRegistration reg(s.needle, s.needle_cloud_spacing_m);
+  const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
+  Pose X_EN = w.X_EN_nominal, X_WO = w.X_WO;  // the estimates, refined as views come in
+
+  // IK and a collision-free joint path to the needle pose X_ON (in the
+  // estimated O); false with the reason
+  auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why) {
+    const JointVector here = arm.JointPositions();
+    *q = here;
+    const IkSummary ik = SolveIk(w.robot, w.tool_link, X_EN, X_WO * X_ON, here, q, s.ik);
+    if (!ik.converged) {
+      *why = "unreachable: " + ik.message;
+      return false;
+    }
+    const CollisionChecker checker = w.MakeChecker(X_EN);
+    if (const CollisionReport cr = checker.Check(*q); cr.collision) {
+      *why = "colliding at the pose (" + cr.closest.body_a + " / " + cr.closest.body_b + ")";
+      return false;
+    }
+    if (checker.CheckPath({here, *q}).collision) {
+      *why = "the move there collides";
+      return false;
+    }
+    return true;
+  };
+  auto move = [&](const JointVector& q) {
+    const JointVector here = arm.JointPositions();
+    double T = 0.5;
+    for (int j = 0; j < 6; ++j)
+      T = std::max(T, std::abs(q[j] - here[j]) / (o.speed_fraction * w.robot.limits()[j].max_speed_rad_s));
+    arm.Execute({{0.0, T}, {here, q}});
+  };
+  // moves, scans, segments, registers; the record says how it went
+  auto take = [&](const std::string& stage, int index, const Pose& X_ON_desired, const JointVector& q,
+                  const std::vector<double>& slides) {
+    CalibrationViewRecord r;
+    r.stage = stage, r.index = index, r.X_ON_desired = X_ON_desired, r.q_commanded = q;
+    move(q);
+    r.q_measured = arm.JointPositions();
+    r.X_WE = w.robot.FramePose(r.q_measured, w.tool_link);
+    auto t0 = std::chrono::steady_clock::now();
+    const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
+    r.scan_s = Seconds(t0);
+    t0 = std::chrono::steady_clock::now();
+    r.segmentation = SegmentNeedle(v, o.segmentation);
+    r.segment_s = Seconds(t0);
+    if (!r.segmentation.ok) {
+      r.message = r.segmentation.message;
+    } else {
+      t0 = std::chrono::steady_clock::now();
+      const Pose guess = X_WO.inverse() * r.X_WE * X_EN;
+      if (slides.empty()) {
+        r.icp = reg.Register(r.segmentation.cloud_O, guess, o.icp);
+      } else {  // millimetres off: wider correspondences, several starts
+        IcpOptions wide = o.icp;
+        wide.coarse_correspondence_m = std::max(wide.coarse_correspondence_m, 1.5e-3);
+        r.icp = reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, wide);
+      }
+      r.icp_s = Seconds(t0);
+      r.used = r.icp.ok;
+      if (!r.icp.ok) r.message = r.icp.message;
+    }
+    if (on_view) on_view(r, v);
+    // the images are for on_view; the record keeps the counts and the cloud
+    r.segmentation.mip.clear(), r.segmentation.binary.clear(), r.segmentation.clipped.clear();
+    r.segmentation.component.clear();
+    run.views.push_back(std::move(r));
+    return run.views.back().used;
+  };
+
+  try {
+    // 1. the rough calibration: the tip to the volume's centre, then two
+    // small moves that turn the needle about two axes
+    const Pose R0 = ViewOrientation(o);
+    Pose X0 = Pose::Identity();
+    if (!PlaceTip(s, o, R0.linear(), 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), 0.5, &X0))
+      throw std::runtime_error("calibration: the needle in the view orientation does not fit the volume's depth");
+    // the jog (the paper moves the tip to the volume's centre by hand): scan,
+    // find the tip as the cloud's far end along the needle's expected tip
+    // direction, and correct the scanner's estimated place by the offset,
+    // until the tip sits within 0.3 mm of where it was sent
+    for (int jog = 0; jog < 4; ++jog) {
+      JointVector q;
+      std::string why;
+      // the first time as high as the volume allows (the scanner's place is
+      // uncertain by its placement error, and the stage lies under the
+      // volume); once the tip has been seen and the place corrected, as deep
+      // as the depth range's middle, shallower if the needle would touch the stage
+      bool planned = false;
+      const std::vector<double> depths = jog == 0 ? std::vector<double>{0.0} : std::vector<double>{0.5, 0.3, 0.1, 0.0};
+      for (double f : depths) {
+        PlaceTip(s, o, R0.linear(), 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X0);
+        if ((planned = plan(X0, &q, &why))) break;
+      }
+      if (!planned) throw std::runtime_error("calibration: the centre view: " + why);
+      move(q);
+      const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
+      const SegmentationResult seg = SegmentNeedle(v, o.segmentation);
+      if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
+      Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();
+      dir.y() = 0.0;
+      dir.normalize();
+      std::vector<std::pair<double, int>> along;
+      for (size_t i = 0; i < seg.cloud_O.size(); ++i) along.push_back({-seg.cloud_O[i].dot(dir), static_cast<int>(i)});
+      const size_t k = std::min<size_t>(5, along.size());
+      std::partial_sort(along.begin(), along.begin() + static_cast<long>(k), along.end());
+      Eigen::Vector3d p_obs = Eigen::Vector3d::Zero();
+      for (size_t i = 0; i < k; ++i) p_obs += seg.cloud_O[static_cast<size_t>(along[i].second)];
+      p_obs /= static_cast<double>(k);
+      const Eigen::Vector3d delta = X0 * s.needle.p_NTip() - p_obs;
+      ++run.jogs;
+      if (jog > 0 && delta.norm() < 0.3e-3) break;  // seen where it was sent, at the working depth
+      X_WO.translation() += X_WO.linear() * delta;
+    }
+    const Eigen::Vector3d tip0 = X0 * s.needle.p_NTip();
+    const Eigen::Vector3d axes[2] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()};
+    const Eigen::Vector3d shifts[2] = {Eigen::Vector3d(o.rough_shift_m, 0, 0), Eigen::Vector3d(0, 0, o.rough_shift_m)};
+    // rough view k > 0: X0 turned about axes[k − 1] through the tip, by +turn,
+    // or where that cannot be reached or collides, −turn, then ±turn/2; each
+    // also raised toward zero delay (the turn can bring the far end of the
+    // needle down to the stage under the volume), as far as the volume's top allows
+    auto rough_pose = [&](int k, double sign, double raise_m) {
+      Pose X = X0;
+      if (k > 0) {
+        Pose turn = Pose::Identity();
+        turn.linear() = Eigen::AngleAxisd(sign * o.rough_turn_rad, axes[k - 1]).toRotationMatrix();
+        turn.translation() = tip0 + sign * shifts[k - 1] - turn.linear() * tip0;
+        X = turn * X0;
+      }
+      X.translation().y() -= raise_m;
+      return X;
+    };
+    auto fits = [&](const Pose& X) {
+      double top, bottom;
+      VerticalExtent(s.needle, X.linear(), &top, &bottom);
+      return X.translation().y() + top >= o.top_margin_m;
+    };
+    for (int k = 0; k < 3; ++k) {
+      JointVector q;
+      std::string why;
+      Pose X_ON_k = rough_pose(k, 1.0, 0.0);
+      bool planned = plan(X_ON_k, &q, &why);
+      for (double raise : {0.0, 0.5e-3, 1.0e-3}) {
+        for (double sign : {1.0, -1.0, 0.5, -0.5}) {
+          if (planned || (k == 0 && sign != 1.0)) break;
+          const Pose X = rough_pose(k, sign, raise);
+          if (!fits(X)) continue;
+          X_ON_k = X;
+          planned = plan(X_ON_k, &q, &why);
+        }
+        if (planned) break;
+      }
+      if (!planned) throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why);
+      // the first view from several starts; once it is registered, the
+      // scanner's place follows from it (with the nominal grasp), and the
+      // next views, small moves away, are predicted to a few tenths of a mm
+      const bool first = run.views.empty() || !run.views.front().used;
+      if (take("rough", k, X_ON_k, q, first ? o.rough_slides_m : std::vector<double>{}) && first) {
+        const CalibrationViewRecord& r = run.views.back();
+        X_WO = r.X_WE * X_EN * r.icp.X_ON.inverse();
+      }
+    }
+    std::vector<CalibrationView> rv;
+    for (const CalibrationViewRecord& r : run.views)
+      if (r.used) rv.push_back({r.X_WE, r.icp.X_ON});
+    if (rv.size() < 3) {
+      std::string why;
+      for (const CalibrationViewRecord& r : run.views)
+        if (!r.used) why += " view " + std::to_string(r.index) + ": " + r.message + ";";
+      throw std::runtime_error("calibration: the rough calibration needs its three views;" + why);
+    }
+    run.rough = Calibrate(rv, o.solver);
+    if (!run.rough.ok)  // the closed form can fail on three close views: LM from the nominal grasp
+      run.rough = RefineCalibration(rv, w.X_EN_nominal, X_WO, o.solver);
+    if (!run.rough.ok) throw std::runtime_error("calibration: rough solve: " + run.rough.message);
+    X_EN = run.rough.X_EN, X_WO = run.rough.X_WO;
+
+    // 2. the desired poses, each reachable and collision-free from where the
+    // previous one leaves the arm (checked again before each move)
+    int rejected = 0;
+    const std::vector<Pose> desired = SampleCalibrationPoses(
+        s, o, o.views,
+        [&](const Pose& X_ON) {
+          JointVector q;
+          std::string why;
+          return plan(X_ON, &q, &why);
+        },
+        &rejected);
+    run.poses_replaced = rejected;
+    for (int k = 0; k < o.views; ++k) {
+      JointVector q;
+      std::string why;
+      if (!plan(desired[k], &q, &why)) {  // from here (not from where it was planned)
+        CalibrationViewRecord r;
+        r.stage = "view", r.index = k, r.X_ON_desired = desired[k], r.message = why;
+        run.views.push_back(r);
+        continue;
+      }
+      take("view", k, desired[k], q, {});
+    }
+    // 3. the final solve
+    const std::vector<CalibrationView> views = UsedViews(run);
+    if (const std::string p = CalibrationViewsProblem(views); !p.empty())
+      throw std::runtime_error("calibration: " + std::to_string(views.size()) + " of " + std::to_string(o.views) +
+                               " views usable: " + p);
+    run.closed_form = ClosedFormCalibration(views);
+    run.final_result = Calibrate(views, o.solver);
+    if (!run.final_result.ok) throw std::runtime_error("calibration: final solve: " + run.final_result.message);
+    run.ok = true;
+  } catch (const std::exception& e) {
+    run.message = e.what();
+  }
+  run.wall_s = Seconds(t_start);
+  return run;
+}
+
+}  // namespace octsuture

@@ -1,0 +1,602 @@
+#include "octsuture/scenario.h"
+
+#include <charconv>
+#include <cmath>
+#include <filesystem>
+#include <fstream>
+#include <functional>
+#include <limits>
+#include <map>
+#include <set>
+#include <sstream>
+#include <stdexcept>
+
+#include <yaml-cpp/yaml.h>
+
+#ifndef OCTSUTURE_SOURCE_DIR
+#define OCTSUTURE_SOURCE_DIR "."
+#endif
+
+namespace octsuture {
+
+std::string ProjectPath(const std::string& relative) {
+  const std::filesystem::path p(relative);
+  if (p.is_absolute()) return relative;
+  return (std::filesystem::path(OCTSUTURE_SOURCE_DIR) / p).lexically_normal().string();
+}
+
+namespace {
+
+constexpr double kInf = std::numeric_limits<double>::infinity();
+
+struct Range {
+  double lo = -kInf, hi = kInf;
+  bool lo_open = false;  // lo excluded
+  std::string Describe() const {
+    std::ostringstream s;
+    if (lo > -kInf && hi < kInf) s << "in " << (lo_open ? "(" : "[") << lo << ", " << hi << "]";
+    else if (lo > -kInf) s << (lo_open ? "> " : ">= ") << lo;
+    else s << "<= " << hi;
+    return s.str();
+  }
+  bool Holds(double v) const { return (lo_open ? v > lo : v >= lo) && v <= hi && std::isfinite(v); }
+};
+const Range kAny{};
+const Range kPositive{0.0, kInf, true};
+const Range kNonNegative{0.0, kInf, false};
+Range Between(double lo, double hi) { return {lo, hi, false}; }
+
+// The one list of keys.  Every reader, writer and key listing walks it.
+struct Visitor {
+  virtual ~Visitor() = default;
+  virtual void Text(const std::string& key, std::string& v, const char* doc) = 0;
+  virtual void Choice(const std::string& key, std::string& v, const std::vector<std::string>& choices,
+                      const char* doc) = 0;
+  virtual void Flag(const std::string& key, bool& v, const char* doc) = 0;
+  virtual void Integer(const std::string& key, long long& v, long long lo, long long hi, const char* doc) = 0;
+  virtual void Real(const std::string& key, double& v, const Range& r, const char* doc) = 0;
+  virtual void Vector(const std::string& key, double* v, int n, const Range& r, const char* doc) = 0;
+  virtual void IntVector(const std::string& key, long long* v, int n, long long lo, long long hi, const char* doc) = 0;
+};
+
+// adapters between the struct's types and the visitor's
+struct Fields {
+  Visitor& v;
+  void Int(const std::string& key, int& x, long long lo, long long hi, const char* doc) {
+    long long t = x;
+    v.Integer(key, t, lo, hi, doc);
+    x = static_cast<int>(t);
+  }
+  void U64(const std::string& key, std::uint64_t& x, const char* doc) {
+    long long t = static_cast<long long>(x);
+    v.Integer(key, t, 0, std::numeric_limits<long long>::max(), doc);
+    x = static_cast<std::uint64_t>(t);
+  }
+  void Unsigned(const std::string& key, unsigned& x, const char* doc) {
+    long long t = x;
+    v.Integer(key, t, 0, std::numeric_limits<unsigned>::max(), doc);
+    x = static_cast<unsigned>(t);
+  }
+  void Vec3(const std::string& key, Eigen::Vector3d& x, const Range& r, const char* doc) {
+    v.Vector(key, x.data(), 3, r, doc);
+  }
+  void Vec3i(const std::string& key, Eigen::Vector3i& x, long long lo, long long hi, const char* doc) {
+    long long t[3] = {x[0], x[1], x[2]};
+    v.IntVector(key, t, 3, lo, hi, doc);
+    for (int i = 0; i < 3; ++i) x[i] = static_cast<int>(t[i]);
+  }
+  void PoseP(const std::string& key, PoseParam& p, const char* what) {
+    Vec3(key + ".xyz_m", p.xyz_m, kAny, (std::string(what) + ": position (m)").c_str());
+    Vec3(key + ".rpy_rad", p.rpy_rad, Between(-7.0, 7.0),
+         (std::string(what) + ": roll, pitch, yaw (rad; R = Rz·Ry·Rx)").c_str());
+  }
+  void BoxP(const std::string& key, BoxParam& b, const char* what) {
+    Vec3(key + ".center_m", b.center_m, kAny, (std::string(what) + ": centre (m)").c_str());
+    Vec3(key + ".rpy_rad", b.rpy_rad, Between(-7.0, 7.0), (std::string(what) + ": orientation (rad)").c_str());
+    Vec3(key + ".size_m", b.size_m, kPositive, (std::string(what) + ": full edge lengths (m)").c_str());
+  }
+};
+
+void VisitScenario(Scenario& s, Visitor& vis) {
+  Fields f{vis};
+  vis.Text("name", s.name, "a short name for the experiment, used in output folders");
+  f.U64("seed", s.seed, "random seed; the same scenario and seed give the same numbers");
+  vis.Choice("backend", s.backend, {"sim", "hil"}, "sim: the simulated world; hil: the real bench");
+
+  vis.Text("robot.urdf", s.robot.urdf, "robot and tool URDF (relative: from the project root)");
+  f.PoseP("robot.X_LW", s.robot.X_LW, "robot base W on the bench L");
+  vis.Vector("robot.q_home_rad", s.robot.q_home_rad.data(), 6, Between(-7.0, 7.0),
+             "home joint configuration (rad), seed of every IK");
+  vis.Real("robot.repeatability_m", s.robot.repeatability_m, Between(0.0, 1e-3),
+           "pose repeatability of the arm (m)");
+
+  vis.Real("needle.arc_length_m", s.needle.arc_length_m, Between(1e-3, 0.1), "centreline length, body plus tip (m)");
+  vis.Real("needle.width_m", s.needle.width_m, Between(1e-5, 5e-3), "wire diameter (m)");
+  vis.Real("needle.tip_length_m", s.needle.tip_length_m, kPositive, "taper-point cone length (m)");
+  vis.Real("needle.cloud_spacing_m", s.needle_cloud_spacing_m, Between(1e-6, 2e-4),
+           "point spacing of the needle's model cloud (m)");
+
+  vis.Real("grasp.arc_position_m", s.grasp.nominal.arc_position_m, kNonNegative,
+           "grasped point: arc distance behind the tip/body interface (m)");
+  vis.Real("grasp.tilt_rad", s.grasp.nominal.tilt_rad, Between(-0.5, 0.5), "needle rotated about the jaws' closing axis (rad)");
+  vis.Real("grasp.twist_rad", s.grasp.nominal.twist_rad, Between(-0.5, 0.5), "needle rolled about its wire (rad)");
+  vis.Real("grasp.error.arc_position_m", s.grasp.error.arc_position_m, Between(0.0, 5e-3),
+           "half-width of the uniform grasp position error (m)");
+  vis.Real("grasp.error.tilt_rad", s.grasp.error.tilt_rad, Between(0.0, 0.5), "half-width of the uniform tilt error (rad)");
+  vis.Real("grasp.error.twist_rad", s.grasp.error.twist_rad, Between(0.0, 0.5), "half-width of the uniform twist error (rad)");
+
+  f.PoseP("oct.X_LO", s.oct.X_LO, "OCT volume frame O on the bench L");
+  f.Vec3("oct.field_of_view_m", s.oct.field_of_view_m, kPositive, "volume extent along x (B-scan), y (depth), z (C-scan) (m)");
+  f.Vec3i("oct.samples", s.oct.samples, 2, 100000, "A-scans per B-scan, depth samples, B-scans");
+  vis.Real("oct.placement_error.position_m", s.oct.placement_error.position_m, Between(0.0, 0.02),
+           "half-width of the uniform scanner position error (m)");
+  vis.Real("oct.placement_error.angle_rad", s.oct.placement_error.angle_rad, Between(0.0, 0.5),
+           "half-width of the uniform scanner angle error (rad)");
+  f.BoxP("oct.head_O", s.oct.head_O, "scanner head, a box in O");
+  auto& sw = s.oct.sweep;
+  f.Int("oct.sweep.k_samples", sw.k_samples, 16, 1 << 16, "samples per sweep (at least twice oct.samples[1])");
+  vis.Real("oct.sweep.centre_wavelength_m", sw.centre_wavelength_m, Between(400e-9, 2000e-9), "centre wavelength of the swept source (m)");
+  vis.Real("oct.sweep.source_fwhm_m", sw.source_fwhm_m, Between(1e-9, 500e-9), "FWHM of the Gaussian source spectrum, in wavelength (m)");
+  vis.Real("oct.sweep.nonlinearity", sw.nonlinearity, Between(-0.2, 0.2), "quadratic departure of the sweep from linear in k, in units of its span");
+  vis.Real("oct.sweep.rolloff_6db_m", sw.rolloff_6db_m, Between(1e-4, 1.0), "optical delay where the fringe power has fallen 6 dB (m)");
+  f.Int("oct.sweep.adc_bits", sw.adc_bits, 8, 16, "digitizer resolution (bits)");
+  vis.Real("oct.sweep.adc_offset_counts", sw.adc_offset_counts, Between(0.0, 65535.0), "fringe centre in ADC counts");
+  vis.Real("oct.sweep.dc_residual_counts", sw.dc_residual_counts, Between(0.0, 65535.0), "reference DC left after balanced detection (counts)");
+  vis.Real("oct.sweep.fringe_counts", sw.fringe_counts, Between(0.0, 1e9), "fringe amplitude of a unit-reflectance sample (counts)");
+  vis.Real("oct.sweep.thermal_noise_counts", sw.thermal_noise_counts, Between(0.0, 1e4), "thermal noise rms per sample (counts)");
+  vis.Real("oct.sweep.shot_noise_counts", sw.shot_noise_counts, Between(0.0, 1e4), "shot noise rms per sample at the spectrum's peak (counts)");
+  auto& op = s.oct.optics;
+  vis.Choice("oct.optics.geometry", op.geometry, {"telecentric", "fan"}, "beam geometry of the scan");
+  vis.Real("oct.optics.fan_pivot_m", op.fan_pivot_m, Between(1e-3, 1.0), "fan geometry: scan pivot above the zero-delay plane (m)");
+  vis.Real("oct.optics.beam_start_m", op.beam_start_m, Between(0.0, 0.5), "objective exit above the zero-delay plane (m)");
+  vis.Real("oct.optics.numerical_aperture", op.numerical_aperture, Between(1e-3, 0.5), "numerical aperture of the objective");
+  vis.Real("oct.optics.metal_reflectance", op.metal_reflectance, Between(0.0, 1.0), "specular reflectance of the needle and driver");
+  vis.Real("oct.optics.metal_diffuse", op.metal_diffuse, Between(0.0, 1.0), "collected diffuse fraction from metal at normal incidence");
+  vis.Real("oct.optics.surface_reflectance", op.surface_reflectance, Between(0.0, 1.0), "collected fraction from a tissue surface at normal incidence");
+  vis.Real("oct.optics.backscatter_per_m", op.backscatter_per_m, Between(0.0, 1e3), "collected backscatter per metre of tissue of backscatter 1 (1/m)");
+  vis.Real("oct.optics.suture_reflectance", op.suture_reflectance, Between(0.0, 1.0), "collected fraction from the suture's surface");
+  vis.Real("oct.optics.suture_attenuation_per_m", op.suture_attenuation_per_m, Between(0.0, 1e7), "attenuation inside the suture (1/m)");
+  auto& pr = s.oct.processing;
+  vis.Choice("oct.processing.background", pr.background, {"bscan_mean", "none"}, "background subtracted from every spectrum");
+  vis.Choice("oct.processing.window", pr.window, {"hann", "none"}, "spectral window before the FFT");
+  vis.Real("oct.processing.dispersion_a2", pr.dispersion_a2, Between(-1e3, 1e3), "dispersion compensation phase a2·u² (rad)");
+  f.Int("oct.processing.crop_start", pr.crop_start, 0, 1 << 15, "first depth bin kept");
+  vis.Real("oct.processing.db_min", pr.db_min, Between(-100.0, 300.0), "dB mapped to 0 in 8-bit images");
+  vis.Real("oct.processing.db_max", pr.db_max, Between(-100.0, 300.0), "dB mapped to 255 in 8-bit images");
+
+  f.BoxP("scene.table", s.scene.table, "table, a box in L");
+  f.BoxP("scene.stage", s.scene.stage, "stage under the tissue, a box in L");
+  f.BoxP("scene.tissue_block", s.scene.tissue_block, "tissue block, a box in L");
+
+  vis.Choice("tissue.material", s.tissue.material, {"phantom", "porcine_skin"}, "tissue material of the block");
+  vis.Real("tissue.roughness_rms_m", s.tissue.roughness_rms_m, Between(0.0, 1e-4), "RMS height of the surface roughness (m)");
+  vis.Real("tissue.roughness_length_m", s.tissue.roughness_length_m, Between(1e-5, 1e-2), "correlation length of the roughness (m)");
+  vis.Real("tissue.residual_deformation", s.tissue.residual_deformation, Between(0.0, 1.0),
+           "fraction of the deformation at withdrawal that stays after pull-through");
+  vis.Real("tissue.mesh.fine_spacing_m", s.tissue.mesh.fine_spacing_m, Between(2e-5, 2e-3), "FEM node spacing near the wound and stitch (m)");
+  vis.Real("tissue.mesh.coarse_spacing_m", s.tissue.mesh.coarse_spacing_m, Between(1e-4, 5e-3), "FEM node spacing far from them (m)");
+  vis.Real("tissue.mesh.top_spacing_m", s.tissue.mesh.top_spacing_m, Between(1e-5, 1e-3), "FEM layer thickness at the surface (m)");
+  vis.Real("tissue.mesh.growth", s.tissue.mesh.growth, Between(1.0, 2.0), "FEM spacing growth away from the fine zones");
+
+  vis.Choice("wound.shape", s.wound.shape, {"v", "u", "notch", "random"}, "cross-section of the wound");
+  vis.Real("wound.width_m", s.wound.width_m, Between(1e-4, 0.012), "wound width at the surface (m)");
+  vis.Real("wound.depth_m", s.wound.depth_m, Between(1e-4, 5e-3), "wound depth (m)");
+  vis.Real("wound.length_m", s.wound.length_m, Between(1e-3, 0.1), "wound length along the block (m)");
+  vis.Real("wound.offset_m", s.wound.offset_m, Between(-0.01, 0.01), "shift of the wound across its direction (m)");
+  vis.Real("wound.perturbation", s.wound.perturbation, Between(0.0, 0.5), "random shape: relative amplitude of its variations");
+  vis.Real("wound.notch_floor", s.wound.notch_floor, Between(0.0, 0.9), "notch: floor width as a fraction of the width");
+
+  auto& ph = s.materials.phantom;
+  vis.Real("materials.phantom.youngs_modulus_pa", ph.youngs_modulus_pa, Between(1e3, 1e8), "Young's modulus (Pa)");
+  vis.Real("materials.phantom.poisson_ratio", ph.poisson_ratio, Between(0.0, 0.499), "Poisson's ratio");
+  vis.Real("materials.phantom.relaxation_time_s", ph.relaxation_time_s, Between(0.0, 100.0), "viscous relaxation time (s)");
+  vis.Real("materials.phantom.friction_n_per_m", ph.friction_n_per_m, Between(0.0, 1e4), "needle friction per inserted length (N/m)");
+  vis.Real("materials.phantom.puncture_force_n", ph.puncture_force_n, Between(0.0, 100.0), "force at which the tip pierces the surface (N)");
+  vis.Real("materials.phantom.group_index", ph.group_index, Between(1.0, 2.0), "group refractive index at the OCT's band");
+  vis.Real("materials.phantom.attenuation_per_m", ph.attenuation_per_m, Between(0.0, 1e5), "OCT attenuation coefficient (1/m)");
+  vis.Real("materials.phantom.backscatter", ph.backscatter, Between(0.0, 100.0), "relative backscatter strength");
+  auto& sk = s.materials.porcine_skin;
+  vis.Real("materials.porcine_skin.epidermis_thickness_m", sk.epidermis_thickness_m, Between(1e-6, 1e-3), "epidermis thickness (m)");
+  vis.Real("materials.porcine_skin.epidermis_youngs_modulus_pa", sk.epidermis_youngs_modulus_pa, Between(1e3, 1e8), "epidermis Young's modulus (Pa)");
+  vis.Real("materials.porcine_skin.dermis_youngs_modulus_pa", sk.dermis_youngs_modulus_pa, Between(1e3, 1e8), "dermis Young's modulus (Pa)");
+  vis.Real("materials.porcine_skin.poisson_ratio", sk.poisson_ratio, Between(0.0, 0.499), "Poisson's ratio");
+  vis.Real("materials.porcine_skin.relaxation_time_s", sk.relaxation_time_s, Between(0.0, 100.0), "viscous relaxation time (s)");
+  vis.Real("materials.porcine_skin.friction_n_per_m", sk.friction_n_per_m, Between(0.0, 1e4), "needle friction per inserted length (N/m)");
+  vis.Real("materials.porcine_skin.puncture_force_n", sk.puncture_force_n, Between(0.0, 100.0), "force at which the tip pierces the surface (N)");
+  vis.Real("materials.porcine_skin.group_index", sk.group_index, Between(1.0, 2.0), "group refractive index at the OCT's band");
+  vis.Real("materials.porcine_skin.epidermis_attenuation_per_m", sk.epidermis_attenuation_per_m, Between(0.0, 1e5), "epidermis OCT attenuation (1/m)");
+  vis.Real("materials.porcine_skin.dermis_attenuation_per_m", sk.dermis_attenuation_per_m, Between(0.0, 1e5), "dermis OCT attenuation (1/m)");
+  vis.Real("materials.porcine_skin.epidermis_backscatter", sk.epidermis_backscatter, Between(0.0, 100.0), "epidermis relative backscatter");
+  vis.Real("materials.porcine_skin.dermis_backscatter", sk.dermis_backscatter, Between(0.0, 100.0), "dermis relative backscatter");
+
+  vis.Real("grading.group_index.phantom", s.grading.group_index.phantom, Between(1.0, 2.0),
+           "group index the suture grader believes for phantom");
+  vis.Real("grading.group_index.porcine_skin", s.grading.group_index.porcine_skin, Between(1.0, 2.0),
+           "group index the suture grader believes for porcine skin");
+
+  vis.Flag("errors.grasp", s.errors.grasp, "needle grasp error on (X_EN drawn from grasp.error)");
+  vis.Flag("errors.repeatability", s.errors.repeatability, "robot repeatability error on");
+  vis.Flag("errors.tissue_deformation", s.errors.tissue_deformation, "tissue deforms under the needle (off: rigid)");
+
+  f.Int("calibration.views", s.calibration.views, 3, 100, "m: desired needle poses scanned after the rough calibration");
+  vis.Real("calibration.view_spread_rad", s.calibration.view_spread_rad, Between(0.0, 1.0),
+           "the desired poses' orientations: up to this far from the view orientation (rad)");
+  vis.Real("calibration.rough_turn_rad", s.calibration.rough_turn_rad, Between(0.09, 0.5),
+           "the rough calibration's two small moves turn the needle this much (rad)");
+
+  vis.Real("collision.padding_m", s.collision.padding_m, Between(0.0, 0.05), "clearance demanded between all bodies (m)");
+  vis.Real("collision.path_resolution_m", s.collision.path_resolution_m, Between(1e-6, 0.01),
+           "largest motion of any point between checked path samples (m)");
+  vis.Flag("collision.allow_needle_in_tissue", s.collision.allow_needle_in_tissue,
+           "let the needle (only) enter the tissue block, as during a stitch");
+
+  f.Int("ik.max_iterations", s.ik.max_iterations, 1, 10000, "iterations per IK attempt");
+  f.Int("ik.max_restarts", s.ik.max_restarts, 0, 1000, "extra IK attempts from perturbed seeds");
+  vis.Real("ik.position_tolerance_m", s.ik.position_tolerance_m, Between(1e-15, 1e-3), "IK position tolerance (m)");
+  vis.Real("ik.rotation_tolerance_rad", s.ik.rotation_tolerance_rad, Between(1e-15, 1e-2), "IK rotation tolerance (rad)");
+  vis.Real("ik.rotation_weight_m", s.ik.rotation_weight_m, kPositive, "length that weighs 1 rad of IK error (m)");
+  vis.Real("ik.restart_spread_rad", s.ik.restart_spread_rad, Between(0.0, 3.2), "seed perturbation on IK restart (rad)");
+  f.Unsigned("ik.restart_seed", s.ik.restart_seed, "random seed of the IK restarts");
+  vis.Flag("ik.wrist_flip", s.ik.wrist_flip, "restarts also try the flipped spherical wrist (q4 ± π, −q5, q6 ± π)");
+}
+
+// ---- reading
+
+std::string Where(const std::string& file, const YAML::Mark& m) {
+  if (m.is_null()) return file;
+  return file + ":" + std::to_string(m.line + 1);
+}
+
+std::string Shown(const YAML::Node& n) {
+  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsSequence()) return "a list";
+  if (n.IsMap()) return "a map";
+  return "nothing";
+}
+
+// dotted path lookup without creating nodes
+YAML::Node Find(const YAML::Node& root, const std::string& key) {
+  YAML::Node n;
+  n.reset(root);  // Node's operator= writes through to the tree; reset() rebinds
+  size_t start = 0;
+  while (true) {
+    const size_t dot = key.find('.', start);
+    const std::string part = key.substr(start, dot == std::string::npos ? std::string::npos : dot - start);
+    if (!n.IsMap()) return YAML::Node(YAML::NodeType::Undefined);
+    const YAML::Node& cn = n;
+    YAML::Node child = cn[part];
+    if (!child.IsDefined()) return child;
+    n.reset(child);
+    if (dot == std::string::npos) return n;
+    start = dot + 1;
+  }
+}
+
+struct Reader : Visitor {
+  const YAML::Node& root;
+  std::string file;
+  std::map<std::string, std::string> override_origin;  // key → "--set key=value"
+
+  Reader(const YAML::Node& r, std::string f, std::map<std::string, std::string> o)
+      : root(r), file(std::move(f)), override_origin(std::move(o)) {}
+
+  [[noreturn]] void Fail(const std::string& key, const YAML::Node& n, const std::string& what) const {
+    auto it = override_origin.find(key);
+    const std::string where = it != override_origin.end() ? it->second : Where(file, n.Mark());
+    throw std::runtime_error(where + ": key '" + key + "': " + what);
+  }
+  double Number(const std::string& key, const YAML::Node& n, const std::string& expected) const {
+    if (!n.IsScalar()) Fail(key, n, "expected " + expected + ", got " + Shown(n));
+    const std::string& t = n.Scalar();
+    double x;
+    const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), x);
+    if (ec != std::errc() || ptr != t.data() + t.size()) Fail(key, n, "expected " + expected + ", got " + Shown(n));
+    return x;
+  }
+  void Text(const std::string& key, std::string& v, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (!n.IsDefined()) return;
+    if (!n.IsScalar()) Fail(key, n, "expected a string, got " + Shown(n));
+    if (n.Scalar().empty()) Fail(key, n, "must not be empty");
+    v = n.Scalar();
+  }
+  void Choice(const std::string& key, std::string& v, const std::vector<std::string>& choices, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (!n.IsDefined()) return;
+    std::string all;
+    for (const auto& c : choices) all += (all.empty() ? "" : ", ") + c;
+    if (!n.IsScalar()) Fail(key, n, "expected one of " + all + ", got " + Shown(n));
+    if (std::find(choices.begin(), choices.end(), n.Scalar()) == choices.end())
+      Fail(key, n, "expected one of " + all + ", got " + Shown(n));
+    v = n.Scalar();
+  }
+  void Flag(const std::string& key, bool& v, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (!n.IsDefined()) return;
+    if (!n.IsScalar() || (n.Scalar() != "true" && n.Scalar() != "false"))
+      Fail(key, n, "expected true or false, got " + Shown(n));
+    v = n.Scalar() == "true";
+  }
+  long long WholeNumber(const std::string& key, const YAML::Node& n, long long lo, long long hi) const {
+    const std::string range = "an integer in [" + std::to_string(lo) + ", " + std::to_string(hi) + "]";
+    if (!n.IsScalar()) Fail(key, n, "expected " + range + ", got " + Shown(n));
+    const std::string& t = n.Scalar();
+    long long x;
+    const auto [ptr, ec] = std::from_chars(t.data(), t.data() + t.size(), x);
+    if (ec != std::errc() || ptr != t.data() + t.size()) Fail(key, n, "expected " + range + ", got " + Shown(n));
+    if (x < lo || x > hi) Fail(key, n, "out of range: " + t + " is not " + range);
+    return x;
+  }
+  void Integer(const std::string& key, long long& v, long long lo, long long hi, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (n.IsDefined()) v = WholeNumber(key, n, lo, hi);
+  }
+  void IntVector(const std::string& key, long long* v, int size, long long lo, long long hi, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (!n.IsDefined()) return;
+    if (!n.IsSequence() || static_cast<int>(n.size()) != size)
+      Fail(key, n, "expected a list of " + std::to_string(size) + " integers, got " + Shown(n));
+    for (int i = 0; i < size; ++i) v[i] = WholeNumber(key, n[i], lo, hi);
+  }
+  void Real(const std::string& key, double& v, const Range& r, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (!n.IsDefined()) return;
+    const double x = Number(key, n, "a number");
+    if (!r.Holds(x)) Fail(key, n, "out of range: " + n.Scalar() + " is not " + r.Describe());
+    v = x;
+  }
+  void Vector(const std::string& key, double* v, int size, const Range& r, const char*) override {
+    const YAML::Node n = Find(root, key);
+    if (!n.IsDefined()) return;
+    const std::string expected = "a list of " + std::to_string(size) + " numbers";
+    if (!n.IsSequence() || static_cast<int>(n.size()) != size) Fail(key, n, "expected " + expected + ", got " + Shown(n) +
+                                                                     (n.IsSequence() ? " of " + std::to_string(n.size()) : ""));
+    for (int i = 0; i < size; ++i) {
+      const double x = Number(key, n[i], expected);
+      if (!r.Holds(x)) Fail(key, n[i], "out of range: element " + std::to_string(i) + " = " + n[i].Scalar() + " is not " + r.Describe());
+      v[i] = x;
+    }
+  }
+};
+
+struct KeyLister : Visitor {
+  std::vector<std::pair<std::string, std::string>> keys;
+  void Text(const std::string& k, std::string&, const char* d) override { keys.emplace_back(k, d); }
+  void Choice(const std::string& k, std::string&, const std::vector<std::string>&, const char* d) override { keys.emplace_back(k, d); }
+  void Flag(const std::string& k, bool&, const char* d) override { keys.emplace_back(k, d); }
+  void Integer(const std::string& k, long long&, long long, long long, const char* d) override { keys.emplace_back(k, d); }
+  void Real(const std::string& k, double&, const Range&, const char* d) override { keys.emplace_back(k, d); }
+  void Vector(const std::string& k, double*, int, const Range&, const char* d) override { keys.emplace_back(k, d); }
+  void IntVector(const std::string& k, long long*, int, long long, long long, const char* d) override { keys.emplace_back(k, d); }
+};
+
+// Levenshtein distance, for "did you mean"
+size_t EditDistance(const std::string& a, const std::string& b) {
+  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
+  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
+  for (size_t i = 1; i <= a.size(); ++i) {
+    cur[0] = i;
+    for (size_t j = 1; j <= b.size(); ++j)
+      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
+    std::swap(prev, cur);
+  }
+  return prev[b.size()];
+}
+
+std::string Suggest(const std::string& key, const std::set<std::string>& known) {
+  std::string best;
+  size_t best_d = 4;  // suggest only near misses
+  for (const auto& k : known) {
+    const size_t d = EditDistance(key, k);
+    if (d < best_d) best_d = d, best = k;
+  }
+  return best.empty() ? "" : " (did you mean '" + best + "'?)";
+}
+
+void CheckKeys(const YAML::Node& node, const std::string& prefix, const std::set<std::string>& leaves,
+               const std::set<std::string>& branches, const std::string& file,
+               const std::map<std::string, std::string>& override_origin) {
+  if (!node.IsMap()) {
+    throw std::runtime_error(Where(file, node.Mark()) + ": " +
+                             (prefix.empty() ? std::string("the scenario must be a map of keys")
+                                             : "key '" + prefix + "': expected a map of keys, got " + Shown(node)));
+  }
+  for (const auto& kv : node) {
+    const std::string name = kv.first.as<std::string>();
+    const std::string key = prefix.empty() ? name : prefix + "." + name;
+    if (leaves.count(key)) continue;
+    if (branches.count(key)) {
+      CheckKeys(kv.second, key, leaves, branches, file, override_origin);
+      continue;
+    }
+    auto it = override_origin.find(key);
+    const std::string where = it != override_origin.end() ? it->second : Where(file, kv.first.Mark());
+    std::set<std::string> all = leaves;
+    all.insert(branches.begin(), branches.end());
+    throw std::runtime_error(where + ": unknown key '" + key + "'" + Suggest(key, all));
+  }
+}
+
+void SetPath(YAML::Node root, const std::string& key, const YAML::Node& value, const std::string& origin) {
+  std::vector<std::string> parts;
+  for (size_t start = 0;;) {
+    const size_t dot = key.find('.', start);
+    parts.push_back(key.substr(start, dot == std::string::npos ? std::string::npos : dot - start));
+    if (dot == std::string::npos) break;
+    start = dot + 1;
+  }
+  // walk with reset() so that assignment rebinds, never overwrites a parent
+  YAML::Node n;
+  n.reset(root);
+  for (size_t i = 0; i + 1 < parts.size(); ++i) {
+    if (n.IsDefined() && !n.IsNull() && !n.IsMap())
+      throw std::runtime_error(origin + ": '" + key + "' goes through '" + parts[i] + "', which is not a map");
+    YAML::Node child = n[parts[i]];
+    if (!child.IsDefined() || child.IsNull()) {
+      n[parts[i]] = YAML::Node(YAML::NodeType::Map);
+      child = n[parts[i]];
+    }
+    n.reset(child);
+  }
+  n[parts.back()] = value;
+}
+
+// origin: key → "--set key=value" for the keys set on the command line
+void Validate(const Scenario& s, const std::string& file, const std::map<std::string, std::string>& origin) {
+  auto fail = [&](const std::string& key, const std::string& what) {
+    const auto it = origin.find(key);
+    throw std::runtime_error((it != origin.end() ? it->second : file) + ": key '" + key + "': " + what);
+  };
+  if (s.backend == "hil")
+    fail("backend", "'hil' selects the bench (the ABB EGM link and the OCT digitizer), which this build does not "
+                    "have yet; only 'sim' runs");
+  std::string why;
+  if (!s.needle.IsValid(&why)) fail(why.substr(0, why.find(' ')), why);
+  const double body = s.needle.body_length_m();
+  if (s.grasp.nominal.arc_position_m > body)
+    fail("grasp.arc_position_m", "the grasped point must lie on the body (at most needle.arc_length_m − needle.tip_length_m = " +
+                                     std::to_string(body) + " m)");
+  if (s.grasp.nominal.arc_position_m - s.grasp.error.arc_position_m < 0.0 ||
+      s.grasp.nominal.arc_position_m + s.grasp.error.arc_position_m > body)
+    fail("grasp.error.arc_position_m", "grasp.arc_position_m ± this error must stay on the needle's body [0, " +
+                                           std::to_string(body) + "] m");
+  if (!(s.needle_cloud_spacing_m < s.needle.width_m)) fail("needle.cloud_spacing_m", "must be smaller than needle.width_m");
+  if (!s.ik.IsValid(&why)) fail(why.substr(0, why.find(' ')), why);
+  const double block_x = s.scene.tissue_block.size_m.x(), block_z = s.scene.tissue_block.size_m.z();
+  if (!(s.wound.depth_m < 0.9 * block_z))
+    fail("wound.depth_m", "the wound must be shallower than 90 % of the tissue block's thickness (scene.tissue_block.size_m[2])");
+  if (!(std::abs(s.wound.offset_m) + 0.5 * s.wound.width_m < 0.5 * block_x - 1e-3))
+    fail("wound.width_m", "the wound (with wound.offset_m) must stay 1 mm inside the tissue block's sides");
+  if (!(s.tissue.mesh.fine_spacing_m <= s.tissue.mesh.coarse_spacing_m))
+    fail("tissue.mesh.fine_spacing_m", "must not exceed tissue.mesh.coarse_spacing_m");
+  if (!(s.oct.sweep.k_samples >= 2 * (s.oct.samples.y() + s.oct.processing.crop_start)))
+    fail("oct.sweep.k_samples", "must be at least twice oct.samples[1] + oct.processing.crop_start (the positive depth bins)");
+  if (!(s.oct.processing.db_max > s.oct.processing.db_min))
+    fail("oct.processing.db_max", "must exceed oct.processing.db_min");
+  if (s.tissue.material == "porcine_skin" &&
+      !(s.materials.porcine_skin.epidermis_thickness_m < 0.5 * s.wound.depth_m))
+    fail("materials.porcine_skin.epidermis_thickness_m", "must be under half the wound depth");
+}
+
+Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
+  const std::string file = path.empty() ? "(defaults)" : path;
+  YAML::Node root(YAML::NodeType::Map);
+  if (!path.empty()) {
+    if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": scenario file not found");
+    try {
+      root = YAML::LoadFile(path);
+    } catch (const YAML::ParserException& e) {
+      throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
+    } catch (const YAML::BadFile&) {
+      throw std::runtime_error(path + ": cannot read scenario file");
+    }
+    if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);  // an empty file: all defaults
+  }
+
+  Scenario s;
+  KeyLister lister;
+  VisitScenario(s, lister);
+  std::set<std::string> leaves, branches;
+  for (const auto& [k, d] : lister.keys) {
+    leaves.insert(k);
+    for (size_t dot = k.find('.'); dot != std::string::npos; dot = k.find('.', dot + 1)) branches.insert(k.substr(0, dot));
+  }
+  if (!root.IsMap()) throw std::runtime_error(Where(file, root.Mark()) + ": the scenario must be a map of keys");
+  CheckKeys(root, "", leaves, branches, file, {});
+
+  std::map<std::string, std::string> origin;
+  for (const auto& [key, value] : overrides) {
+    const std::string where = "--set " + key + "=" + value;
+    if (!leaves.count(key)) throw std::runtime_error(where + ": unknown key '" + key + "'" + Suggest(key, leaves));
+    YAML::Node v;
+    try {
+      v = YAML::Load(value);
+    } catch (const YAML::ParserException& e) {
+      throw std::runtime_error(where + ": malformed value: " + e.msg);
+    }
+    SetPath(root, key, v, where);
+    origin[key] = where;
+  }
+
+  Reader reader(root, file, origin);
+  VisitScenario(s, reader);
+  Validate(s, file, origin);
+  return s;
+}
+
+// ---- writing
+
+std::string FormatNumber(double x) {
+  char buf[64];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, x);  // shortest text that reads back exactly
+  std::string t(buf, ptr);
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // keep it a float for readers
+  return t;
+}
+
+struct Writer : Visitor {
+  YAML::Node root{YAML::NodeType::Map};
+  void Put(const std::string& key, const YAML::Node& value) { SetPath(root, key, value, "(writer)"); }
+  void Text(const std::string& k, std::string& v, const char*) override { Put(k, YAML::Node(v)); }
+  void Choice(const std::string& k, std::string& v, const std::vector<std::string>&, const char*) override { Put(k, YAML::Node(v)); }
+  void Flag(const std::string& k, bool& v, const char*) override { Put(k, YAML::Node(v ? "true" : "false")); }
+  void Integer(const std::string& k, long long& v, long long, long long, const char*) override {
+    Put(k, YAML::Node(std::to_string(v)));
+  }
+  void Real(const std::string& k, double& v, const Range&, const char*) override { Put(k, YAML::Node(FormatNumber(v))); }
+  void Vector(const std::string& k, double* v, int n, const Range&, const char*) override {
+    YAML::Node seq(YAML::NodeType::Sequence);
+    for (int i = 0; i < n; ++i) seq.push_back(FormatNumber(v[i]));
+    seq.SetStyle(YAML::EmitterStyle::Flow);
+    Put(k, seq);
+  }
+  void IntVector(const std::string& k, long long* v, int n, long long, long long, const char*) override {
+    YAML::Node seq(YAML::NodeType::Sequence);
+    for (int i = 0; i < n; ++i) seq.push_back(std::to_string(v[i]));
+    seq.SetStyle(YAML::EmitterStyle::Flow);
+    Put(k, seq);
+  }
+};
+
+}  // namespace
+
+Override ParseOverride(const std::string& kv) {
+  const size_t eq = kv.find('=');
+  if (eq == std::string::npos || eq == 0)
+    throw std::runtime_error("--set " + kv + ": expected key=value, for example --set seed=7");
+  return {kv.substr(0, eq), kv.substr(eq + 1)};
+}
+
+Scenario LoadScenario(const std::string& path, const std::vector<Override>& overrides) {
+  return Load(path, overrides);
+}
+
+std::string ScenarioToYaml(const Scenario& s_in, const std::string& header) {
+  Scenario s = s_in;
+  Writer w;
+  VisitScenario(s, w);
+  YAML::Emitter out;
+  if (!header.empty()) {
+    std::istringstream lines(header);
+    std::string line;
+    while (std::getline(lines, line)) out << YAML::Comment(line) << YAML::Newline;
+  }
+  out << w.root;
+  return std::string(out.c_str()) + "\n";
+}
+
+void WriteScenario(const Scenario& s, const std::string& path, const std::string& header) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  f << ScenarioToYaml(s, header);
+  if (!f) throw std::runtime_error(path + ": write failed");
+}
+
+std::vector<std::pair<std::string, std::string>> ScenarioKeys() {
+  Scenario s;
+  KeyLister l;
+  VisitScenario(s, l);
+  return l.keys;
+}
+
+}  // namespace octsuture

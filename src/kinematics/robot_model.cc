@@ -1,0 +1,230 @@
+#include "octsuture/kinematics/robot_model.h"
+
+#include <algorithm>
+#include <cstdlib>
+#include <fstream>
+#include <map>
+#include <sstream>
+#include <stdexcept>
+
+#include <urdf_model/model.h>
+#include <urdf_parser/urdf_parser.h>
+
+namespace octsuture {
+namespace {
+
+constexpr int kArmJoints = 6;
+
+[[noreturn]] void Fail(const std::string& source, const std::string& what) {
+  throw std::runtime_error(source + ": " + what);
+}
+
+Pose ToPose(const urdf::Pose& p) {
+  double qx, qy, qz, qw;
+  p.rotation.getQuaternion(qx, qy, qz, qw);
+  Pose X = Pose::Identity();
+  X.linear() = Eigen::Quaterniond(qw, qx, qy, qz).normalized().toRotationMatrix();
+  X.translation() = Eigen::Vector3d(p.position.x, p.position.y, p.position.z);
+  return X;
+}
+
+Shape ToShape(const std::string& source, const std::string& link, const urdf::Collision& c) {
+  Shape s;
+  s.name = c.name.empty() ? link : c.name;
+  s.X_LS = ToPose(c.origin);
+  if (!c.geometry) Fail(source, "link '" + link + "': <collision> without <geometry>");
+  switch (c.geometry->type) {
+    case urdf::Geometry::BOX: {
+      const auto& b = static_cast<const urdf::Box&>(*c.geometry);
+      s.kind = Shape::Kind::kBox;
+      s.box_size_m = Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
+      if (!(s.box_size_m.minCoeff() > 0.0)) Fail(source, "link '" + link + "': box with a non-positive size");
+      break;
+    }
+    case urdf::Geometry::CYLINDER: {
+      const auto& cy = static_cast<const urdf::Cylinder&>(*c.geometry);
+      s.kind = Shape::Kind::kCapsule;  // see the collision convention in the URDF
+      s.radius_m = cy.radius;
+      s.half_length_m = 0.5 * cy.length;
+      if (!(cy.radius > 0.0) || !(cy.length >= 0.0))
+        Fail(source, "link '" + link + "': cylinder with a non-positive radius or negative length");
+      break;
+    }
+    case urdf::Geometry::SPHERE: {
+      const auto& sp = static_cast<const urdf::Sphere&>(*c.geometry);
+      s.kind = Shape::Kind::kSphere;
+      s.radius_m = sp.radius;
+      if (!(sp.radius > 0.0)) Fail(source, "link '" + link + "': sphere with a non-positive radius");
+      break;
+    }
+    default:
+      Fail(source, "link '" + link + "': collision meshes are not supported; use box, cylinder or sphere");
+  }
+  return s;
+}
+
+}  // namespace
+
+RobotModel RobotModel::FromUrdfFile(const std::string& path) {
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open URDF file");
+  std::stringstream ss;
+  ss << in.rdbuf();
+  return FromUrdfString(ss.str(), path);
+}
+
+RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string& source) {
+  urdf::ModelInterfaceSharedPtr urdf;
+  try {
+    urdf = urdf::parseURDF(xml);
+  } catch (const std::exception& e) {
+    Fail(source, std::string("URDF could not be parsed: ") + e.what());
+  }
+  if (!urdf) Fail(source, "URDF could not be parsed (the parser's message is printed above)");
+  urdf::LinkConstSharedPtr root = urdf->getRoot();
+  if (!root) Fail(source, "URDF has no root link");
+
+  RobotModel m;
+  m.source_ = source;
+  // breadth-first: parents are stored before their children
+  std::vector<urdf::LinkConstSharedPtr> queue{root};
+  std::map<std::string, int> index;
+  for (size_t head = 0; head < queue.size(); ++head) {
+    const auto& ul = queue[head];
+    Link l;
+    l.name = ul->name;
+    if (ul->parent_joint) {
+      const auto& j = *ul->parent_joint;
+      l.parent = index.at(j.parent_link_name);
+      l.joint_name = j.name;
+      l.X_PJ = ToPose(j.parent_to_joint_origin_transform);
+      if (j.type == urdf::Joint::REVOLUTE) {
+        if (!j.limits) Fail(source, "joint '" + j.name + "': revolute joint without <limit>");
+        if (!(j.limits->lower < j.limits->upper))
+          Fail(source, "joint '" + j.name + "': <limit> lower must be below upper");
+        if (!(j.limits->velocity > 0.0))
+          Fail(source, "joint '" + j.name + "': <limit> velocity must be positive");
+        Eigen::Vector3d axis(j.axis.x, j.axis.y, j.axis.z);
+        if (!(axis.norm() > 0.0)) Fail(source, "joint '" + j.name + "': zero <axis>");
+        l.axis_J = axis.normalized();
+        l.joint = m.num_joints();
+        m.limits_.push_back({j.limits->lower, j.limits->upper, j.limits->velocity});
+        m.joint_names_.push_back(j.name);
+        // the six joints must form one chain: each moves a descendant of the previous one
+        if (l.joint > 0) {
+          int a = l.parent;
+          while (a >= 0 && m.links_[a].joint != l.joint - 1) a = m.links_[a].parent;
+          if (a < 0) Fail(source, "joint '" + j.name + "' is not on the chain of joint '" + m.joint_names_[l.joint - 1] + "'");
+        }
+      } else if (j.type != urdf::Joint::FIXED) {
+        Fail(source, "joint '" + j.name + "': only revolute and fixed joints are supported");
+      }
+    }
+    for (const auto& c : ul->collision_array)
+      if (c) l.shapes.push_back(ToShape(source, l.name, *c));
+    if (ul->inertial) {
+      const auto& in = *ul->inertial;
+      const Pose X_LI = ToPose(in.origin);
+      if (!(in.mass >= 0.0)) Fail(source, "link '" + l.name + "': negative mass");
+      l.mass_kg = in.mass;
+      l.p_LCm = X_LI.translation();
+      Eigen::Matrix3d I;
+      I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
+      l.I_Cm = X_LI.linear() * I * X_LI.linear().transpose();
+    }
+    index[l.name] = static_cast<int>(m.links_.size());
+    m.links_.push_back(std::move(l));
+    for (const auto& child : ul->child_links) queue.push_back(child);
+  }
+  if (m.num_joints() != kArmJoints)
+    Fail(source, "expected " + std::to_string(kArmJoints) + " revolute joints, found " + std::to_string(m.num_joints()));
+
+  // rigid groups: links joined by fixed joints move as one body
+  m.rigid_group_.assign(m.links_.size(), -1);
+  for (size_t i = 0; i < m.links_.size(); ++i) {
+    const Link& l = m.links_[i];
+    if (l.parent >= 0 && l.joint < 0) {
+      m.rigid_group_[i] = m.rigid_group_[l.parent];
+    } else {
+      m.rigid_group_[i] = static_cast<int>(m.parent_group_.size());
+      m.parent_group_.push_back(l.parent >= 0 ? m.rigid_group_[l.parent] : -1);
+    }
+  }
+  return m;
+}
+
+int RobotModel::LinkIndex(const std::string& name) const {
+  for (size_t i = 0; i < links_.size(); ++i)
+    if (links_[i].name == name) return static_cast<int>(i);
+  throw std::out_of_range(source_ + ": no link named '" + name + "'");
+}
+
+bool RobotModel::WithinLimits(const JointVector& q, double tol) const {
+  for (int i = 0; i < num_joints(); ++i)
+    if (!(q[i] >= limits_[i].lower_rad - tol && q[i] <= limits_[i].upper_rad + tol)) return false;
+  return true;
+}
+
+JointVector RobotModel::Clamp(const JointVector& q) const {
+  JointVector out = q;
+  for (int i = 0; i < num_joints(); ++i) out[i] = std::clamp(q[i], limits_[i].lower_rad, limits_[i].upper_rad);
+  return out;
+}
+
+namespace {
+// X_PL = X_PJ · Rot(axis, q): the link frame coincides with its joint frame
+inline Pose LinkInParent(const Link& l, const JointVector& q) {
+  if (l.joint < 0) return l.X_PJ;
+  Pose X = l.X_PJ;
+  X.linear() = l.X_PJ.linear() * Eigen::AngleAxisd(q[l.joint], l.axis_J).toRotationMatrix();
+  return X;
+}
+}  // namespace
+
+void RobotModel::LinkPoses(const JointVector& q, std::vector<Pose>* X_WL) const {
+  X_WL->resize(links_.size());
+  for (size_t i = 0; i < links_.size(); ++i) {
+    const Link& l = links_[i];
+    (*X_WL)[i] = l.parent < 0 ? Pose::Identity() : (*X_WL)[l.parent] * LinkInParent(l, q);
+  }
+}
+
+Pose RobotModel::FramePose(const JointVector& q, int link) const {
+  Pose X = Pose::Identity();
+  for (int i = link; i >= 0 && links_[i].parent >= 0; i = links_[i].parent) X = LinkInParent(links_[i], q) * X;
+  return X;
+}
+
+Jacobian6 RobotModel::PointJacobian(const JointVector& q, int link, const Eigen::Vector3d& p_FQ,
+                                     Pose* X_WF_out) const {
+  // walk up from F collecting the chain, then down composing poses
+  int chain[64];
+  int n = 0;
+  for (int i = link; i >= 0 && links_[i].parent >= 0; i = links_[i].parent) {
+    if (n == 64) std::abort();  // a 64-deep tree is a bug in the model, not input
+    chain[n++] = i;
+  }
+  Jacobian6 J = Jacobian6::Zero();
+  Eigen::Vector3d z_W[kArmJoints], p_WJ[kArmJoints];
+  int cols[kArmJoints];
+  int nj = 0;
+  Pose X = Pose::Identity();
+  for (int k = n - 1; k >= 0; --k) {
+    const Link& l = links_[chain[k]];
+    X = X * LinkInParent(l, q);
+    if (l.joint >= 0) {
+      z_W[nj] = X.linear() * l.axis_J;
+      p_WJ[nj] = X.translation();
+      cols[nj++] = l.joint;
+    }
+  }
+  const Eigen::Vector3d p_WQ = X * p_FQ;
+  for (int k = 0; k < nj; ++k) {
+    J.block<3, 1>(0, cols[k]) = z_W[k].cross(p_WQ - p_WJ[k]);
+    J.block<3, 1>(3, cols[k]) = z_W[k];
+  }
+  if (X_WF_out) *X_WF_out = X;
+  return J;
+}
+
+}  // namespace octsuture

@@ -1,0 +1,402 @@
+#include <cmath>
+#include <cstdio>
+#include <cstring>
+#include <fstream>
+#include <iomanip>
+#include <sstream>
+#include <stdexcept>
+
+#include <png.h>
+#include <nlohmann/json.hpp>
+
+#include "octsuture/oct/oct.h"
+
+namespace octsuture {
+
+// ---- scan patterns
+
+ScanPattern ScanPattern::Volume(const Scenario::Oct& oct) {
+  ScanPattern p;
+  p.kind = Kind::kVolume;
+  p.ascans = oct.samples.x();
+  p.bscans = oct.samples.z();
+  p.x0_m = 0.0;
+  p.x1_m = oct.field_of_view_m.x();
+  p.z0_m = 0.0;
+  p.z1_m = oct.field_of_view_m.z();
+  return p;
+}
+
+ScanPattern ScanPattern::Bscan(double x, double z, double angle, double length, int ascans) {
+  if (!(length > 0.0) || !std::isfinite(x) || !std::isfinite(z) || !std::isfinite(angle))
+    throw std::invalid_argument("B-scan pattern: the length must be positive and the position and angle finite (got length " +
+                                std::to_string(length) + " m)");
+  if (ascans < 1) throw std::invalid_argument("B-scan pattern: at least one A-scan");
+  ScanPattern p;
+  p.kind = Kind::kBscan;
+  p.ascans = ascans;
+  p.bscans = 1;
+  p.x0_m = x;
+  p.z0_m = z;
+  p.angle_rad = angle;
+  p.length_m = length;
+  return p;
+}
+
+ScanPattern ScanPattern::Region(double x0, double x1, double z0, double z1, int ascans, int bscans) {
+  if (!(x1 > x0) || !(z1 > z0))
+    throw std::invalid_argument("region pattern: needs x0 < x1 and z0 < z1 (got x " + std::to_string(x0) + ".." +
+                                std::to_string(x1) + " m, z " + std::to_string(z0) + ".." + std::to_string(z1) + " m)");
+  if (ascans < 1 || bscans < 1) throw std::invalid_argument("region pattern: at least one A-scan and one B-scan");
+  ScanPattern p;
+  p.kind = Kind::kRegion;
+  p.ascans = ascans;
+  p.bscans = bscans;
+  p.x0_m = x0;
+  p.x1_m = x1;
+  p.z0_m = z0;
+  p.z1_m = z1;
+  return p;
+}
+
+double ScanPattern::LateralStep_m() const {
+  if (kind == Kind::kBscan) return ascans > 1 ? length_m / (ascans - 1) : 0.0;
+  return ascans > 1 ? (x1_m - x0_m) / ascans : 0.0;
+}
+
+double ScanPattern::BscanStep_m() const { return kind == Kind::kBscan || bscans < 1 ? 0.0 : (z1_m - z0_m) / bscans; }
+
+Eigen::Vector2d ScanPattern::Lateral(int a, int b) const {
+  if (kind == Kind::kBscan) {
+    const double s = (ascans > 1 ? static_cast<double>(a) / (ascans - 1) - 0.5 : 0.0) * length_m;
+    return {x0_m + s * std::cos(angle_rad), z0_m + s * std::sin(angle_rad)};
+  }
+  // volume and region: voxel centres of a raster
+  return {x0_m + (a + 0.5) * LateralStep_m(), z0_m + (b + 0.5) * BscanStep_m()};
+}
+
+std::string ScanPattern::Describe() const {
+  std::ostringstream o;
+  o << std::setprecision(6);
+  if (kind == Kind::kBscan)
+    o << "B-scan of " << ascans << " A-scans through (" << x0_m * 1e3 << ", " << z0_m * 1e3 << ") mm at "
+      << angle_rad * 180.0 / M_PI << " deg, " << length_m * 1e3 << " mm long";
+  else
+    o << (kind == Kind::kVolume ? "volume" : "region") << " of " << bscans << " B-scans x " << ascans
+      << " A-scans over x " << x0_m * 1e3 << ".." << x1_m * 1e3 << " mm, z " << z0_m * 1e3 << ".." << z1_m * 1e3
+      << " mm";
+  return o.str();
+}
+
+Eigen::Vector3d Volume8::PointO(double d, double a, double b) const {
+  const Eigen::Vector2d l0 = pattern.Lateral(0, 0);
+  if (pattern.kind == ScanPattern::Kind::kBscan) {
+    const double s = pattern.LateralStep_m();
+    const Eigen::Vector2d dir(std::cos(pattern.angle_rad), std::sin(pattern.angle_rad));
+    const Eigen::Vector2d l = l0 + a * s * dir;
+    return {l.x(), d * depth_pixel_m, l.y()};
+  }
+  return {l0.x() + a * pattern.LateralStep_m(), d * depth_pixel_m, l0.y() + b * pattern.BscanStep_m()};
+}
+
+namespace {
+
+nlohmann::json PatternJson(const ScanPattern& p) {
+  const char* kinds[] = {"volume", "bscan", "region"};
+  return {{"kind", kinds[static_cast<int>(p.kind)]}, {"ascans", p.ascans}, {"bscans", p.bscans},
+          {"x0_m", p.x0_m}, {"x1_m", p.x1_m}, {"z0_m", p.z0_m}, {"z1_m", p.z1_m},
+          {"angle_rad", p.angle_rad}, {"length_m", p.length_m}};
+}
+
+ScanPattern PatternFromJson(const nlohmann::json& j) {
+  ScanPattern p;
+  const std::string k = j.at("kind").get<std::string>();
+  p.kind = k == "volume" ? ScanPattern::Kind::kVolume : k == "bscan" ? ScanPattern::Kind::kBscan : ScanPattern::Kind::kRegion;
+  if (k != "volume" && k != "bscan" && k != "region") throw std::runtime_error("unknown pattern kind '" + k + "'");
+  p.ascans = j.at("ascans").get<int>();
+  p.bscans = j.at("bscans").get<int>();
+  p.x0_m = j.at("x0_m").get<double>();
+  p.x1_m = j.at("x1_m").get<double>();
+  p.z0_m = j.at("z0_m").get<double>();
+  p.z1_m = j.at("z1_m").get<double>();
+  p.angle_rad = j.at("angle_rad").get<double>();
+  p.length_m = j.at("length_m").get<double>();
+  return p;
+}
+
+bool SamePattern(const ScanPattern& a, const ScanPattern& b) {
+  return a.kind == b.kind && a.ascans == b.ascans && a.bscans == b.bscans && a.x0_m == b.x0_m && a.x1_m == b.x1_m &&
+         a.z0_m == b.z0_m && a.z1_m == b.z1_m && a.angle_rad == b.angle_rad && a.length_m == b.length_m;
+}
+
+constexpr char kRawMagic[8] = {'O', 'C', 'T', 'R', 'A', 'W', '0', '1'};
+
+void PutU32(std::ostream& o, std::uint32_t v) {
+  const unsigned char b[4] = {static_cast<unsigned char>(v), static_cast<unsigned char>(v >> 8),
+                              static_cast<unsigned char>(v >> 16), static_cast<unsigned char>(v >> 24)};
+  o.write(reinterpret_cast<const char*>(b), 4);
+}
+
+bool GetU32(std::istream& in, std::uint32_t* v) {
+  unsigned char b[4];
+  if (!in.read(reinterpret_cast<char*>(b), 4)) return false;
+  *v = b[0] | (b[1] << 8) | (b[2] << 16) | (static_cast<std::uint32_t>(b[3]) << 24);
+  return true;
+}
+
+}  // namespace
+
+// ---- raw spectra
+
+struct RawWriter::Impl {
+  std::ofstream out;
+  std::string path;
+  int k_samples = 0, ascans = 0, bscans = 0;
+  std::vector<unsigned char> buf;
+};
+
+RawWriter::RawWriter(const std::string& path, const SweepModel& sweep, const ScanPattern& pattern)
+    : impl_(std::make_unique<Impl>()) {
+  impl_->path = path;
+  impl_->out.open(path, std::ios::binary | std::ios::trunc);
+  if (!impl_->out) throw std::runtime_error(path + ": cannot open for writing");
+  impl_->k_samples = sweep.k_samples;
+  impl_->ascans = pattern.ascans;
+  impl_->bscans = pattern.bscans;
+  const nlohmann::json h = {{"format", "octsuture raw spectra"},
+                            {"version", 1},
+                            {"sweep",
+                             {{"k_samples", sweep.k_samples},
+                              {"depth_pixel_m", sweep.depth_pixel_m},
+                              {"k_centre_rad_m", sweep.k_centre_rad_m},
+                              {"k_step_rad_m", sweep.k_step_rad_m},
+                              {"nonlinearity", sweep.nonlinearity},
+                              {"source_fwhm_k_rad_m", sweep.source_fwhm_k_rad_m},
+                              {"adc_bits", sweep.adc_bits}}},
+                            {"pattern", PatternJson(pattern)}};
+  const std::string text = h.dump(1);
+  impl_->out.write(kRawMagic, 8);
+  PutU32(impl_->out, static_cast<std::uint32_t>(text.size()));
+  impl_->out.write(text.data(), static_cast<std::streamsize>(text.size()));
+}
+
+RawWriter::~RawWriter() {
+  if (impl_ && impl_->out.is_open()) impl_->out.close();
+}
+
+void RawWriter::Write(int bscan, const std::uint16_t* spectra, int ascans) {
+  Impl& I = *impl_;
+  if (ascans != I.ascans) throw std::runtime_error(I.path + ": B-scan with " + std::to_string(ascans) + " A-scans, pattern has " + std::to_string(I.ascans));
+  PutU32(I.out, static_cast<std::uint32_t>(bscan));
+  const size_t n = static_cast<size_t>(ascans) * I.k_samples;
+  I.buf.resize(2 * n);
+  for (size_t i = 0; i < n; ++i) {
+    I.buf[2 * i] = static_cast<unsigned char>(spectra[i]);
+    I.buf[2 * i + 1] = static_cast<unsigned char>(spectra[i] >> 8);
+  }
+  I.out.write(reinterpret_cast<const char*>(I.buf.data()), static_cast<std::streamsize>(I.buf.size()));
+  if (!I.out) throw std::runtime_error(I.path + ": write failed (disk full?)");
+}
+
+void RawWriter::Close() {
+  impl_->out.close();
+  if (!impl_->out) throw std::runtime_error(impl_->path + ": close failed");
+}
+
+void RecordingScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
+  inner_->Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans) {
+    if (raw_) raw_->Write(b, spectra, ascans);
+    sink(b, spectra, ascans);
+  });
+}
+
+RawReplayScanner::RawReplayScanner(const std::string& path) : path_(path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  char magic[8];
+  if (!in.read(magic, 8) || std::memcmp(magic, kRawMagic, 8) != 0)
+    throw std::runtime_error(path + ": not an octsuture raw spectra file (bad magic at byte 0)");
+  std::uint32_t len = 0;
+  if (!GetU32(in, &len) || len > (1u << 24)) throw std::runtime_error(path + ": bad header length at byte 8");
+  std::string text(len, '\0');
+  if (!in.read(text.data(), len)) throw std::runtime_error(path + ": header truncated (" + std::to_string(len) + " bytes expected at byte 12)");
+  try {
+    const nlohmann::json h = nlohmann::json::parse(text);
+    const auto& s = h.at("sweep");
+    sweep_.k_samples = s.at("k_samples").get<int>();
+    sweep_.depth_pixel_m = s.at("depth_pixel_m").get<double>();
+    sweep_.k_centre_rad_m = s.at("k_centre_rad_m").get<double>();
+    sweep_.k_step_rad_m = s.at("k_step_rad_m").get<double>();
+    sweep_.nonlinearity = s.at("nonlinearity").get<double>();
+    sweep_.source_fwhm_k_rad_m = s.at("source_fwhm_k_rad_m").get<double>();
+    sweep_.adc_bits = s.at("adc_bits").get<int>();
+    pattern_ = PatternFromJson(h.at("pattern"));
+  } catch (const std::exception& e) {
+    throw std::runtime_error(path + ": header: " + e.what());
+  }
+  if (sweep_.k_samples < 16 || pattern_.ascans < 1 || pattern_.bscans < 1)
+    throw std::runtime_error(path + ": header: implausible sizes (k_samples " + std::to_string(sweep_.k_samples) + ", ascans " +
+                             std::to_string(pattern_.ascans) + ", bscans " + std::to_string(pattern_.bscans) + ")");
+  data_offset_ = 12 + len;
+}
+
+RawReplayScanner::~RawReplayScanner() = default;
+
+void RawReplayScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
+  if (!SamePattern(pattern, pattern_))
+    throw std::runtime_error(path_ + ": replay of a different pattern than recorded (" + pattern_.Describe() + ")");
+  std::ifstream in(path_, std::ios::binary);
+  in.seekg(static_cast<std::streamoff>(data_offset_));
+  const size_t n = static_cast<size_t>(pattern_.ascans) * sweep_.k_samples;
+  std::vector<unsigned char> buf(2 * n);
+  std::vector<std::uint16_t> spectra(n);
+  for (int b = 0; b < pattern_.bscans; ++b) {
+    std::uint32_t index = 0;
+    const std::streamoff at = in.tellg();
+    if (!GetU32(in, &index) || !in.read(reinterpret_cast<char*>(buf.data()), static_cast<std::streamsize>(buf.size())))
+      throw std::runtime_error(path_ + ": truncated at B-scan " + std::to_string(b) + " (byte " + std::to_string(at) + ")");
+    if (index >= static_cast<std::uint32_t>(pattern_.bscans))
+      throw std::runtime_error(path_ + ": B-scan index " + std::to_string(index) + " out of range at byte " + std::to_string(at));
+    for (size_t i = 0; i < n; ++i) spectra[i] = static_cast<std::uint16_t>(buf[2 * i] | (buf[2 * i + 1] << 8));
+    sink(static_cast<int>(index), spectra.data(), pattern_.ascans);
+  }
+}
+
+// ---- NRRD
+
+void WriteNrrd(const std::string& path, const Volume8& v) {
+  std::ofstream o(path, std::ios::binary | std::ios::trunc);
+  if (!o) throw std::runtime_error(path + ": cannot open for writing");
+  // axis directions in W, mm per voxel
+  const Eigen::Matrix3d R = v.X_WO.linear();
+  const Eigen::Vector3d p0 = v.PointO(0, 0, 0);
+  const Eigen::Vector3d dd = v.PointO(1, 0, 0) - p0, da = v.PointO(0, 1, 0) - p0, db = v.PointO(0, 0, 1) - p0;
+  auto vec = [&](const Eigen::Vector3d& d_O) {
+    const Eigen::Vector3d w = R * d_O * 1e3;
+    std::ostringstream s;
+    s << std::setprecision(12) << "(" << w.x() << "," << w.y() << "," << w.z() << ")";
+    return s.str();
+  };
+  const Eigen::Vector3d origin = v.X_WO * p0 * 1e3;
+  Eigen::Vector3d bdir = db;
+  if (v.bscans == 1) bdir = R.transpose() * (R * da).cross(R * dd).normalized() * 1e-6;  // any third direction
+  o << "NRRD0004\n# octsuture OCT volume: axes depth, A-scan, B-scan; space W (robot base), mm\n"
+    << "type: uint8\ndimension: 3\nspace dimension: 3\n"
+    << "sizes: " << v.depth << " " << v.ascans << " " << v.bscans << "\n"
+    << "space directions: " << vec(dd) << " " << vec(da) << " " << vec(bdir) << "\n"
+    << "space origin: (" << std::setprecision(12) << origin.x() << "," << origin.y() << "," << origin.z() << ")\n"
+    << "space units: \"mm\" \"mm\" \"mm\"\n"
+    << "kinds: domain domain domain\nendian: little\nencoding: raw\n"
+    << "octsuture_depth_pixel_m:=" << std::setprecision(12) << v.depth_pixel_m << "\n"
+    << "octsuture_pattern:=" << PatternJson(v.pattern).dump() << "\n";
+  o << "octsuture_X_WO:=";
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 4; ++c) o << std::setprecision(17) << v.X_WO.matrix()(r, c) << (r == 2 && c == 3 ? "" : " ");
+  o << "\n\n";
+  o.write(reinterpret_cast<const char*>(v.voxels.data()), static_cast<std::streamsize>(v.voxels.size()));
+  if (!o) throw std::runtime_error(path + ": write failed (disk full?)");
+}
+
+Volume8 ReadNrrd(const std::string& path) {
+  std::ifstream in(path, std::ios::binary);
+  if (!in) throw std::runtime_error(path + ": cannot open");
+  std::string line;
+  if (!std::getline(in, line) || line.rfind("NRRD", 0) != 0) throw std::runtime_error(path + ": not a NRRD file (line 1)");
+  Volume8 v;
+  int lineno = 1;
+  bool sizes = false;
+  while (std::getline(in, line)) {
+    ++lineno;
+    if (line.empty()) break;
+    if (line[0] == '#') continue;
+    auto value = [&](const char* key) -> std::string {
+      const std::string k = key;
+      return line.rfind(k, 0) == 0 ? line.substr(k.size()) : std::string("\x01");
+    };
+    std::string s;
+    if ((s = value("type: ")) != "\x01" && s != "uint8" && s != "unsigned char")
+      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": type '" + s + "' (only uint8 volumes are read)");
+    if ((s = value("encoding: ")) != "\x01" && s != "raw")
+      throw std::runtime_error(path + ":" + std::to_string(lineno) + ": encoding '" + s + "' (only raw is read)");
+    if ((s = value("sizes: ")) != "\x01") {
+      std::istringstream is(s);
+      if (!(is >> v.depth >> v.ascans >> v.bscans) || v.depth < 1 || v.ascans < 1 || v.bscans < 1)
+        throw std::runtime_error(path + ":" + std::to_string(lineno) + ": bad sizes '" + s + "'");
+      sizes = true;
+    }
+    if ((s = value("octsuture_depth_pixel_m:=")) != "\x01") v.depth_pixel_m = std::stod(s);
+    if ((s = value("octsuture_pattern:=")) != "\x01") v.pattern = PatternFromJson(nlohmann::json::parse(s));
+    if ((s = value("octsuture_X_WO:=")) != "\x01") {
+      std::istringstream is(s);
+      Eigen::Matrix<double, 3, 4> M;
+      for (int r = 0; r < 3; ++r)
+        for (int c = 0; c < 4; ++c)
+          if (!(is >> M(r, c))) throw std::runtime_error(path + ":" + std::to_string(lineno) + ": bad octsuture_X_WO");
+      v.X_WO.linear() = M.leftCols<3>();
+      v.X_WO.translation() = M.col(3);
+    }
+  }
+  if (!sizes) throw std::runtime_error(path + ": no 'sizes' field in the header");
+  v.voxels.resize(static_cast<size_t>(v.depth) * v.ascans * v.bscans);
+  if (!in.read(reinterpret_cast<char*>(v.voxels.data()), static_cast<std::streamsize>(v.voxels.size())))
+    throw std::runtime_error(path + ": data truncated (" + std::to_string(v.voxels.size()) + " bytes expected)");
+  return v;
+}
+
+// ---- pictures
+
+namespace {
+
+void WritePng(const std::string& path, const std::uint8_t* pixels, int rows, int cols, int channels) {
+  FILE* f = std::fopen(path.c_str(), "wb");
+  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
+  png_infop info = png_create_info_struct(png);
+  if (setjmp(png_jmpbuf(png))) {
+    png_destroy_write_struct(&png, &info);
+    std::fclose(f);
+    throw std::runtime_error(path + ": PNG encoding failed");
+  }
+  png_init_io(png, f);
+  png_set_IHDR(png, info, static_cast<png_uint_32>(cols), static_cast<png_uint_32>(rows), 8,
+               channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
+               PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
+  png_write_info(png, info);
+  for (int r = 0; r < rows; ++r)
+    png_write_row(png, const_cast<png_bytep>(pixels + static_cast<size_t>(r) * cols * channels));
+  png_write_end(png, nullptr);
+  png_destroy_write_struct(&png, &info);
+  std::fclose(f);
+}
+
+}  // namespace
+
+void WritePngGray(const std::string& path, const std::uint8_t* pixels, int rows, int cols) {
+  WritePng(path, pixels, rows, cols, 1);
+}
+
+void WritePngRgb(const std::string& path, const std::uint8_t* rgb, int rows, int cols) {
+  WritePng(path, rgb, rows, cols, 3);
+}
+
+std::vector<std::uint8_t> BscanImage(const Volume8& v, int b) {
+  std::vector<std::uint8_t> img(static_cast<size_t>(v.depth) * v.ascans);
+  for (int a = 0; a < v.ascans; ++a)
+    for (int d = 0; d < v.depth; ++d) img[static_cast<size_t>(d) * v.ascans + a] = v.at(d, a, b);
+  return img;
+}
+
+std::vector<std::uint8_t> DepthMip(const Volume8& v, int d0, int d1) {
+  if (d1 < 0 || d1 > v.depth) d1 = v.depth;
+  std::vector<std::uint8_t> img(static_cast<size_t>(v.bscans) * v.ascans, 0);
+  for (int b = 0; b < v.bscans; ++b)
+    for (int a = 0; a < v.ascans; ++a) {
+      std::uint8_t m = 0;
+      const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * v.ascans + a) * v.depth;
+      for (int d = d0; d < d1; ++d) m = std::max(m, col[d]);
+      img[static_cast<size_t>(b) * v.ascans + a] = m;
+    }
+  return img;
+}
+
+}  // namespace octsuture

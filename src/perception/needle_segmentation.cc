@@ -1,0 +1,205 @@
+// Needle segmentation in an OCT volume: MIP, threshold, driver clip, largest
+// connected component (OpenCV), the voxels under it, saturation artefacts
+// removed, voxel-grid downsampling and statistical outlier removal (PCL).
+#include <algorithm>
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <sstream>
+#include <stdexcept>
+
+#include <opencv2/imgproc.hpp>
+#include <pcl/filters/radius_outlier_removal.h>
+#include <pcl/filters/statistical_outlier_removal.h>
+#include <pcl/filters/voxel_grid.h>
+#include <pcl/point_cloud.h>
+#include <pcl/point_types.h>
+
+#include "octsuture/perception/needle_perception.h"
+
+namespace octsuture {
+namespace {
+
+std::string Mm2(double m2) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.3f mm²", m2 * 1e6);
+  return b;
+}
+
+}  // namespace
+
+SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& o,
+                                 const std::optional<MipHalfPlane>& keep) {
+  SegmentationResult r;
+  if (v.depth <= 0 || v.ascans <= 1 || v.bscans <= 1 || v.voxels.size() != static_cast<size_t>(v.depth) * v.ascans * v.bscans) {
+    r.message = "segmentation: the volume is empty or its size does not match its voxels";
+    return r;
+  }
+  const int rows = v.bscans, cols = v.ascans;
+  r.rows = rows, r.cols = cols;
+  const double dx = std::abs(v.pattern.LateralStep_m()), dz = std::abs(v.pattern.BscanStep_m());
+  const double px = std::sqrt(dx * dz);  // a MIP pixel's mean edge (m)
+
+  // 1. projection map and brightness threshold
+  r.mip = DepthMip(v);
+  cv::Mat mip(rows, cols, CV_8U, r.mip.data());
+  cv::Mat bin;
+  cv::threshold(mip, bin, o.mip_threshold - 1, 255, cv::THRESH_BINARY);
+  r.binary.assign(bin.data, bin.data + static_cast<size_t>(rows) * cols);
+
+  // 2. the driver: the part of the bright mask wider than any needle wire
+  // (its shank and jaws, or their complex-conjugate image), with a margin;
+  // then the side of a given line
+  cv::Mat dist;
+  cv::distanceTransform(bin, dist, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+  cv::Mat core = dist > 0.5 * o.driver_min_width_m / px;
+  cv::Mat clipped = bin.clone();
+  if (cv::countNonZero(core) > 0) {
+    cv::Mat not_core = core == 0, to_core;
+    cv::distanceTransform(not_core, to_core, cv::DIST_L2, cv::DIST_MASK_PRECISE);
+    const float reach = static_cast<float>((0.5 * o.driver_min_width_m + o.driver_margin_m) / px);
+    cv::Mat driver = to_core <= reach;
+    r.driver_pixels = cv::countNonZero(driver & bin);
+    clipped.setTo(0, driver);
+  }
+  if (keep) {
+    for (int b = 0; b < rows; ++b)
+      for (int a = 0; a < cols; ++a) {
+        const Eigen::Vector2d p = v.pattern.Lateral(a, b);
+        if ((p - keep->point_m).dot(keep->normal) < 0.0) clipped.at<std::uint8_t>(b, a) = 0;
+      }
+  }
+  r.clipped.assign(clipped.data, clipped.data + static_cast<size_t>(rows) * cols);
+
+  // 3. the largest connected component
+  cv::Mat labels, stats, centroids;
+  const int n = cv::connectedComponentsWithStats(clipped, labels, stats, centroids, 8, CV_32S);
+  int best = -1, best_area = 0;
+  for (int l = 1; l < n; ++l)
+    if (stats.at<int>(l, cv::CC_STAT_AREA) > best_area) best = l, best_area = stats.at<int>(l, cv::CC_STAT_AREA);
+  r.component_pixels = best_area;
+  r.component.assign(static_cast<size_t>(rows) * cols, 0);
+  const double area_m2 = best_area * dx * dz;
+  if (best < 0 || area_m2 < o.min_component_area_m2) {
+    r.message = "segmentation: no needle in the volume: the largest bright region (MIP ≥ " +
+                std::to_string(o.mip_threshold) + ", driver removed) covers " + Mm2(area_m2) + ", less than " +
+                Mm2(o.min_component_area_m2);
+    return r;
+  }
+  for (int b = 0; b < rows; ++b)
+    for (int a = 0; a < cols; ++a)
+      if (labels.at<int>(b, a) == best) r.component[static_cast<size_t>(b) * cols + a] = 255;
+
+  // 4. the voxels under the component, and the saturation artefacts: rows
+  // of bright voxels along a B-scan that reach toward its edge, and A-scans
+  // bright over more depth than a surface return can be
+  const int line_min = std::max(2, static_cast<int>(std::lround(o.line_min_length_m / dx)));
+  const int edge = static_cast<int>(std::lround(o.line_edge_margin_m / dx));
+  const int sat_max = std::max(1, static_cast<int>(std::lround(o.saturated_ascan_depth_m / v.depth_pixel_m)));
+  const std::uint8_t T = static_cast<std::uint8_t>(std::clamp(o.voxel_threshold, 1, 255));
+  const int d_min = std::clamp(static_cast<int>(std::ceil(o.min_depth_m / v.depth_pixel_m)), 0, v.depth);
+  std::vector<Eigen::Vector3d> pts;
+  std::vector<int> run(v.depth), start(v.depth);
+  std::vector<char> line(v.depth);
+  for (int b = 0; b < rows; ++b) {
+    bool any = false;
+    for (int a = 0; a < cols && !any; ++a) any = r.component[static_cast<size_t>(b) * cols + a] != 0;
+    if (!any) continue;
+    // per depth row of this B-scan: is there a run of bright voxels
+    // line_min long that starts or ends within `edge` of the B-scan's ends?
+    std::fill(run.begin(), run.end(), 0);
+    std::fill(line.begin(), line.end(), 0);
+    for (int a = 0; a < cols; ++a) {
+      const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
+      for (int d = 0; d < v.depth; ++d) {
+        if (col[d] >= T) {
+          if (run[d] == 0) start[d] = a;
+          ++run[d];
+          if (run[d] >= line_min && (start[d] <= edge)) line[d] = 1;
+        } else {
+          if (run[d] >= line_min && a - 1 >= cols - 1 - edge) line[d] = 1;
+          run[d] = 0;
+        }
+      }
+    }
+    for (int d = 0; d < v.depth; ++d)
+      if (run[d] >= line_min) line[d] = 1;  // runs to the last A-scan
+    for (int a = 0; a < cols; ++a) {
+      if (!r.component[static_cast<size_t>(b) * cols + a]) continue;
+      const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
+      int bright = 0;
+      for (int d = 0; d < v.depth; ++d) bright += col[d] >= T;
+      r.voxels_under_component += bright;
+      if (bright > sat_max) {
+        r.removed_saturated_voxels += bright;
+        continue;
+      }
+      for (int d = d_min; d < v.depth; ++d) {
+        if (col[d] < T) continue;
+        if (line[d]) {
+          ++r.removed_line_voxels;
+          continue;
+        }
+        pts.push_back(v.PointO(d, a, b));
+      }
+    }
+  }
+
+  // 5. downsampling and statistical outlier removal (PCL), in mm
+  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  cloud->reserve(pts.size());
+  for (const Eigen::Vector3d& p : pts)
+    cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x() * 1e3), static_cast<float>(p.y() * 1e3),
+                                   static_cast<float>(p.z() * 1e3)));
+  if (o.leaf_m > 0.0 && !cloud->empty()) {
+    pcl::VoxelGrid<pcl::PointXYZ> grid;
+    grid.setInputCloud(cloud);
+    const float leaf = static_cast<float>(o.leaf_m * 1e3);
+    grid.setLeafSize(leaf, leaf, leaf);
+    pcl::PointCloud<pcl::PointXYZ>::Ptr down(new pcl::PointCloud<pcl::PointXYZ>);
+    grid.filter(*down);
+    cloud = down;
+  }
+  if (static_cast<int>(cloud->size()) > o.outlier_neighbours) {
+    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
+    sor.setInputCloud(cloud);
+    sor.setMeanK(o.outlier_neighbours);
+    sor.setStddevMulThresh(o.outlier_stddev);
+    pcl::PointCloud<pcl::PointXYZ> kept;
+    sor.filter(kept);
+    r.removed_outliers = static_cast<int>(cloud->size() - kept.size());
+    *cloud = kept;
+  }
+  // and small isolated clusters the statistics keep (a pair of stray voxels
+  // are each other's neighbours)
+  if (o.isolated_radius_m > 0.0 && !cloud->empty()) {
+    pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
+    ror.setInputCloud(cloud);
+    ror.setRadiusSearch(o.isolated_radius_m * 1e3);
+    ror.setMinNeighborsInRadius(o.isolated_min_neighbours);
+    pcl::PointCloud<pcl::PointXYZ> kept;
+    ror.filter(kept);
+    r.removed_outliers += static_cast<int>(cloud->size() - kept.size());
+    *cloud = kept;
+  }
+  r.cloud_O.reserve(cloud->size());
+  for (const pcl::PointXYZ& p : *cloud) r.cloud_O.emplace_back(p.x * 1e-3, p.y * 1e-3, p.z * 1e-3);
+  if (r.cloud_O.empty()) {
+    r.message = "segmentation: no surface voxels (≥ " + std::to_string(o.voxel_threshold) +
+                ") under the needle's projection after the saturation artefacts were removed";
+    return r;
+  }
+  r.ok = true;
+  return r;
+}
+
+void WriteCloudPly(const std::vector<Eigen::Vector3d>& cloud, const std::string& path) {
+  std::ofstream f(path);
+  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  f << "ply\nformat ascii 1.0\ncomment octsuture point cloud, mm\nelement vertex " << cloud.size()
+    << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
+  for (const Eigen::Vector3d& p : cloud) f << p.x() * 1e3 << ' ' << p.y() * 1e3 << ' ' << p.z() * 1e3 << '\n';
+  if (!f) throw std::runtime_error(path + ": write failed");
+}
+
+}  // namespace octsuture

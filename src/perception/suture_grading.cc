@@ -1,0 +1,409 @@
+#include "octsuture/perception/suture_grading.h"
+
+#include <algorithm>
+#include <cmath>
+#include <limits>
+#include <sstream>
+#include <stdexcept>
+
+#include <Eigen/Dense>
+
+namespace octsuture {
+namespace {
+
+constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
+
+// the centre of a circle of radius r through 2-D points, starting from c0:
+// Gauss–Newton on the distances, then twice more without the points farther
+// off than three times the RMS (at least trim_floor)
+bool FitCentre(std::vector<Eigen::Vector2d> p, double r, const Eigen::Vector2d& c0, double trim_floor,
+               Eigen::Vector3d* c, double* rms, int* used) {
+  Eigen::Vector2d x = c0;
+  for (int round = 0; round < 3; ++round) {
+    if (p.size() < 5) return false;
+    for (int it = 0; it < 30; ++it) {
+      Eigen::Matrix2d JtJ = Eigen::Matrix2d::Zero();
+      Eigen::Vector2d Jtr = Eigen::Vector2d::Zero();
+      for (const auto& q : p) {
+        const Eigen::Vector2d d = q - x;
+        const double n = std::max(d.norm(), 1e-12);
+        const Eigen::Vector2d J = -d / n;
+        JtJ += J * J.transpose();
+        Jtr += J * (n - r);
+      }
+      const Eigen::Vector2d dx = JtJ.ldlt().solve(-Jtr);
+      x += dx;
+      if (dx.norm() < 1e-12) break;
+    }
+    double ss = 0.0;
+    for (const auto& q : p) ss += std::pow((q - x).norm() - r, 2);
+    *rms = std::sqrt(ss / static_cast<double>(p.size()));
+    const double cut = std::max(trim_floor, 3.0 * *rms);
+    std::vector<Eigen::Vector2d> keep;
+    for (const auto& q : p)
+      if (std::abs((q - x).norm() - r) <= cut) keep.push_back(q);
+    *used = static_cast<int>(keep.size());
+    if (keep.size() == p.size()) break;
+    p = std::move(keep);
+  }
+  *c = Eigen::Vector3d(x.x(), x.y(), r);
+  return std::isfinite(x.x()) && std::isfinite(x.y());
+}
+
+// a polynomial y = Σ c_k x^k of the given degree through (x, y): a robust
+// start (for a constant the median; for a line Theil–Sen's, the median of
+// the pairwise slopes; else least squares), then least squares on the points within three robust
+// standard deviations of it (1.4826 × the median absolute residual over all
+// points; at least trim_floor), repeated until the set holds; false with
+// fewer than degree + 3 points
+bool FitPolynomial(const std::vector<double>& x, const std::vector<double>& y, int degree, double trim_floor,
+                   Eigen::VectorXd* c) {
+  const size_t n = x.size();
+  if (n < static_cast<size_t>(degree) + 3) return false;
+  auto eval = [&](double t) {
+    double v = 0.0, p = 1.0;
+    for (int k = 0; k <= degree; ++k) v += (*c)[k] * p, p *= t;
+    return v;
+  };
+  auto median = [](std::vector<double> v) {
+    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
+    return v[v.size() / 2];
+  };
+  auto least_squares = [&](const std::vector<char>& keep) {
+    const int m = static_cast<int>(std::count(keep.begin(), keep.end(), 1));
+    if (m < degree + 3) return false;
+    Eigen::MatrixXd M(m, degree + 1);
+    Eigen::VectorXd r(m);
+    for (size_t i = 0, j = 0; i < n; ++i) {
+      if (!keep[i]) continue;
+      double p = 1.0;
+      for (int k = 0; k <= degree; ++k) M(j, k) = p, p *= x[i];
+      r[j++] = y[i];
+    }
+    *c = M.colPivHouseholderQr().solve(r);
+    return true;
+  };
+  std::vector<char> keep(n, 1);
+  if (degree == 0) {
+    *c = Eigen::VectorXd::Constant(1, median(y));
+  } else if (degree == 1) {
+    std::vector<double> slopes, icpt;
+    for (size_t i = 0; i < n; ++i)
+      for (size_t j = i + 1; j < n; ++j)
+        if (x[j] != x[i]) slopes.push_back((y[j] - y[i]) / (x[j] - x[i]));
+    if (slopes.empty()) return false;
+    const double b = median(slopes);
+    for (size_t i = 0; i < n; ++i) icpt.push_back(y[i] - b * x[i]);
+    *c = Eigen::Vector2d(median(icpt), b);
+  } else if (!least_squares(keep)) {
+    return false;
+  }
+  for (int round = 0; round < 6; ++round) {
+    std::vector<double> res(n);
+    for (size_t i = 0; i < n; ++i) res[i] = std::abs(y[i] - eval(x[i]));
+    const double cut = std::max(trim_floor, 3.0 * 1.4826 * median(res));
+    std::vector<char> next(n);
+    for (size_t i = 0; i < n; ++i) next[i] = res[i] <= cut;
+    if (round > 0 && next == keep) break;
+    keep = std::move(next);
+    if (!least_squares(keep)) return false;
+  }
+  return c->allFinite();
+}
+
+}  // namespace
+
+ScanPattern GradingPattern(const SuturePlan& plan, const WoundAnalysis& wound, const Scenario::Oct& oct,
+                           const SutureGradingOptions& o) {
+  if (!plan.ok) throw std::invalid_argument("grading: no plan");
+  if (std::abs(wound.along_O.x()) < 1.0 - 1e-9)
+    throw std::invalid_argument("grading: the plan's B-scan must run along x_O (the region's A-scan direction)");
+  double x0 = plan.points_O[0].x(), x1 = x0;
+  for (const auto& p : plan.points_O) x0 = std::min(x0, p.x()), x1 = std::max(x1, p.x());
+  x0 -= 1.0e-3;
+  x1 += 1.0e-3;
+  const double step = oct.field_of_view_m.x() / oct.samples.x();
+  const int ascans = std::max(8, static_cast<int>(std::lround((x1 - x0) / step)));
+  const double z = plan.points_O[0].z();
+  const int bscans = std::max(3, static_cast<int>(std::lround(2.0 * o.region_half_width_m / o.bscan_step_m)));
+  return ScanPattern::Region(x0, x0 + ascans * step, z - o.region_half_width_m, z + o.region_half_width_m, ascans, bscans);
+}
+
+std::array<Eigen::Vector3d, 4> PointErrors(const std::array<Eigen::Vector3d, 4>& found, const SuturePlan& plan) {
+  std::array<Eigen::Vector3d, 4> e;
+  for (int i = 0; i < 4; ++i) e[i] = found[i] - plan.points_O[i];
+  return e;
+}
+
+SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGradingOptions& o) {
+  SutureGrade g;
+  if (!plan.ok) {
+    g.message = "no plan to grade against";
+    return g;
+  }
+  const int A = v.ascans, B = v.bscans, D = v.depth;
+  const double dz = v.depth_pixel_m;
+  // 1. the top layer of every B-scan
+  std::vector<std::vector<double>> layer(B);
+  for (int b = 0; b < B; ++b) {
+    const LayerResult L = FindTopLayer(v.voxels.data() + static_cast<size_t>(b) * A * D, D, A, dz,
+                                       v.pattern.LateralStep_m(), o.layer);
+    layer[b] = L.layer_px;
+    if (L.layer_px.empty()) layer[b].assign(A, kNaN);
+  }
+  // the tissue's surface: per A-scan column a robust line y(z) through the
+  // layers of all B-scans, which leaves out those the suture pulls up (where
+  // it lies on the surface or just under it); tissue[b][a] in depth pixels
+  std::vector<std::vector<double>> tissue(B, std::vector<double>(A, kNaN));
+  std::vector<Eigen::Vector2d> tissue_line(A, Eigen::Vector2d(kNaN, kNaN));  // per column: y (m) at z_mid, dy/dz
+  const double z_mid = v.PointO(0, 0, (B - 1) / 2).z();
+  {
+    std::vector<double> zq, yq;
+    for (int a = 0; a < A; ++a) {
+      zq.clear();
+      yq.clear();
+      for (int b = 0; b < B; ++b)
+        if (std::isfinite(layer[b][a])) zq.push_back(v.PointO(0, a, b).z() - z_mid), yq.push_back(layer[b][a] * dz);
+      Eigen::VectorXd c;
+      if (!FitPolynomial(zq, yq, 1, o.surface_trim_m, &c)) continue;
+      tissue_line[a] = c;
+      for (int b = 0; b < B; ++b) tissue[b][a] = (c[0] + c[1] * (v.PointO(0, a, b).z() - z_mid)) / dz;
+    }
+  }
+  auto surface_y = [&](int a, int b) { return tissue[b][a] * dz; };
+  // where the layer stands above the tissue's surface the suture lies on it:
+  // the image below is the thread's, not the tissue's
+  auto covered = [&](int a, int b) { return (tissue[b][a] - layer[b][a]) * dz > o.surface_trim_m; };
+  // 2. the thread in each A-scan: the brightest return within search_band_m
+  // of the planned circle (mapped into the image: depth below the surface
+  // × n), below the surface's own return, standing out of the tissue around it
+  const double n_g = o.group_index;
+  const int band = std::max(2, static_cast<int>(std::lround(o.search_band_m * n_g / dz)));
+  const int ctx = std::max(4, static_cast<int>(std::lround(o.context_m / dz)));
+  struct Hit {
+    double y_top = 0.0;  // image depth of the thread's upper surface (pixels)
+    double weight = 0.0;
+    int b = 0;
+  };
+  std::vector<std::vector<Hit>> hits(A);
+  const double r_plan = plan.radius_m;
+  std::vector<int> window;
+  for (int b = 0; b < B; ++b)
+    for (int a = 0; a < A; ++a) {
+      if (!std::isfinite(tissue[b][a]) || !std::isfinite(layer[b][a]) || covered(a, b)) continue;
+      const Eigen::Vector3d p = v.PointO(0, a, b);
+      const double dx = p.x() - plan.centre_O.x();
+      if (std::abs(dx) >= r_plan) continue;
+      const double y_arc = plan.centre_O.y() + std::sqrt(r_plan * r_plan - dx * dx);  // the lower arc (y down)
+      const double y_s = tissue[b][a] * dz;
+      if (y_arc < y_s + o.min_depth_below_surface_m) continue;  // the arc is in air here (the gap) or at the surface
+      const int centre = static_cast<int>(std::lround((y_s + n_g * (y_arc - y_s)) / dz));
+      const int below = static_cast<int>(std::ceil(tissue[b][a] + o.min_depth_below_surface_m * n_g / dz));
+      const int d0 = std::max({1, below, centre - band}), d1 = std::min(D - 2, centre + band);
+      if (d1 <= d0) continue;
+      const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * A + a) * D;
+      // the thread's return spans a few pixels, a speckle grain one or two:
+      // the brightest mean of three
+      int best = -1, best_sum = 0;
+      for (int d = d0; d <= d1; ++d) {
+        const int sum = col[d - 1] + col[d] + col[d + 1];
+        if (sum > best_sum) best_sum = sum, best = d;
+      }
+      if (best < 0) continue;
+      const double peak = best_sum / 3.0;
+      // the tissue around it: the median over ±ctx, the thread's own pixels excluded
+      window.clear();
+      for (int d = std::max(0, best - ctx); d <= std::min(D - 1, best + ctx); ++d)
+        if (std::abs(d - best) > 3) window.push_back(col[d]);
+      if (window.size() < 4) continue;
+      std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+      const double median = window[window.size() / 2];
+      if (peak < o.min_brightness || peak < median + o.min_contrast) continue;
+      hits[a].push_back({static_cast<double>(best), peak - median, b});
+    }
+  // 3. per column: the shallowest top (the B-scan through the thread's
+  // middle), the brightness-weighted z; then into the tissue along the
+  // refracted beam (the surface's normal from its slopes along x and z)
+  std::array<std::vector<Eigen::Vector3d>, 2> side_top, side_dir;
+  const double x_split = plan.centre_O.x();
+  std::vector<double> col_z(A, kNaN);
+  for (int a = 1; a + 1 < A; ++a) {
+    if (hits[a].empty()) continue;
+    double wz = 0.0, w = 0.0;
+    const Hit* top = &hits[a].front();
+    for (const Hit& h : hits[a]) {
+      wz += h.weight * v.PointO(0, a, h.b).z();
+      w += h.weight;
+      if (h.y_top < top->y_top) top = &h;
+    }
+    const int b = top->b;
+    col_z[a] = wz / w;
+    const double ys = surface_y(a, b);
+    const double yl = surface_y(a - 1, b), yr = surface_y(a + 1, b);
+    const double yb0 = b > 0 ? surface_y(a, b - 1) : ys, yb1 = b + 1 < B ? surface_y(a, b + 1) : ys;
+    if (!std::isfinite(ys) || !std::isfinite(yl) || !std::isfinite(yr) || !std::isfinite(yb0) || !std::isfinite(yb1)) continue;
+    // surface y(x, z) in O (y down): its upward normal ∝ (∂y/∂x, −1, ∂y/∂z)
+    const double sx = (yr - yl) / (2.0 * v.pattern.LateralStep_m());
+    const double sz = (b > 0 && b + 1 < B ? (yb1 - yb0) / (2.0 * v.pattern.BscanStep_m()) : 0.0);
+    const Eigen::Vector3d nrm = Eigen::Vector3d(sx, -1.0, sz).normalized();
+    const Eigen::Vector3d d_in(0.0, 1.0, 0.0);
+    const double cos_i = -nrm.dot(d_in);
+    const double k = 1.0 / n_g;
+    const double cos_t2 = 1.0 - k * k * (1.0 - cos_i * cos_i);
+    if (cos_t2 <= 0.0) continue;
+    const Eigen::Vector3d d_t = (k * d_in + (k * cos_i - std::sqrt(cos_t2)) * nrm).normalized();
+    const double L = (top->y_top * dz - ys) / n_g;  // geometric length inside
+    Eigen::Vector3d p = v.PointO(tissue[b][a], a, b) + L * d_t;  // the thread's upper surface
+    p.z() = col_z[a];
+    // thread points at the surface itself are left out of the fits (the thread's end)
+    if (p.y() + o.suture_radius_m - ys < o.end_clearance_m) continue;
+    const int side = p.x() > x_split ? 0 : 1;
+    side_top[side].push_back(p);
+    side_dir[side].push_back(d_t);
+  }
+  // 4. a circle of the tip's radius per side, through the thread's axis.
+  // The beam meets the thread's upper surface r / sin θ before the axis, θ
+  // the angle between the beam and the thread (the circle's tangent): first
+  // with θ = 90°, then twice with the tangent of the circle so fitted.
+  std::array<std::vector<Eigen::Vector3d>, 2> side_xyz;
+  for (int s = 0; s < 2; ++s) {
+    Eigen::Vector2d c0(plan.centre_O.x(), plan.centre_O.y());
+    for (int pass = 0; pass < 3; ++pass) {
+      std::vector<Eigen::Vector2d> xy;
+      side_xyz[s].clear();
+      for (size_t i = 0; i < side_top[s].size(); ++i) {
+        const Eigen::Vector3d& t = side_top[s][i];
+        const Eigen::Vector3d& d = side_dir[s][i];
+        double along = o.suture_radius_m;
+        if (pass > 0) {
+          const Eigen::Vector3d tangent = Eigen::Vector3d(-(t.y() - c0.y()), t.x() - c0.x(), 0.0).normalized();
+          const double sin_theta = d.cross(tangent).norm();
+          if (sin_theta < o.min_sin_beam_thread) continue;  // the beam runs nearly along the thread
+          along = o.suture_radius_m / sin_theta;
+        }
+        const Eigen::Vector3d q = t + along * d;
+        xy.emplace_back(q.x(), q.y());
+        side_xyz[s].push_back(q);
+      }
+      int used = 0;
+      if (!FitCentre(xy, plan.radius_m, c0, o.trim_floor_m, &g.circle[s], &g.fit_rms_m[s], &used)) {
+        g.message = std::string("too little of the suture found on the ") + (s == 0 ? "right" : "left") + " side (" +
+                    std::to_string(xy.size()) + " points)";
+        return g;
+      }
+      g.thread_points[s] = used;
+      c0 = g.circle[s].head<2>();
+    }
+    g.thread_O.insert(g.thread_O.end(), side_xyz[s].begin(), side_xyz[s].end());
+  }
+  // 5. the surface the crossings are taken on: each column's tissue line at
+  // the thread's C-scan place (that of the nearest column showing the thread)
+  double zsum = 0.0;
+  int zn = 0;
+  for (double z : col_z)
+    if (std::isfinite(z)) zsum += z, ++zn;
+  const double z_thread = zn ? zsum / zn : plan.points_O[0].z();
+  g.surface_bscan = std::clamp(static_cast<int>(std::lround((z_thread - v.PointO(0, 0, 0).z()) / v.pattern.BscanStep_m())), 0, B - 1);
+  auto z_at_column = [&](int a) {
+    for (int d = 0; d < A; ++d) {
+      if (a - d >= 0 && std::isfinite(col_z[a - d])) return col_z[a - d];
+      if (a + d < A && std::isfinite(col_z[a + d])) return col_z[a + d];
+    }
+    return z_thread;
+  };
+  std::vector<Eigen::Vector2d>& surf = g.surface_O;  // (x, y) in O
+  for (int a = 0; a < A; ++a)
+    if (tissue_line[a].allFinite())
+      surf.emplace_back(v.PointO(0, a, 0).x(), tissue_line[a][0] + tissue_line[a][1] * (z_at_column(a) - z_mid));
+  if (surf.size() < 2) {
+    g.message = "no tissue surface found in the region volume";
+    return g;
+  }
+  // the surface's y at x (NaN off its ends)
+  auto surface_at = [&](double x) {
+    for (size_t i = 1; i < surf.size(); ++i)
+      if ((surf[i - 1].x() - x) * (surf[i].x() - x) <= 0.0 && surf[i].x() != surf[i - 1].x())
+        return surf[i - 1].y() + (x - surf[i - 1].x()) * (surf[i].y() - surf[i - 1].y()) / (surf[i].x() - surf[i - 1].x());
+    return kNaN;
+  };
+  // crossings of a circle's lower arc with the surface polyline
+  auto crossings = [&](const Eigen::Vector3d& c) {
+    std::vector<Eigen::Vector2d> out;
+    for (size_t i = 1; i < surf.size(); ++i) {
+      auto f = [&](const Eigen::Vector2d& q) {
+        const double dx = q.x() - c.x();
+        if (std::abs(dx) >= c[2]) return kNaN;
+        return q.y() - (c.y() + std::sqrt(c[2] * c[2] - dx * dx));  // y down: the lower arc is at c.y + …
+      };
+      const double f0 = f(surf[i - 1]), f1 = f(surf[i]);
+      if (!std::isfinite(f0) || !std::isfinite(f1) || (f0 > 0.0) == (f1 > 0.0)) continue;
+      const double t = f0 / (f0 - f1);
+      out.push_back(surf[i - 1] + t * (surf[i] - surf[i - 1]));
+    }
+    return out;
+  };
+  for (int s = 0; s < 2; ++s) {
+    const std::vector<Eigen::Vector2d> x = crossings(g.circle[s]);
+    // the crossings nearest the plan's two points on this side
+    const int outer = s == 0 ? kRightBite : kLeftExit, wall = s == 0 ? kRightExit : kLeftBite;
+    for (int which : {outer, wall}) {
+      const Eigen::Vector2d target(plan.points_O[which].x(), plan.points_O[which].y());
+      Eigen::Vector2d best(kNaN, kNaN);
+      double bd = 1e18;
+      for (const auto& q : x)
+        if ((q - target).norm() < bd) bd = (q - target).norm(), best = q;
+      if (!std::isfinite(best.x()) || bd > 1.0e-3) {
+        g.message = std::string("the suture's ") + (s == 0 ? "right" : "left") + " arc does not meet the surface near the planned " +
+                    SuturePointName(which);
+        return g;
+      }
+      // refined on the thread within local_fit_m of it: in the frame of the
+      // circle's tangent (u) and outward normal (v) there, the thread's
+      // course as v(u) = v0 + v1·u − u²/2R (the circle's bend, its offset and
+      // turn free, by a robust line), continued to the surface; its C-scan
+      // place the robust mean z of the thread there
+      const Eigen::Vector2d nv = (best - g.circle[s].head<2>()).normalized(), tu(-nv.y(), nv.x());
+      const double R = plan.radius_m;
+      std::vector<double> us, vs, zs;
+      for (const auto& q : side_xyz[s]) {
+        const Eigen::Vector2d d = Eigen::Vector2d(q.x(), q.y()) - best;
+        if (d.norm() >= o.local_fit_m) continue;
+        us.push_back(d.dot(tu));
+        vs.push_back(d.dot(nv) + d.dot(tu) * d.dot(tu) / (2.0 * R));
+        zs.push_back(q.z());
+      }
+      Eigen::VectorXd cl, cz;
+      if (o.local_reach_m > 0.0 && us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
+        auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (cl[0] + cl[1] * u - u * u / (2.0 * R)) * nv); };
+        // the curve's height under the surface at u; its zero nearest u = 0
+        auto below = [&](double u) {
+          const Eigen::Vector2d q = curve(u);
+          return q.y() - surface_at(q.x());
+        };
+        const double step = 2e-6;
+        double u_best = 0.0;
+        bool found = false;
+        for (double r = 0.0; r <= o.local_reach_m && !found; r += step)
+          for (double sgn : {1.0, -1.0}) {
+            const double u0 = sgn * r, u1 = sgn * (r + step);
+            const double f0 = below(u0), f1 = below(u1);
+            if (std::isfinite(f0) && std::isfinite(f1) && (f0 > 0.0) != (f1 > 0.0)) {
+              u_best = u0 + (u1 - u0) * f0 / (f0 - f1);
+              found = true;
+              break;
+            }
+          }
+        if (found) best = curve(u_best);
+      }
+      double z = z_at_column(std::clamp(static_cast<int>(std::lround((best.x() - v.PointO(0, 0, 0).x()) / v.pattern.LateralStep_m())), 0, A - 1));
+      if (us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz)) z = cz[0];
+      g.points_O[which] = Eigen::Vector3d(best.x(), best.y(), z);
+    }
+  }
+  g.error_O = PointErrors(g.points_O, plan);
+  for (int i = 0; i < 4; ++i) g.error_3d_m[i] = g.error_O[i].norm();
+  g.ok = true;
+  return g;
+}
+
+}  // namespace octsuture

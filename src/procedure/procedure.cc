@@ -1,0 +1,366 @@
+// The suturing procedure: calibrate, park, analyse the wound, plan, execute,
+// withdraw, grade — over an Arm and an OctScanner.
+#include "octsuture/procedure/procedure.h"
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <optional>
+#include <sstream>
+#include <stdexcept>
+
+#include "octsuture/kinematics/ik.h"
+
+namespace octsuture {
+namespace {
+
+double Since(std::chrono::steady_clock::time_point t0) {
+  return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+}
+
+// One run's state: the interfaces, the beliefs, the record being filled.
+struct Run {
+  Run(Arm& a, OctScanner& sc, const Workcell& wc, const Scenario& sn, const ProcedureOptions& op,
+      const ProcedureHooks& h, ProcedureRecord& r)
+      : arm(a), scanner(sc), w(wc), s(sn), o(op), hooks(h), rec(r) {}
+  Arm& arm;
+  OctScanner& scanner;
+  const Workcell& w;
+  const Scenario& s;
+  const ProcedureOptions& o;
+  const ProcedureHooks& hooks;
+  ProcedureRecord& rec;
+  ProcessorConfig processing = ProcessorConfig::FromScenario(s.oct);
+  Pose X_EN = Pose::Identity(), X_WO = Pose::Identity();  // the calibration's estimates
+  Workcell bare_w;                                          // without the tissue block (bare's robot lives here)
+  std::optional<CollisionChecker> bare, placed, stitch;    // on the estimated grasp
+  JointVector q_park = JointVector::Zero();
+
+  void Stage(const char* name) {
+    rec.stage = name;
+    if (hooks.on_stage) hooks.on_stage(name);
+  }
+  bool End(ProcedureOutcome outcome, const std::string& why) {
+    rec.outcome = outcome;
+    rec.message = why;
+    return false;
+  }
+  // a free move planned and executed; false with the reason
+  bool Move(const CollisionChecker& checker, const JointVector& to, const std::string& what, std::string* why) {
+    const FreeMove m = PlanFreeMove(w, checker, arm.JointPositions(), to, s.ik, o);
+    if (!m.ok) {
+      *why = what + ": " + m.message;
+      return false;
+    }
+    try {
+      arm.Execute(m.trajectory);
+    } catch (const std::exception& e) {
+      *why = what + ": " + e.what();
+      return false;
+    }
+    return true;
+  }
+};
+
+// 1. calibration on the bare stage, then park and the tissue goes on
+bool Calibrate(Run& r) {
+  r.Stage("calibrate");
+  const auto t0 = std::chrono::steady_clock::now();
+  r.rec.calibration = RunCalibration(r.arm, r.scanner, r.w, r.s, r.o.calibration, r.hooks.on_calibration_view);
+  r.rec.calibrate_s = Since(t0);
+  if (!r.rec.calibration.ok) return r.End(ProcedureOutcome::kRefused, "calibration: " + r.rec.calibration.message);
+  r.X_EN = r.rec.calibration.final_result.X_EN;
+  r.X_WO = r.rec.calibration.final_result.X_WO;
+  r.bare_w = r.w;
+  std::erase_if(r.bare_w.obstacles, [](const Obstacle& ob) { return ob.name == "tissue"; });
+  r.bare.emplace(r.bare_w.MakeChecker(r.X_EN));
+  r.placed.emplace(r.w.MakeChecker(r.X_EN));
+  CollisionOptions in_tissue = r.w.collision;
+  in_tissue.allow_needle_in_tissue = true;
+  r.stitch.emplace(r.w.MakeChecker(r.X_EN, in_tissue));
+
+  r.Stage("park");
+  std::string why;
+  if (!r.Move(*r.bare, r.q_park, "parking after calibration", &why)) return r.End(ProcedureOutcome::kRefused, why);
+  if (r.hooks.place_tissue) r.hooks.place_tissue();
+  return true;
+}
+
+// 2. the wound: one B-scan across the middle of the field
+bool AnalyseWound(Run& r) {
+  r.Stage("analyse");
+  const auto t0 = std::chrono::steady_clock::now();
+  const Eigen::Vector3d& fov = r.s.oct.field_of_view_m;
+  const ScanPattern bscan = ScanPattern::Bscan(0.5 * fov.x(), 0.5 * fov.z(), 0.0, fov.x(), r.s.oct.samples.x());
+  r.rec.wound_bscan = ScanVolume(r.scanner, bscan, r.processing, r.X_WO);
+  r.rec.wound = AnalyzeWound(r.rec.wound_bscan, 0, r.o.wound);
+  r.rec.analyse_s = Since(t0);
+  if (!r.rec.wound.ok) return r.End(ProcedureOutcome::kRefused, "wound analysis: " + r.rec.wound.message);
+  return true;
+}
+
+// 3. the plan and its joint path: deepest first, shallower where the arc is
+// too long for the needle or the driver would reach the tissue before the
+// tip is out; then the approach from the park pose and the operator's word
+bool Plan(Run& r) {
+  r.Stage("plan");
+  const auto t0 = std::chrono::steady_clock::now();
+  const SuturePlanOptions& po = r.o.plan;
+  std::string why = "no depth tried";
+  bool planned = false;
+  for (double f = po.depth_fraction; f >= po.min_depth_fraction - 1e-9 && !planned; f -= po.depth_step) {
+    SuturePlanOptions pf = po;
+    pf.depth_fraction = pf.min_depth_fraction = f;
+    std::ostringstream at;
+    at << "at " << std::lround(100.0 * f) << " % depth: ";
+    r.rec.plan = PlanSuture(r.rec.wound, r.s.needle, pf);
+    if (!r.rec.plan.ok) {
+      why = "plan " + at.str() + r.rec.plan.message;
+      r.rec.plan_attempts.push_back(why);
+      if (r.rec.plan.too_long) continue;
+      break;
+    }
+    r.rec.path = PlanSuturePath(r.rec.plan, r.rec.wound, r.w, r.X_WO, r.X_EN, r.s.robot.q_home_rad, *r.stitch,
+                                r.s.ik, r.o.path);
+    if (!r.rec.path.ok) {
+      why = "joint path " + at.str() + r.rec.path.message;
+      r.rec.plan_attempts.push_back(why);
+      if (r.rec.path.collides_before_exit) continue;
+      break;
+    }
+    r.rec.plan_attempts.push_back(at.str() + "planned");
+    planned = true;
+  }
+  if (planned) {
+    const FreeMove approach = PlanFreeMove(r.w, *r.placed, r.q_park, r.rec.path.q.front(), r.s.ik, r.o);
+    if (!approach.ok) {
+      planned = false;
+      why = "the approach to the first milestone: " + approach.message;
+      r.rec.plan_attempts.push_back(why);
+    } else {
+      r.rec.path.approach = approach.trajectory;
+    }
+  }
+  r.rec.plan_s = Since(t0);
+  if (!planned) {
+    r.rec.path.ok = false;
+    return r.End(ProcedureOutcome::kRefused, why);
+  }
+  r.Stage("approve");
+  if (r.hooks.approve_plan) {
+    std::string no = "the plan was not approved";
+    if (!r.hooks.approve_plan(r.rec.plan, r.rec.path, &no)) return r.End(ProcedureOutcome::kRefused, no);
+  }
+  return true;
+}
+
+// 4. open loop: the approach, the stitch; on a refusal or fault, back along
+// what was executed.  Then the needle is released and the driver leaves.
+bool Execute(Run& r) {
+  r.Stage("execute");
+  const auto t0 = std::chrono::steady_clock::now();
+  const SuturePath& p = r.rec.path;
+  auto back_out = [&](const std::string& what, const std::string& fault,
+                      const std::vector<const JointTrajectory*>& done) {
+    std::string msg = what + ": " + fault;
+    try {
+      for (const JointTrajectory* tr : done) r.arm.Execute(Reversed(*tr, r.arm.JointPositions()));
+      msg += "; the needle left along its track";
+    } catch (const std::exception& e) {
+      r.rec.execute_s = Since(t0);
+      return r.End(ProcedureOutcome::kFailed, msg + "; backing out failed too: " + e.what());
+    }
+    r.rec.execute_s = Since(t0);
+    return r.End(ProcedureOutcome::kStopped, msg);
+  };
+  try {
+    r.arm.Execute(p.approach);
+  } catch (const std::exception& e) {
+    return back_out("the approach", e.what(), {&p.approach});
+  }
+  try {
+    JointTrajectory tr = p.stitch;
+    tr.q_rad.front() = r.arm.JointPositions();  // the stitch starts where the approach ended
+    r.arm.Execute(tr);
+  } catch (const std::exception& e) {
+    return back_out("the stitch", e.what(), {&p.stitch, &p.approach});
+  }
+  r.rec.execute_s = Since(t0);
+  if (r.hooks.release_needle) r.hooks.release_needle();
+
+  r.Stage("withdraw");
+  try {
+    r.arm.Execute(Reversed(p.stitch, r.arm.JointPositions()));
+  } catch (const std::exception& e) {
+    return r.End(ProcedureOutcome::kFailed, std::string("leaving along the stitch: ") + e.what());
+  }
+  std::string why;
+  if (!r.Move(*r.placed, r.q_park, "parking after the stitch", &why)) return r.End(ProcedureOutcome::kFailed, why);
+  return true;
+}
+
+// 5. the suture's crossings from a region volume
+bool Grade(Run& r) {
+  r.Stage("grade");
+  const auto t0 = std::chrono::steady_clock::now();
+  const ScanPattern region = GradingPattern(r.rec.plan, r.rec.wound, r.s.oct, r.o.grading);
+  r.rec.grading_volume = ScanVolume(r.scanner, region, r.processing, r.X_WO);
+  r.rec.grade = GradeSuture(r.rec.grading_volume, r.rec.plan, r.o.grading);
+  r.rec.grade_s = Since(t0);
+  if (!r.rec.grade.ok) return r.End(ProcedureOutcome::kFailed, "grading: " + r.rec.grade.message);
+  return true;
+}
+
+}  // namespace
+
+const char* ProcedureOutcomeName(ProcedureOutcome o) {
+  switch (o) {
+    case ProcedureOutcome::kDone: return "done";
+    case ProcedureOutcome::kRefused: return "refused";
+    case ProcedureOutcome::kStopped: return "stopped";
+    case ProcedureOutcome::kFailed: return "failed";
+  }
+  return "failed";
+}
+
+ProcedureOptions ProcedureOptions::FromScenario(const Scenario& s) {
+  ProcedureOptions o;
+  o.calibration = CalibrationProcedureOptions::FromScenario(s);
+  o.plan.grasp_arc_position_m = s.grasp.nominal.arc_position_m;
+  o.grading.group_index = s.tissue.material == "porcine_skin" ? s.grading.group_index.porcine_skin
+                                                              : s.grading.group_index.phantom;
+  return o;
+}
+
+bool ProcedureOptions::IsValid(std::string* why) const {
+  auto bad = [&](const std::string& m) {
+    if (why) *why = m;
+    return false;
+  };
+  if (!(move_speed_fraction > 0.0 && move_speed_fraction <= 1.0)) return bad("move_speed_fraction must be in (0, 1]");
+  if (!(min_move_time_s > 0.0)) return bad("min_move_time_s must be > 0");
+  for (double h : lifts_m)
+    if (!(h > 0.0 && h < 0.5)) return bad("lifts_m must each be in (0, 0.5) m");
+  if (!(plan.depth_step > 0.0)) return bad("plan.depth_step must be > 0");
+  if (!(plan.min_depth_fraction > 0.0 && plan.min_depth_fraction <= plan.depth_fraction && plan.depth_fraction < 1.0))
+    return bad("plan: 0 < min_depth_fraction <= depth_fraction < 1");
+  if (!(grading.group_index >= 1.0 && grading.group_index <= 2.0)) return bad("grading.group_index must be in [1, 2]");
+  return true;
+}
+
+std::string ProcedureRecord::BriefReport() const {
+  std::ostringstream o;
+  o << ProcedureOutcomeName(outcome);
+  if (outcome != ProcedureOutcome::kDone) {
+    o << " at " << stage << ": " << message;
+  } else {
+    o.setf(std::ios::fixed);
+    o.precision(3);
+    o << ": found − planned (mm, 3-D)";
+    for (int i = 0; i < 4; ++i) o << ' ' << SuturePointName(i) << ' ' << grade.error_3d_m[i] * 1e3;
+  }
+  o.precision(1);
+  o << " (" << wall_s << " s)";
+  return o.str();
+}
+
+JointVector ParkPose(const Scenario& s, const ProcedureOptions& o) {
+  JointVector q = s.robot.q_home_rad;
+  q[0] += o.park_turn_rad;
+  return q;
+}
+
+JointTrajectory Reversed(const JointTrajectory& tr, const JointVector& q_now) {
+  // the knot nearest the arm; back from there to the first
+  size_t k = 0;
+  double best = INFINITY;
+  for (size_t i = 0; i < tr.q_rad.size(); ++i)
+    if (const double d = (tr.q_rad[i] - q_now).cwiseAbs().maxCoeff(); d < best) best = d, k = i;
+  JointTrajectory back;
+  back.t_s.push_back(0.0);
+  back.q_rad.push_back(q_now);
+  for (size_t i = k; i-- > 0;) {
+    back.t_s.push_back(back.t_s.back() + (tr.t_s[i + 1] - tr.t_s[i]));
+    back.q_rad.push_back(tr.q_rad[i]);
+  }
+  if (back.q_rad.size() == 1) {  // already at the start: hold there a moment
+    back.t_s.push_back(0.1);
+    back.q_rad.push_back(tr.q_rad.front());
+  }
+  return back;
+}
+
+FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const JointVector& from,
+                      const JointVector& to, const IkOptions& ik, const ProcedureOptions& o) {
+  FreeMove m;
+  auto timed = [&](const std::vector<JointVector>& knots) {
+    JointTrajectory tr;
+    tr.t_s.push_back(0.0);
+    tr.q_rad.push_back(knots.front());
+    for (size_t i = 1; i < knots.size(); ++i) {
+      double T = o.min_move_time_s;
+      for (int j = 0; j < w.robot.num_joints(); ++j)
+        T = std::max(T, std::abs(knots[i][j] - knots[i - 1][j]) / (o.move_speed_fraction * w.robot.limits()[j].max_speed_rad_s));
+      tr.t_s.push_back(tr.t_s.back() + T);
+      tr.q_rad.push_back(knots[i]);
+    }
+    return tr;
+  };
+  if (const CollisionReport c = checker.Check(to); c.collision) {
+    m.message = "the goal collides (" + c.closest.body_a + " / " + c.closest.body_b + ")";
+    return m;
+  }
+  PathCollisionReport direct = checker.CheckPath({from, to});
+  if (!direct.collision) {
+    m.ok = true;
+    m.trajectory = timed({from, to});
+    return m;
+  }
+  // the flange raised by h, from q (IK seeded there)
+  auto lifted = [&](const JointVector& q, double h, JointVector* up) {
+    Pose X_WE = w.robot.FramePose(q, w.tool_link);
+    X_WE.translation().z() += h;
+    *up = q;
+    return SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q, up, ik).converged;
+  };
+  std::string why = "the straight move collides (" + direct.at_first.closest.body_a + " / " +
+                    direct.at_first.closest.body_b + ")";
+  for (double h : o.lifts_m) {
+    JointVector a, b;
+    if (!lifted(from, h, &a) || !lifted(to, h, &b)) continue;
+    const std::vector<JointVector> knots = {from, a, b, to};
+    const PathCollisionReport r = checker.CheckPath(knots);
+    if (!r.collision) {
+      m.ok = true;
+      m.lift_m = h;
+      m.trajectory = timed(knots);
+      return m;
+    }
+    std::ostringstream o2;
+    o2 << "; lifted " << h * 1e3 << " mm it collides (" << r.at_first.closest.body_a << " / "
+       << r.at_first.closest.body_b << ")";
+    why += o2.str();
+  }
+  m.message = why;
+  return m;
+}
+
+ProcedureRecord RunProcedure(Arm& arm, OctScanner& scanner, const Workcell& w, const Scenario& s,
+                             const ProcedureOptions& o, const ProcedureHooks& hooks) {
+  const auto t0 = std::chrono::steady_clock::now();
+  ProcedureRecord rec;
+  Run r{arm, scanner, w, s, o, hooks, rec};
+  r.q_park = ParkPose(s, o);
+  std::string why;
+  if (!o.IsValid(&why)) {
+    rec.outcome = ProcedureOutcome::kRefused;
+    rec.message = "procedure options: " + why;
+  } else if (Calibrate(r) && AnalyseWound(r) && Plan(r) && Execute(r) && Grade(r)) {
+    rec.outcome = ProcedureOutcome::kDone;
+    r.Stage("done");
+  }
+  rec.wall_s = Since(t0);
+  return rec;
+}
+
+}  // namespace octsuture

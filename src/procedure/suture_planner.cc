@@ -1,0 +1,190 @@
+#include "octsuture/procedure/suture_planner.h"
+
+#include <cmath>
+#include <iomanip>
+#include <sstream>
+
+namespace octsuture {
+
+const char* SuturePointName(int i) {
+  static const char* names[4] = {"right_bite", "right_exit", "left_bite", "left_exit"};
+  return i >= 0 && i < 4 ? names[i] : "?";
+}
+
+namespace {
+
+std::string Mm(double m) {
+  std::ostringstream o;
+  o << std::fixed << std::setprecision(3) << m * 1e3 << " mm";
+  return o.str();
+}
+
+// The point of the levelled layer at distance rho from p, walking from
+// sample i0 in direction dir; false when the wall ends (at sample i_end) first.
+bool WallPointAt(const WoundAnalysis& w, int i0, int i_end, int dir, const Eigen::Vector2d& p, double rho,
+                 Eigen::Vector2d* out) {
+  auto at = [&](int i) { return Eigen::Vector2d(w.x0_m + i * w.step_m, w.height_m[i]); };
+  Eigen::Vector2d prev = at(i0);
+  for (int i = i0 + dir; dir > 0 ? i <= i_end : i >= i_end; i += dir) {
+    const Eigen::Vector2d q = at(i);
+    const double d = (q - p).norm();
+    if (d >= rho) {
+      // the point on the segment prev–q at distance rho from p
+      const Eigen::Vector2d u = q - prev;
+      const double a = u.squaredNorm(), b = 2.0 * u.dot(prev - p), c = (prev - p).squaredNorm() - rho * rho;
+      const double disc = std::max(0.0, b * b - 4.0 * a * c);
+      const double t = a > 0.0 ? std::clamp((-b + std::sqrt(disc)) / (2.0 * a), 0.0, 1.0) : 0.0;
+      *out = prev + t * u;
+      return true;
+    }
+    prev = q;
+  }
+  return false;
+}
+
+}  // namespace
+
+namespace {
+
+SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o, double fraction) {
+  SuturePlan p;
+  // the path is the tip's: the taper point's apex turns on a circle a little
+  // outside the body's (the cone is tangent to it), and the track it cuts is
+  // what the suture follows
+  p.radius_m = std::hypot(g.radius_m(), g.tip_length_m);
+  const double r = p.radius_m;
+  if (!w.ok) {
+    p.message = "no wound to plan for: " + w.message;
+    return p;
+  }
+  const int n = static_cast<int>(w.height_m.size());
+  auto index_of = [&](double x) { return std::clamp(static_cast<int>(std::lround((x - w.x0_m) / w.step_m)), 0, n - 1); };
+  // the walls, to a little past the rims (a vertical wall's top sample may lie either side of its rim)
+  const int past = static_cast<int>(std::ceil(0.1e-3 / w.step_m));
+  const int i_start = std::max(0, index_of(w.start.p_L.x()) - past), i_end = std::min(n - 1, index_of(w.end.p_L.x()) + past);
+  const int i_deep = index_of(w.deepest.p_L.x());
+  p.deepest_L = w.deepest.p_L;
+  p.wound_depth_m = w.depth_m;
+  p.depth_fraction = fraction;
+  p.suture_depth_m = fraction * p.wound_depth_m;
+  // 2. ρ: the mean depth of the two wall points at distance ρ is the suturing depth
+  Eigen::Vector2d bl, er;
+  auto mean_depth = [&](double rho, Eigen::Vector2d* left, Eigen::Vector2d* right) {
+    if (!WallPointAt(w, i_deep, i_start, -1, p.deepest_L, rho, left)) return -1.0;
+    if (!WallPointAt(w, i_deep, i_end, +1, p.deepest_L, rho, right)) return -1.0;
+    return -0.5 * (left->y() + right->y());
+  };
+  double lo = 0.0, hi = 0.0;
+  for (double rho = 10e-6;; rho += 10e-6) {
+    const double d = mean_depth(rho, &bl, &er);
+    if (d < 0.0) {
+      p.message = "the wound's walls do not rise to " + Mm(p.suture_depth_m) + " below the surface";
+      return p;
+    }
+    if (d <= p.suture_depth_m) {
+      hi = rho;
+      break;
+    }
+    lo = rho;
+  }
+  for (int it = 0; it < 80; ++it) {
+    const double mid = 0.5 * (lo + hi);
+    (mean_depth(mid, &bl, &er) > p.suture_depth_m ? lo : hi) = mid;
+  }
+  p.rho_m = 0.5 * (lo + hi);
+  mean_depth(p.rho_m, &bl, &er);
+  // 3. the two centres through E_r and B_l; the one below the chord is in the tissue
+  const Eigen::Vector2d chord = bl - er, mid = 0.5 * (bl + er);
+  const double c = chord.norm();
+  if (c > 2.0 * r) {
+    p.message = "the wound is too wide for the needle: the right exit and the left bite are " + Mm(c) +
+                " apart at the suturing depth, more than the needle's diameter " + Mm(2.0 * r);
+    return p;
+  }
+  Eigen::Vector2d nrm(-chord.y(), chord.x());
+  nrm.normalize();
+  if (nrm.y() < 0.0) nrm = -nrm;
+  const double h = std::sqrt(std::max(0.0, r * r - 0.25 * c * c));
+  p.centre_L = mid + h * nrm;
+  p.rejected_centre_L = mid - h * nrm;
+  const Eigen::Vector2d C = p.centre_L;
+  // 4. where the circle leaves the top layer beyond each rim
+  auto arc_y = [&](double x) { return C.y() - std::sqrt(std::max(0.0, r * r - (x - C.x()) * (x - C.x()))); };
+  auto crossing = [&](const Eigen::Vector2d& from, int dir, Eigen::Vector2d* out) {
+    int i = index_of(from.x());
+    double prev = w.height_m[i] - arc_y(w.x0_m + i * w.step_m);
+    for (i += dir; i >= 0 && i < n; i += dir) {
+      const double x = w.x0_m + i * w.step_m;
+      if (std::abs(x - C.x()) >= r) return false;
+      const double gap = w.height_m[i] - arc_y(x);  // > 0: the arc is under the surface
+      if (prev > 0.0 && gap <= 0.0) {
+        const double t = prev / (prev - gap);
+        const double xc = x - dir * w.step_m + dir * t * w.step_m;
+        *out = Eigen::Vector2d(xc, arc_y(xc));
+        return true;
+      }
+      prev = gap;
+    }
+    // past the end of the B-scan: the unwounded surface continues level
+    if (prev > 0.0 && std::abs(C.y()) < r) {
+      const double xc = C.x() + dir * std::sqrt(r * r - C.y() * C.y());
+      *out = Eigen::Vector2d(xc, 0.0);
+      p.extrapolated = true;
+      return true;
+    }
+    return false;
+  };
+  Eigen::Vector2d rb, le;
+  if (C.y() <= 0.0 || !crossing(er, +1, &rb) || !crossing(bl, -1, &le)) {
+    p.message = "the wound is too deep for the needle: its circle through the exit and bite points (centre " +
+                Mm(C.y()) + " above the surface) does not come out through the surface on both sides within the B-scan";
+    return p;
+  }
+  p.points_L = {rb, er, bl, le};
+  p.bite_angle_rad = std::atan2(rb.y() - C.y(), rb.x() - C.x());
+  p.exit_angle_rad = std::atan2(le.y() - C.y(), le.x() - C.x());
+  if (p.exit_angle_rad > p.bite_angle_rad) p.exit_angle_rad -= 2.0 * M_PI;
+  const double sweep = p.bite_angle_rad - p.exit_angle_rad;
+  if (sweep * r + o.exit_margin_m > o.grasp_arc_position_m) {
+    p.too_long = true;
+    p.message = "the path is too long for the needle: " + Mm(sweep * r) + " of arc from the right bite to the left exit, " +
+                "and the tip must be " + Mm(o.exit_margin_m) + " past the exit before the grasp at " +
+                Mm(o.grasp_arc_position_m) + " reaches the bite";
+    return p;
+  }
+  for (int i = 0; i < 4; ++i) p.points_O[i] = w.LtoO(p.points_L[i]);
+  p.centre_O = w.LtoO(C);
+  const Eigen::Vector3d o0 = w.LtoO(Eigen::Vector2d::Zero());
+  const Eigen::Vector3d ex = w.LtoO(Eigen::Vector2d::UnitX()) - o0, ey = w.LtoO(Eigen::Vector2d::UnitY()) - o0;
+  p.axis_O = -ex.cross(ey).normalized();  // clockwise in L
+  const int m = std::max(2, o.arc_samples);
+  const double a0 = p.bite_angle_rad + 0.25, a1 = p.exit_angle_rad - 0.25;
+  const double r_body = g.radius_m();
+  for (int k = 0; k < m; ++k) {
+    const double a = a0 + (a1 - a0) * k / (m - 1);
+    const Eigen::Vector2d u(std::cos(a), std::sin(a));
+    p.inside_O.push_back(w.LtoO(C + (r_body - 0.5 * g.width_m) * u));
+    p.outside_O.push_back(w.LtoO(C + (r_body + 0.5 * g.width_m) * u));
+    p.tip_O.push_back(w.LtoO(C + r * u));
+  }
+  p.ok = true;
+  return p;
+}
+
+}  // namespace
+
+SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o) {
+  SuturePlan p = PlanAtDepth(w, g, o, o.depth_fraction);
+  // a path too long for the needle's reach in front of its grasp: shallower,
+  // in steps, down to the smallest depth standard practice accepts
+  const std::string first = p.message;
+  for (double f = o.depth_fraction - o.depth_step; !p.ok && p.too_long && f >= o.min_depth_fraction - 1e-12;
+       f -= o.depth_step) {
+    p = PlanAtDepth(w, g, o, f);
+    if (!p.ok && !p.too_long)
+      p.message = first + "; at " + std::to_string(static_cast<int>(std::lround(f * 100))) + " % depth: " + p.message;
+  }
+  return p;
+}
+
+}  // namespace octsuture

@@ -1,0 +1,27 @@
+# Fails when a file of the core (src/ except the command-line shell, and
+# include/) includes a simulator header ("sim/…"), a bench link ("hil/…") or
+# MuJoCo.  Run as: cmake -DROOT=<project root> -P architecture_check.cmake
+file(GLOB_RECURSE core_files "${ROOT}/src/*.cc" "${ROOT}/src/*.h" "${ROOT}/include/*.h")
+set(offences "")
+set(checked 0)
+foreach(f IN LISTS core_files)
+  # the command-line shell wraps the core and the simulated world together
+  if(f MATCHES "/src/cli/")
+    continue()
+  endif()
+  math(EXPR checked "${checked} + 1")
+  file(STRINGS "${f}" lines REGEX "^[ \t]*#[ \t]*include")
+  foreach(line IN LISTS lines)
+    if(line MATCHES "[<\"](sim|hil)/" OR line MATCHES "mujoco")
+      file(RELATIVE_PATH rel "${ROOT}" "${f}")
+      string(APPEND offences "\n  ${rel}: ${line}")
+    endif()
+  endforeach()
+endforeach()
+if(checked LESS 20)
+  message(FATAL_ERROR "architecture check: only ${checked} core files found under ${ROOT}")
+endif()
+if(offences)
+  message(FATAL_ERROR "the core includes the simulator, the bench or MuJoCo:${offences}")
+endif()
+message(STATUS "architecture check: ${checked} core files include neither sim/, hil/ nor MuJoCo")
