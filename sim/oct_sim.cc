@@ -178,10 +178,8 @@ SpectrumSynthesizer::SpectrumSynthesizer(const SweepModel& sweep, const Scenario
   rolloff_bin_.resize(n / 2 + 1);
   for (int m = 0; m <= n / 2; ++m) rolloff_bin_[m] = static_cast<float>(Rolloff(m * sweep.depth_pixel_m));
   auto s = NewScratch();
-  LoadFftwWisdom();
   plans_->c2r = fftwf_plan_dft_c2r_1d(n, reinterpret_cast<fftwf_complex*>(s->B), s->x, FftwPlannerFlags() | FFTW_DESTROY_INPUT);
   if (!sweep.linear()) plans_->c2r2 = fftwf_plan_dft_c2r_1d(2 * n, reinterpret_cast<fftwf_complex*>(s->B), s->x, FftwPlannerFlags() | FFTW_DESTROY_INPUT);
-  SaveFftwWisdom();
 }
 
 SpectrumSynthesizer::~SpectrumSynthesizer() = default;

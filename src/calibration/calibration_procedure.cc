@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <numbers>
 #include <random>
 #include <sstream>
@@ -36,6 +37,11 @@ void VerticalExtent(const NeedleGeometry& g, const Eigen::Matrix3d& R, double* t
   }
   const double yt = (R * g.p_NTip()).y();
   *top = std::min(*top, yt), *bottom = std::max(*bottom, yt);
+}
+
+// the tip's axis far enough from the beam for its taper to return light
+bool TipVisible(const Eigen::Matrix3d& R_ON, const CalibrationProcedureOptions& o) {
+  return std::acos(std::clamp((R_ON * Eigen::Vector3d::UnitX()).y(), -1.0, 1.0)) >= o.min_tip_angle_rad;
 }
 
 Pose ViewOrientation(const CalibrationProcedureOptions& o) {
@@ -93,8 +99,7 @@ std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationPro
     for (int k = 0; k < 50 && !visible; ++k) {
       const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
       R = Eigen::AngleAxisd(o.view_spread_rad * std::cbrt(u01(rng)), axis).toRotationMatrix() * R0;
-      const double tip_angle = std::acos(std::clamp((R * Eigen::Vector3d::UnitX()).y(), -1.0, 1.0));
-      visible = tip_angle >= o.min_tip_angle_rad;
+      visible = TipVisible(R, o);
     }
     Pose X = Pose::Identity();
     if (!visible || !PlaceTip(s, o, R, m + hx * (fx - 2 * m), m + hz * (fz - 2 * m), u01(rng), &X) ||
@@ -147,7 +152,11 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       *why = "unreachable: " + ik.message;
       return false;
     }
-    const CollisionChecker checker = w.MakeChecker(X_EN);
+    // until the rough calibration has found the grasp, the needle may be
+    // anywhere its grasp error puts it: more room between it and the stage
+    CollisionOptions co = w.collision;
+    co.needle_padding_m = run.rough.ok ? o.needle_clearance_m : o.grasp_needle_clearance_m;
+    const CollisionChecker checker = w.MakeChecker(X_EN, co);
     if (const CollisionReport cr = checker.Check(*q); cr.collision) {
       *why = "colliding at the pose (" + cr.closest.body_a + " / " + cr.closest.body_b + ")";
       return false;
@@ -158,19 +167,23 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     }
     return true;
   };
-  auto move = [&](const JointVector& q) {
+  auto move = [&](const JointVector& q, const std::string& what) {
     const JointVector here = arm.JointPositions();
     double T = 0.5;
     for (int j = 0; j < 6; ++j)
       T = std::max(T, std::abs(q[j] - here[j]) / (o.speed_fraction * w.robot.limits()[j].max_speed_rad_s));
-    arm.Execute({{0.0, T}, {here, q}});
+    try {
+      arm.Execute({{0.0, T}, {here, q}});
+    } catch (const std::exception& e) {
+      throw std::runtime_error("calibration: " + what + ": the move there: " + e.what());
+    }
   };
   // moves, scans, segments, registers; the record says how it went
   auto take = [&](const std::string& stage, int index, const Pose& X_ON_desired, const JointVector& q,
                   const std::vector<double>& slides) {
     CalibrationViewRecord r;
     r.stage = stage, r.index = index, r.X_ON_desired = X_ON_desired, r.q_commanded = q;
-    move(q);
+    move(q, stage + " view " + std::to_string(index));
     r.q_measured = arm.JointPositions();
     r.X_WE = w.robot.FramePose(r.q_measured, w.tool_link);
     auto t0 = std::chrono::steady_clock::now();
@@ -214,21 +227,47 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // find the tip as the cloud's far end along the needle's expected tip
     // direction, and correct the scanner's estimated place by the offset,
     // until the tip sits within 0.3 mm of where it was sent
+    // the view orientation, then flatter ones (the needle's depth extent
+    // 5.8 mm at the view orientation, 5.2 mm at the last)
+    std::vector<Eigen::Matrix3d> centre_orientations;
+    for (const Eigen::Vector3d& d_rpy : {Eigen::Vector3d(0.0, 0.0, 0.0), Eigen::Vector3d(0.0, -0.3, 0.0),
+                                         Eigen::Vector3d(-0.2, -0.3, 0.0), Eigen::Vector3d(-0.2, 0.0, 0.0)}) {
+      CalibrationProcedureOptions turned = o;
+      turned.view_rpy_rad += d_rpy;
+      const Eigen::Matrix3d R = ViewOrientation(turned).linear();
+      if (TipVisible(R, o)) centre_orientations.push_back(R);
+    }
     for (int jog = 0; jog < 4; ++jog) {
       JointVector q;
       std::string why;
       // the first time as high as the volume allows (the scanner's place is
       // uncertain by its placement error, and the stage lies under the
-      // volume); once the tip has been seen and the place corrected, as deep
-      // as the depth range's middle, shallower if the needle would touch the stage
+      // volume); once the tip has been seen and the place corrected, in the
+      // upper part of the depth range, shallower if the needle would touch
+      // the stage; where the stage stands high in the volume, the view
+      // orientation turned about x_O (the needle's plane nearer the
+      // horizontal) so that it fits
       bool planned = false;
-      const std::vector<double> depths = jog == 0 ? std::vector<double>{0.0} : std::vector<double>{0.5, 0.3, 0.1, 0.0};
-      for (double f : depths) {
-        PlaceTip(s, o, R0.linear(), 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X0);
-        if ((planned = plan(X0, &q, &why))) break;
+      const std::vector<double> depths = jog == 0 ? std::vector<double>{0.0} : std::vector<double>{0.3, 0.15, 0.0};
+      std::string why_first;  // the view orientation's shallowest pose: the reason that matters
+      for (const Eigen::Matrix3d& R : centre_orientations) {
+        for (double f : depths) {
+          if (!PlaceTip(s, o, R, 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X0)) continue;
+          if ((planned = plan(X0, &q, &why))) break;
+          if (&R == &centre_orientations.front() && f == depths.back()) why_first = why;
+        }
+        if (planned) break;
       }
-      if (!planned) throw std::runtime_error("calibration: the centre view: " + why);
-      move(q);
+      if (!planned) {
+        std::ostringstream e;
+        e << "calibration: the centre view (jog " << jog << ")";
+        if (jog > 0)
+          e << ", the scanner's place corrected by " << std::fixed << std::setprecision(2)
+            << (X_WO.translation() - w.X_WO.translation()).transpose() * 1e3 << " mm (W)";
+        e << ": at the view orientation and the top of the volume: " << why_first << "; flatter: " << why;
+        throw std::runtime_error(e.str());
+      }
+      move(q, "the centre view");
       const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
       const SegmentationResult seg = SegmentNeedle(v, o.segmentation);
       if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);

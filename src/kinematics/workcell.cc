@@ -82,12 +82,12 @@ CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_f
     caps[i] = {X * bodies_[i].a_L, X * bodies_[i].b_L, bodies_[i].radius_m};
   }
   CollisionReport r;
-  auto consider = [&](double clearance, const std::string& a, const std::string& b) {
+  auto consider = [&](double clearance, const std::string& a, const std::string& b, double extra = 0.0) {
     if (clearance < r.min_clearance_m) {
       r.min_clearance_m = clearance;
       r.closest = {a, b, clearance};
     }
-    if (clearance < options_.padding_m) {
+    if (clearance < options_.padding_m + extra) {
       r.collision = true;
       r.contacts.push_back({a, b, clearance});
     }
@@ -103,8 +103,9 @@ CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_f
     const Eigen::Vector3d mid = 0.5 * (caps[i].a + caps[i].b);
     const double bound = (mid - box.X_WB.translation()).norm() - 0.5 * (caps[i].b - caps[i].a).norm() -
                          box.half_size_m.norm() - caps[i].radius_m;
-    if (bound > std::max(options_.padding_m, 0.0) && bound > r.min_clearance_m) continue;
-    consider(Clearance(caps[i], box), bodies_[i].name, obstacles_[o].name);
+    const double extra = bodies_[i].needle ? options_.needle_padding_m : 0.0;
+    if (bound > std::max(options_.padding_m + extra, 0.0) && bound > r.min_clearance_m) continue;
+    consider(Clearance(caps[i], box), bodies_[i].name, obstacles_[o].name, extra);
     if (stop_at_first && r.collision) return r;
   }
   return r;
@@ -171,7 +172,9 @@ Workcell Workcell::FromScenario(const Scenario& s, const std::string& source) {
                  {"stage", ToBox(X_WL, s.scene.stage)},
                  {"tissue", ToBox(X_WL, s.scene.tissue_block)},
                  {"scanner_head", ToBox(w.X_WO, s.oct.head_O)}};
-  w.collision = {s.collision.padding_m, s.collision.path_resolution_m, s.collision.allow_needle_in_tissue};
+  w.collision.padding_m = s.collision.padding_m;
+  w.collision.path_resolution_m = s.collision.path_resolution_m;
+  w.collision.allow_needle_in_tissue = s.collision.allow_needle_in_tissue;
   return w;
 }
 

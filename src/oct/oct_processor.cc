@@ -45,39 +45,11 @@ double SweepModel::Envelope(int n) const {
 
 double SweepModel::AxialResolution_m() const { return 4.0 * std::numbers::ln2 / source_fwhm_k_rad_m; }
 
-namespace {
-std::string WisdomPath() {
-  if (const char* p = std::getenv("OCTSUTURE_FFTW_WISDOM")) return p;
-  std::string dir;
-  if (const char* x = std::getenv("XDG_CACHE_HOME"); x && *x) dir = std::string(x) + "/octsuture";
-  else if (const char* h = std::getenv("HOME"); h && *h) dir = std::string(h) + "/.cache/octsuture";
-  else return {};
-  std::error_code ec;
-  std::filesystem::create_directories(dir, ec);
-  return ec ? std::string() : dir + "/fftwf.wisdom";
-}
-bool wisdom_loaded = false;
-}  // namespace
-
-void LoadFftwWisdom() {
-  if (wisdom_loaded) return;
-  wisdom_loaded = true;
-  const std::string p = WisdomPath();
-  if (!p.empty()) fftwf_import_wisdom_from_filename(p.c_str());  // absent or stale: plan afresh
-}
-
-unsigned FftwPlannerFlags() { return FFTW_MEASURE; }
-
-void SaveFftwWisdom() {
-  const std::string p = WisdomPath();
-  if (p.empty()) return;
-  const std::string tmp = p + ".tmp" + std::to_string(::getpid());
-  if (fftwf_export_wisdom_to_filename(tmp.c_str())) {
-    std::error_code ec;
-    std::filesystem::rename(tmp, p, ec);  // atomic replace; a failure only loses the cache
-    if (ec) std::filesystem::remove(tmp, ec);
-  }
-}
+// FFTW_ESTIMATE: the plan is a pure function of the transform's size, so
+// the same spectra give the same pixels on every machine and under any load
+// (timed plans, and wisdom saved from them, pick among algorithms whose
+// roundings differ in the last bit, which can move a pixel by one count)
+unsigned FftwPlannerFlags() { return FFTW_ESTIMATE; }
 
 void RunOnThreads(int threads, const std::function<void(int)>& job) {
   if (threads <= 1) {
@@ -238,11 +210,9 @@ AscanProcessor::AscanProcessor(const SweepModel& sweep, const ProcessorConfig& c
     s.lin.resize(I.n);
   }
   // FFTW's planner is not thread-safe: plan once here, execute with new arrays
-  LoadFftwWisdom();
   I.plan_r2c = fftwf_plan_dft_r2c_1d(I.n, I.scratch[0].in, I.scratch[0].out, FftwPlannerFlags());
   if (!I.dispersion.empty())
     I.plan_c2c = fftwf_plan_dft_1d(I.n, I.scratch[0].cin, I.scratch[0].out, FFTW_FORWARD, FftwPlannerFlags());
-  SaveFftwWisdom();
   I.background.assign(I.n, 0.0f);
 }
 

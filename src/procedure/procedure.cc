@@ -68,7 +68,7 @@ bool Calibrate(Run& r) {
   const auto t0 = std::chrono::steady_clock::now();
   r.rec.calibration = RunCalibration(r.arm, r.scanner, r.w, r.s, r.o.calibration, r.hooks.on_calibration_view);
   r.rec.calibrate_s = Since(t0);
-  if (!r.rec.calibration.ok) return r.End(ProcedureOutcome::kRefused, "calibration: " + r.rec.calibration.message);
+  if (!r.rec.calibration.ok) return r.End(ProcedureOutcome::kRefused, r.rec.calibration.message);
   r.X_EN = r.rec.calibration.final_result.X_EN;
   r.X_WO = r.rec.calibration.final_result.X_WO;
   r.bare_w = r.w;
@@ -117,7 +117,7 @@ bool Plan(Run& r) {
     if (!r.rec.plan.ok) {
       why = "plan " + at.str() + r.rec.plan.message;
       r.rec.plan_attempts.push_back(why);
-      if (r.rec.plan.too_long) continue;
+      if (r.rec.plan.too_long || r.rec.plan.arc_meets_tissue) continue;
       break;
     }
     r.rec.path = PlanSuturePath(r.rec.plan, r.rec.wound, r.w, r.X_WO, r.X_EN, r.s.robot.q_home_rad, *r.stitch,

@@ -42,6 +42,73 @@ bool WallPointAt(const WoundAnalysis& w, int i0, int i_end, int dir, const Eigen
   return false;
 }
 
+// 5. One track: along the tip's circle from the right bite to the left exit
+// the needle is in the tissue, then in the wound's air from the right exit
+// to the left bite, then in the tissue again — four crossings and no more.
+// Across the wound it keeps `clear` from the layer (the body's outer face
+// reaches beyond the tip's circle, and the walls give a little under the
+// needle), except near the exit and bite themselves.  False, with the reason
+// in p->message and p->arc_meets_tissue set, when it does not.
+bool OneTrack(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o, SuturePlan* p) {
+  const Eigen::Vector2d C = p->centre_L;
+  const double r = p->radius_m;
+  const double clear = std::max(0.0, g.radius_m() + 0.5 * g.width_m - r) + o.cavity_clearance_m;
+  auto height = [&](double x) {
+    const double h = w.HeightAt(x);
+    return std::isfinite(h) ? h : 0.0;  // beyond the B-scan the unwounded surface continues level
+  };
+  auto angle_of = [&](const Eigen::Vector2d& q) {
+    double a = std::atan2(q.y() - C.y(), q.x() - C.x());
+    while (a > p->bite_angle_rad) a -= 2.0 * M_PI;
+    while (a < p->exit_angle_rad) a += 2.0 * M_PI;
+    return a;
+  };
+  const double a_exit_r = angle_of(p->points_L[kRightExit]), a_bite_l = angle_of(p->points_L[kLeftBite]);
+  const int n = static_cast<int>(w.height_m.size());
+  const double da = 0.5 * w.step_m / r, edge = 1.5 * da;  // half a sample along the arc
+  double closest = INFINITY;
+  Eigen::Vector2d closest_at = Eigen::Vector2d::Zero();
+  for (double a = p->bite_angle_rad - edge; a > p->exit_angle_rad + edge; a -= da) {
+    const Eigen::Vector2d q = C + r * Eigen::Vector2d(std::cos(a), std::sin(a));
+    const bool in_tissue = q.y() < height(q.x());
+    const bool in_wound = a < a_exit_r - edge && a > a_bite_l + edge;
+    const bool between_segments = std::abs(a - a_exit_r) <= edge || std::abs(a - a_bite_l) <= edge;
+    if (between_segments) continue;
+    if (!in_wound && !in_tissue) {
+      std::ostringstream m;
+      m << "at " << std::lround(100.0 * p->depth_fraction) << " % depth the path leaves the tissue between the "
+        << (a > a_exit_r ? "right bite and the right exit" : "left bite and the left exit") << " (at x = "
+        << Mm(q.x()) << "): the needle would cross the surface more than four times";
+      p->message = m.str();
+      p->arc_meets_tissue = true;
+      return false;
+    }
+    if (!in_wound) continue;
+    if (in_tissue) {
+      closest = 0.0;
+      closest_at = q;
+      break;
+    }
+    if ((q - p->points_L[kRightExit]).norm() < 2.0 * clear || (q - p->points_L[kLeftBite]).norm() < 2.0 * clear)
+      continue;
+    for (int i = 0; i < n; ++i) {
+      const Eigen::Vector2d s(w.x0_m + i * w.step_m, w.height_m[i]);
+      if (std::abs(s.x() - q.x()) > clear || !std::isfinite(s.y())) continue;
+      if (const double d = (s - q).norm(); d < closest) closest = d, closest_at = q;
+    }
+  }
+  if (closest < clear) {
+    std::ostringstream m;
+    m << "at " << std::lround(100.0 * p->depth_fraction) << " % depth the path across the wound "
+      << (closest == 0.0 ? "cuts into" : "comes within " + Mm(closest) + " of") << " the wound's floor or wall (at x = "
+      << Mm(closest_at.x()) << "; the needle needs " << Mm(clear) << "): it would cut the wound again";
+    p->message = m.str();
+    p->arc_meets_tissue = true;
+    return false;
+  }
+  return true;
+}
+
 }  // namespace
 
 namespace {
@@ -152,6 +219,7 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
                 Mm(o.grasp_arc_position_m) + " reaches the bite";
     return p;
   }
+  if (!OneTrack(w, g, o, &p)) return p;
   for (int i = 0; i < 4; ++i) p.points_O[i] = w.LtoO(p.points_L[i]);
   p.centre_O = w.LtoO(C);
   const Eigen::Vector3d o0 = w.LtoO(Eigen::Vector2d::Zero());
@@ -178,10 +246,10 @@ SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const Sut
   // a path too long for the needle's reach in front of its grasp: shallower,
   // in steps, down to the smallest depth standard practice accepts
   const std::string first = p.message;
-  for (double f = o.depth_fraction - o.depth_step; !p.ok && p.too_long && f >= o.min_depth_fraction - 1e-12;
-       f -= o.depth_step) {
+  for (double f = o.depth_fraction - o.depth_step;
+       !p.ok && (p.too_long || p.arc_meets_tissue) && f >= o.min_depth_fraction - 1e-12; f -= o.depth_step) {
     p = PlanAtDepth(w, g, o, f);
-    if (!p.ok && !p.too_long)
+    if (!p.ok && !p.too_long && !p.arc_meets_tissue)
       p.message = first + "; at " + std::to_string(static_cast<int>(std::lround(f * 100))) + " % depth: " + p.message;
   }
   return p;

@@ -35,6 +35,11 @@ struct CalibrationProcedureOptions {
   double bottom_margin_m = 0.5e-3;   // its lowest this far above the volume's bottom
   int max_attempts = 400;            // desired poses drawn before giving up
   double speed_fraction = 0.5;       // moves at this fraction of the joint speed limits
+  // clearance between the needle and the stage demanded of every planned
+  // pose and move: before the rough calibration (the grasp still uncertain:
+  // a 3.5° tilt in the jaws moves the needle's far end about 0.5 mm), after it
+  double grasp_needle_clearance_m = 0.5e-3;
+  double needle_clearance_m = 0.2e-3;
   std::uint64_t seed = 1;
   // the rough views' registration starts also slid along the arc by these
   std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};

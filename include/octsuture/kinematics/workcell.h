@@ -21,6 +21,7 @@ struct Obstacle {
 
 struct CollisionOptions {
   double padding_m = 0.0;
+  double needle_padding_m = 0.0;  // more clearance between the needle and the obstacles (an uncertain grasp)
   double path_resolution_m = 0.2e-3;
   bool allow_needle_in_tissue = false;
 };

@@ -184,15 +184,9 @@ Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const Proces
 void WriteNrrd(const std::string& path, const Volume8& v);
 Volume8 ReadNrrd(const std::string& path);
 
-// FFTW plans are measured once per machine: the planner's wisdom is kept in
-// $OCTSUTURE_FFTW_WISDOM, else $XDG_CACHE_HOME/octsuture/fftwf.wisdom, else
-// ~/.cache/octsuture/fftwf.wisdom (a cache: deleting it costs one slower
-// start).  Call around planning, from one thread.
-void LoadFftwWisdom();
-void SaveFftwWisdom();
-// the planner's rigour for the A-scan transforms: FFTW_MEASURE (under a
-// second once per machine; FFTW_PATIENT took seven, and its 2688-sample
-// r2c plan ran in 1.9–2.4 µs against MEASURE's 2.1 µs: no gain)
+// the planner's rigour for the A-scan transforms: FFTW_ESTIMATE, a plan
+// that depends on the transform's size alone, so that results are the same
+// on every machine (timed plans made pixels differ by one count)
 unsigned FftwPlannerFlags();
 
 // Raw spectra file: "OCTRAW01" (8 bytes), a little-endian uint32 header

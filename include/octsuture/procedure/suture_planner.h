@@ -19,9 +19,13 @@
 // 4. The right bite R_b and the left exit L_e are where that circle meets
 //    the top layer outside the wound (beyond the B-scan's ends the unwounded
 //    surface is taken to continue level; the plan says when it did).
-// When the arc is too long for the needle at 80 %, the plan is made
-// shallower in steps of 5 % down to 50 % (more than half the wound's depth,
-// the standard the paper cites), and says so.
+// 5. One track: the circle is in the tissue from the right bite to the right
+//    exit, in the wound's air (clear of its floor and walls by the needle
+//    body's reach beyond the tip's circle plus cavity_clearance_m) to the
+//    left bite, in the tissue to the left exit: four crossings, no more.
+// When the arc is too long for the needle at 80 %, or would cut the wound
+// again, the plan is made shallower in steps of 5 % down to 50 % (more than
+// half the wound's depth, the standard the paper cites), and says so.
 // The planner refuses, with the reason, when the chord is longer than the
 // needle's diameter (the wound is too wide for the needle), when the circle's
 // centre lies below the surface so that the path never leaves the tissue (too
@@ -51,6 +55,9 @@ struct SuturePlanOptions {
   // jaws stay clear of it)
   double grasp_arc_position_m = 10.0e-3;  // the grasped point, arc distance behind N's origin
   double exit_margin_m = 1.0e-3;          // needle beyond the left exit before the jaws reach the right bite
+  // across the wound the tip's circle keeps the body's reach beyond it plus
+  // this from the wound's floor and walls (else the needle cuts them again)
+  double cavity_clearance_m = 0.1e-3;
   int arc_samples = 181;                  // points per planned arc
 };
 
@@ -64,6 +71,7 @@ struct SuturePlan {
   double wound_depth_m = 0.0, suture_depth_m = 0.0;
   double depth_fraction = 0.0;            // of the wound's depth, as planned
   bool too_long = false;                  // refused: the arc is longer than the needle carries
+  bool arc_meets_tissue = false;          // refused: more than four crossings (the arc cuts the wound again)
   double rho_m = 0.0;                     // |E_r − P_d| = |B_l − P_d|
   bool extrapolated = false;              // a bite or exit lies beyond the B-scan, on the level's extension
   Eigen::Vector2d deepest_L = Eigen::Vector2d::Zero();
