@@ -144,7 +144,8 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
 
   // IK and a collision-free joint path to the needle pose X_ON (in the
   // estimated O); false with the reason
-  auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why) {
+  // (clearance: the smallest over the pose and the move there, for choosing among candidates)
+  auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why, double* clearance = nullptr) {
     const JointVector here = arm.JointPositions();
     *q = here;
     const IkSummary ik = SolveIk(w.robot, w.tool_link, X_EN, X_WO * X_ON, here, q, s.ik);
@@ -157,14 +158,17 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     CollisionOptions co = w.collision;
     co.needle_padding_m = run.rough.ok ? o.needle_clearance_m : o.grasp_needle_clearance_m;
     const CollisionChecker checker = w.MakeChecker(X_EN, co);
-    if (const CollisionReport cr = checker.Check(*q); cr.collision) {
+    const CollisionReport cr = checker.Check(*q);
+    if (cr.collision) {
       *why = "colliding at the pose (" + cr.closest.body_a + " / " + cr.closest.body_b + ")";
       return false;
     }
-    if (checker.CheckPath({here, *q}).collision) {
-      *why = "the move there collides";
+    const PathCollisionReport pr = checker.CheckPath({here, *q});
+    if (pr.collision) {
+      *why = "the move there collides (" + pr.at_first.closest.body_a + " / " + pr.at_first.closest.body_b + ")";
       return false;
     }
+    if (clearance) *clearance = std::min(cr.min_clearance_m, pr.min_clearance_m);
     return true;
   };
   auto move = [&](const JointVector& q, const std::string& what) {
@@ -249,14 +253,22 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       // horizontal) so that it fits
       bool planned = false;
       const std::vector<double> depths = jog == 0 ? std::vector<double>{0.0} : std::vector<double>{0.3, 0.15, 0.0};
+      // of the candidates that plan, the one farthest from everything (the
+      // grasp and the scanner's place are still uncertain by a millimetre or two)
       std::string why_first;  // the view orientation's shallowest pose: the reason that matters
+      double best = -INFINITY;
       for (const Eigen::Matrix3d& R : centre_orientations) {
         for (double f : depths) {
-          if (!PlaceTip(s, o, R, 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X0)) continue;
-          if ((planned = plan(X0, &q, &why))) break;
-          if (&R == &centre_orientations.front() && f == depths.back()) why_first = why;
+          Pose X;
+          JointVector qc;
+          double clearance = 0.0;
+          if (!PlaceTip(s, o, R, 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X)) continue;
+          if (plan(X, &qc, &why, &clearance)) {
+            if (clearance > best) best = clearance, X0 = X, q = qc, planned = true;
+          } else if (&R == &centre_orientations.front() && f == depths.back()) {
+            why_first = why;
+          }
         }
-        if (planned) break;
       }
       if (!planned) {
         std::ostringstream e;
@@ -287,19 +299,27 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       X_WO.translation() += X_WO.linear() * delta;
     }
     const Eigen::Vector3d tip0 = X0 * s.needle.p_NTip();
-    const Eigen::Vector3d axes[2] = {Eigen::Vector3d::UnitX(), Eigen::Vector3d::UnitY()};
-    const Eigen::Vector3d shifts[2] = {Eigen::Vector3d(o.rough_shift_m, 0, 0), Eigen::Vector3d(0, 0, o.rough_shift_m)};
-    // rough view k > 0: X0 turned about axes[k − 1] through the tip, by +turn,
-    // or where that cannot be reached or collides, −turn, then ±turn/2; each
-    // also raised toward zero delay (the turn can bring the far end of the
-    // needle down to the stage under the volume), as far as the volume's top allows
-    auto rough_pose = [&](int k, double sign, double raise_m) {
+    // rough view k > 0: X0 turned through the tip about x_O (k = 1) or y_O
+    // (k = 2), by +turn, or where that cannot be reached or collides, −turn,
+    // then ±turn/2; view 1 also about z_O (any axis but view 2's keeps the
+    // rough solve determined); each also raised toward zero delay (a turn
+    // can bring the far end of the needle down to the stage), as far as the
+    // volume's top allows
+    struct Turn {
+      Eigen::Vector3d axis, shift;
+    };
+    const std::vector<Turn> turns[3] = {
+        {{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}},
+        {{Eigen::Vector3d::UnitX(), Eigen::Vector3d(o.rough_shift_m, 0, 0)},
+         {Eigen::Vector3d::UnitZ(), Eigen::Vector3d(o.rough_shift_m, 0, 0)}},
+        {{Eigen::Vector3d::UnitY(), Eigen::Vector3d(0, 0, o.rough_shift_m)}}};
+    auto rough_pose = [&](const Turn& turn, double sign, double raise_m) {
       Pose X = X0;
-      if (k > 0) {
-        Pose turn = Pose::Identity();
-        turn.linear() = Eigen::AngleAxisd(sign * o.rough_turn_rad, axes[k - 1]).toRotationMatrix();
-        turn.translation() = tip0 + sign * shifts[k - 1] - turn.linear() * tip0;
-        X = turn * X0;
+      if (!turn.axis.isZero()) {
+        Pose T = Pose::Identity();
+        T.linear() = Eigen::AngleAxisd(sign * o.rough_turn_rad, turn.axis).toRotationMatrix();
+        T.translation() = tip0 + sign * turn.shift - T.linear() * tip0;
+        X = T * X0;
       }
       X.translation().y() -= raise_m;
       return X;
@@ -311,20 +331,32 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     };
     for (int k = 0; k < 3; ++k) {
       JointVector q;
-      std::string why;
-      Pose X_ON_k = rough_pose(k, 1.0, 0.0);
-      bool planned = plan(X_ON_k, &q, &why);
-      for (double raise : {0.0, 0.5e-3, 1.0e-3}) {
-        for (double sign : {1.0, -1.0, 0.5, -0.5}) {
-          if (planned || (k == 0 && sign != 1.0)) break;
-          const Pose X = rough_pose(k, sign, raise);
-          if (!fits(X)) continue;
-          X_ON_k = X;
-          planned = plan(X_ON_k, &q, &why);
-        }
+      std::string why, why_first;
+      Pose X_ON_k = X0;
+      bool planned = false;
+      // the full turns first, the half turns where none plans; of those that
+      // plan, the one farthest from everything
+      for (const std::vector<double>& signs : {std::vector<double>{1.0, -1.0}, std::vector<double>{0.5, -0.5}}) {
+        double best = -INFINITY;
+        for (const Turn& turn : turns[k])
+          for (double raise : {0.0, 0.5e-3, 1.0e-3})
+            for (double sign : signs) {
+              if (k == 0 && sign != 1.0) continue;
+              const Pose X = rough_pose(turn, sign, raise);
+              if (!fits(X)) continue;
+              JointVector qc;
+              double clearance = 0.0;
+              if (plan(X, &qc, &why, &clearance)) {
+                if (clearance > best) best = clearance, X_ON_k = X, q = qc, planned = true;
+              } else if (why_first.empty()) {
+                why_first = why;
+              }
+            }
         if (planned) break;
       }
-      if (!planned) throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why);
+      if (!planned)
+        throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why_first +
+                                 (why != why_first ? "; turned and raised otherwise: " + why : std::string()));
       // the first view from several starts; once it is registered, the
       // scanner's place follows from it (with the nominal grasp), and the
       // next views, small moves away, are predicted to a few tenths of a mm

@@ -47,7 +47,7 @@ struct Run {
   }
   // a free move planned and executed; false with the reason
   bool Move(const CollisionChecker& checker, const JointVector& to, const std::string& what, std::string* why) {
-    const FreeMove m = PlanFreeMove(w, checker, arm.JointPositions(), to, s.ik, o);
+    const FreeMove m = PlanFreeMove(w, checker, arm.JointPositions(), to, {s.robot.q_home_rad}, s.ik, o);
     if (!m.ok) {
       *why = what + ": " + m.message;
       return false;
@@ -132,7 +132,8 @@ bool Plan(Run& r) {
     planned = true;
   }
   if (planned) {
-    const FreeMove approach = PlanFreeMove(r.w, *r.placed, r.q_park, r.rec.path.q.front(), r.s.ik, r.o);
+    const FreeMove approach =
+        PlanFreeMove(r.w, *r.placed, r.q_park, r.rec.path.q.front(), {r.s.robot.q_home_rad}, r.s.ik, r.o);
     if (!approach.ok) {
       planned = false;
       why = "the approach to the first milestone: " + approach.message;
@@ -291,7 +292,8 @@ JointTrajectory Reversed(const JointTrajectory& tr, const JointVector& q_now) {
 }
 
 FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const JointVector& from,
-                      const JointVector& to, const IkOptions& ik, const ProcedureOptions& o) {
+                      const JointVector& to, const std::vector<JointVector>& via, const IkOptions& ik,
+                      const ProcedureOptions& o) {
   FreeMove m;
   auto timed = [&](const std::vector<JointVector>& knots) {
     JointTrajectory tr;
@@ -325,21 +327,39 @@ FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const 
   };
   std::string why = "the straight move collides (" + direct.at_first.closest.body_a + " / " +
                     direct.at_first.closest.body_b + ")";
+  // the routes, in order: lifted at both ends by each height; then through
+  // each via configuration, straight and lifted
+  std::vector<std::vector<JointVector>> routes;
+  std::vector<double> route_lift;
+  std::vector<std::string> route_name;
   for (double h : o.lifts_m) {
     JointVector a, b;
     if (!lifted(from, h, &a) || !lifted(to, h, &b)) continue;
-    const std::vector<JointVector> knots = {from, a, b, to};
-    const PathCollisionReport r = checker.CheckPath(knots);
+    routes.push_back({from, a, b, to});
+    route_lift.push_back(h);
+    route_name.push_back("lifted " + std::to_string(std::lround(h * 1e3)) + " mm");
+  }
+  for (size_t v = 0; v < via.size(); ++v) {
+    routes.push_back({from, via[v], to});
+    route_lift.push_back(0.0);
+    route_name.push_back("through via " + std::to_string(v));
+    for (double h : o.lifts_m) {
+      JointVector a, b, c;
+      if (!lifted(from, h, &a) || !lifted(via[v], h, &b) || !lifted(to, h, &c)) continue;
+      routes.push_back({from, a, b, c, to});
+      route_lift.push_back(h);
+      route_name.push_back("through via " + std::to_string(v) + " lifted " + std::to_string(std::lround(h * 1e3)) + " mm");
+    }
+  }
+  for (size_t k = 0; k < routes.size(); ++k) {
+    const PathCollisionReport r = checker.CheckPath(routes[k]);
     if (!r.collision) {
       m.ok = true;
-      m.lift_m = h;
-      m.trajectory = timed(knots);
+      m.lift_m = route_lift[k];
+      m.trajectory = timed(routes[k]);
       return m;
     }
-    std::ostringstream o2;
-    o2 << "; lifted " << h * 1e3 << " mm it collides (" << r.at_first.closest.body_a << " / "
-       << r.at_first.closest.body_b << ")";
-    why += o2.str();
+    why += "; " + route_name[k] + " it collides (" + r.at_first.closest.body_a + " / " + r.at_first.closest.body_b + ")";
   }
   m.message = why;
   return m;

@@ -45,14 +45,14 @@ bool WallPointAt(const WoundAnalysis& w, int i0, int i_end, int dir, const Eigen
 // 5. One track: along the tip's circle from the right bite to the left exit
 // the needle is in the tissue, then in the wound's air from the right exit
 // to the left bite, then in the tissue again — four crossings and no more.
-// Across the wound it keeps `clear` from the layer (the body's outer face
-// reaches beyond the tip's circle, and the walls give a little under the
-// needle), except near the exit and bite themselves.  False, with the reason
-// in p->message and p->arc_meets_tissue set, when it does not.
-bool OneTrack(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o, SuturePlan* p) {
+// Across the wound the circle stays cavity_clearance_m above the layer (the
+// floor gives under the needle's body), except within twice that of the exit
+// and the bite.  False, with the reason in p->message and p->arc_meets_tissue
+// set, when it does not.
+bool OneTrack(const WoundAnalysis& w, const SuturePlanOptions& o, SuturePlan* p) {
   const Eigen::Vector2d C = p->centre_L;
   const double r = p->radius_m;
-  const double clear = std::max(0.0, g.radius_m() + 0.5 * g.width_m - r) + o.cavity_clearance_m;
+  const double clear = o.cavity_clearance_m;
   auto height = [&](double x) {
     const double h = w.HeightAt(x);
     return std::isfinite(h) ? h : 0.0;  // beyond the B-scan the unwounded surface continues level
@@ -64,7 +64,6 @@ bool OneTrack(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanO
     return a;
   };
   const double a_exit_r = angle_of(p->points_L[kRightExit]), a_bite_l = angle_of(p->points_L[kLeftBite]);
-  const int n = static_cast<int>(w.height_m.size());
   const double da = 0.5 * w.step_m / r, edge = 1.5 * da;  // half a sample along the arc
   double closest = INFINITY;
   Eigen::Vector2d closest_at = Eigen::Vector2d::Zero();
@@ -89,18 +88,15 @@ bool OneTrack(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanO
       closest_at = q;
       break;
     }
-    if ((q - p->points_L[kRightExit]).norm() < 2.0 * clear || (q - p->points_L[kLeftBite]).norm() < 2.0 * clear)
+    if (std::abs(q.x() - p->points_L[kRightExit].x()) < 2.0 * clear ||
+        std::abs(q.x() - p->points_L[kLeftBite].x()) < 2.0 * clear)
       continue;
-    for (int i = 0; i < n; ++i) {
-      const Eigen::Vector2d s(w.x0_m + i * w.step_m, w.height_m[i]);
-      if (std::abs(s.x() - q.x()) > clear || !std::isfinite(s.y())) continue;
-      if (const double d = (s - q).norm(); d < closest) closest = d, closest_at = q;
-    }
+    if (const double gap = q.y() - height(q.x()); gap < closest) closest = gap, closest_at = q;
   }
   if (closest < clear) {
     std::ostringstream m;
     m << "at " << std::lround(100.0 * p->depth_fraction) << " % depth the path across the wound "
-      << (closest == 0.0 ? "cuts into" : "comes within " + Mm(closest) + " of") << " the wound's floor or wall (at x = "
+      << (closest == 0.0 ? "cuts into" : "passes " + Mm(closest) + " above") << " the wound's floor (at x = "
       << Mm(closest_at.x()) << "; the needle needs " << Mm(clear) << "): it would cut the wound again";
     p->message = m.str();
     p->arc_meets_tissue = true;
@@ -219,7 +215,7 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
                 Mm(o.grasp_arc_position_m) + " reaches the bite";
     return p;
   }
-  if (!OneTrack(w, g, o, &p)) return p;
+  if (!OneTrack(w, o, &p)) return p;
   for (int i = 0; i < 4; ++i) p.points_O[i] = w.LtoO(p.points_L[i]);
   p.centre_O = w.LtoO(C);
   const Eigen::Vector3d o0 = w.LtoO(Eigen::Vector2d::Zero());

@@ -113,8 +113,9 @@ JointVector ParkPose(const Scenario& s, const ProcedureOptions& options);
 // A collision-free joint path from `from` to `to` (planned against the
 // workcell's belief, with `checker`): the straight joint move, or where it
 // collides, through the flange raised straight up at both ends by each of
-// options.lifts_m in turn.  Timed at move_speed_fraction of the joint speed
-// limits.  ok false with the reason when none is clear.
+// options.lifts_m in turn, then through each `via` configuration (the
+// procedure's: home), straight and lifted.  Timed at move_speed_fraction of
+// the joint speed limits.  ok false with every route's reason when none is clear.
 struct FreeMove {
   bool ok = false;
   std::string message;
@@ -122,7 +123,8 @@ struct FreeMove {
   double lift_m = 0.0;  // the lift used (0: the straight move)
 };
 FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const JointVector& from,
-                      const JointVector& to, const IkOptions& ik, const ProcedureOptions& options);
+                      const JointVector& to, const std::vector<JointVector>& via, const IkOptions& ik,
+                      const ProcedureOptions& options);
 
 // The trajectory back along `tr` from where the arm is now (q_now, taken to
 // be at the knot nearest it) to tr's first knot, with tr's segment times.

@@ -20,8 +20,7 @@
 //    the top layer outside the wound (beyond the B-scan's ends the unwounded
 //    surface is taken to continue level; the plan says when it did).
 // 5. One track: the circle is in the tissue from the right bite to the right
-//    exit, in the wound's air (clear of its floor and walls by the needle
-//    body's reach beyond the tip's circle plus cavity_clearance_m) to the
+//    exit, in the wound's air (cavity_clearance_m above its floor) to the
 //    left bite, in the tissue to the left exit: four crossings, no more.
 // When the arc is too long for the needle at 80 %, or would cut the wound
 // again, the plan is made shallower in steps of 5 % down to 50 % (more than
@@ -55,8 +54,8 @@ struct SuturePlanOptions {
   // jaws stay clear of it)
   double grasp_arc_position_m = 10.0e-3;  // the grasped point, arc distance behind N's origin
   double exit_margin_m = 1.0e-3;          // needle beyond the left exit before the jaws reach the right bite
-  // across the wound the tip's circle keeps the body's reach beyond it plus
-  // this from the wound's floor and walls (else the needle cuts them again)
+  // across the wound the tip's circle passes at least this above the
+  // wound's floor (else the needle cuts it again)
   double cavity_clearance_m = 0.1e-3;
   int arc_samples = 181;                  // points per planned arc
 };
