@@ -151,6 +151,14 @@ target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(octsuture_hil PUBLIC octsuture_core)
 target_compile_options(octsuture_hil PRIVATE ${OCTSUTURE_WARNINGS})
 
+# ---- the commit the tool was built from, for every result's provenance
+set(OCTSUTURE_VERSION_HEADER "${CMAKE_BINARY_DIR}/generated/octsuture_version.h")
+add_custom_target(octsuture_version
+  COMMAND ${CMAKE_COMMAND} -DSRC=${CMAKE_CURRENT_SOURCE_DIR} -DOUT=${OCTSUTURE_VERSION_HEADER}
+          -P ${CMAKE_CURRENT_SOURCE_DIR}/cmake/version.cmake
+  BYPRODUCTS ${OCTSUTURE_VERSION_HEADER}
+  COMMENT "recording the source commit")
+
 # ---- the command-line tool
 add_executable(octsuture
   src/cli/main.cc
@@ -169,6 +177,8 @@ add_executable(octsuture
 target_link_libraries(octsuture PRIVATE octsuture_core octsuture_sim octsuture_trial octsuture_hil octsuture_calibration octsuture_procedure CLI11::CLI11 nlohmann_json::nlohmann_json)
 target_compile_options(octsuture PRIVATE ${OCTSUTURE_WARNINGS})
 target_compile_definitions(octsuture PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUTURE_SOURCE_DIR}")
+add_dependencies(octsuture octsuture_version)
+target_include_directories(octsuture PRIVATE ${CMAKE_BINARY_DIR}/generated)
 
 if(OCTSUTURE_BUILD_TESTS)
   enable_testing()

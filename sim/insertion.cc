@@ -47,8 +47,8 @@ namespace {
 
 // The tip's path p_T(φ), φ from phi0 to phi1, against the wound's rest
 // surface: "" when it crosses it exactly four times (in, out, in, out) and
-// passes `clearance` above the wound's floor while it crosses the wound
-// (except within twice that of the exit and bite); else why not.  The
+// passes `clearance` above the wound's floor (the middle three fifths of the
+// way across) while it crosses the wound; else why not.  The
 // planner's criterion (suture_planner.h), on the true shape.
 std::string OneTrackAtRest(const WoundShape& wound, const NeedleGeometry& g,
                            const std::function<Eigen::Vector3d(double)>& tip_T, double phi0, double phi1,
@@ -67,8 +67,8 @@ std::string OneTrackAtRest(const WoundShape& wound, const NeedleGeometry& g,
   if (crossings.size() != 4)
     return "the tip's path crosses the rest surface " + std::to_string(crossings.size()) + " times, not 4";
   for (const Eigen::Vector3d& p : in_air) {
-    if (std::abs(p.x() - crossings[1].x()) < 2.0 * clearance || std::abs(p.x() - crossings[2].x()) < 2.0 * clearance)
-      continue;
+    const double x_l = std::min(crossings[1].x(), crossings[2].x()), span = std::abs(crossings[1].x() - crossings[2].x());
+    if (p.x() < x_l + 0.2 * span || p.x() > x_l + 0.8 * span) continue;  // the floor: the middle three fifths
     if (p.y() - wound.TopHeight(p.x(), p.z()) < clearance)
       return "across the wound the tip's path passes less than " + std::to_string(clearance * 1e3) +
              " mm above the wound's floor";

@@ -324,6 +324,14 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       X.translation().y() -= raise_m;
       return X;
     };
+    // the same turned as high as the volume's top allows (the farthest from the stage)
+    auto rough_pose_top = [&](const Turn& turn, double sign) {
+      Pose X = rough_pose(turn, sign, 0.0);
+      double top, bottom;
+      VerticalExtent(s.needle, X.linear(), &top, &bottom);
+      X.translation().y() = o.top_margin_m - top;
+      return X;
+    };
     auto fits = [&](const Pose& X) {
       double top, bottom;
       VerticalExtent(s.needle, X.linear(), &top, &bottom);
@@ -339,10 +347,10 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       for (const std::vector<double>& signs : {std::vector<double>{1.0, -1.0}, std::vector<double>{0.5, -0.5}}) {
         double best = -INFINITY;
         for (const Turn& turn : turns[k])
-          for (double raise : {0.0, 0.5e-3, 1.0e-3})
+          for (double raise : {0.0, 0.5e-3, 1.0e-3, -1.0})  // −1: at the top
             for (double sign : signs) {
               if (k == 0 && sign != 1.0) continue;
-              const Pose X = rough_pose(turn, sign, raise);
+              const Pose X = raise < 0.0 ? rough_pose_top(turn, sign) : rough_pose(turn, sign, raise);
               if (!fits(X)) continue;
               JointVector qc;
               double clearance = 0.0;

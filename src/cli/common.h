@@ -22,6 +22,8 @@ struct CommonArgs {
   std::vector<std::string> sets;       // key=value
 };
 
+// The command line as typed (set by main), for provenance.
+std::string& CommandLine();
 // Adds the shared positional and options to a subcommand.
 void AddCommonOptions(CLI::App* sub, CommonArgs* args);
 // Loads the scenario with --seed and --set applied.

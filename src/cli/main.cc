@@ -10,8 +10,14 @@
 #include <iostream>
 
 #include "common.h"
+#include "octsuture_version.h"
 
 namespace octsuture::cli {
+
+std::string& CommandLine() {
+  static std::string line;
+  return line;
+}
 
 std::vector<Subcommand>& Registry() {
   static std::vector<Subcommand> r;
@@ -50,14 +56,13 @@ std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, co
                               ? a.out_dir
                               : ProjectPath("results/" + subcommand + "/" + s.name + "-seed" + std::to_string(s.seed));
   std::filesystem::create_directories(dir);
-  std::string cmd = "octsuture " + subcommand + " " + a.scenario_path;
-  for (const auto& kv : a.sets) cmd += " --set " + kv;
-  if (a.seed) cmd += " --seed " + std::to_string(*a.seed);
+  const std::string cmd = CommandLine().empty() ? "octsuture " + subcommand + " " + a.scenario_path : CommandLine();
   const std::time_t now = std::time(nullptr);
   char when[64];
   std::strftime(when, sizeof when, "%Y-%m-%d %H:%M:%S UTC", std::gmtime(&now));
   WriteScenario(s, dir + "/scenario.resolved.yaml",
-                "Resolved scenario: every key, defaults included.\nMade by: " + cmd + "\nAt: " + when);
+                "Resolved scenario: every key, defaults included.\nMade by: " + cmd + "\nFrom commit: " +
+                    OCTSUTURE_COMMIT + "\nAt: " + when);
   return dir;
 }
 
@@ -69,7 +74,19 @@ int main(int argc, char** argv) {
       "octsuture: autonomous robotic micro-suturing under OCT guidance (simulated and real bench).\n"
       "Every subcommand takes SCENARIO.yaml [--out DIR] [--seed N] [--set key=value ...]."};
   app.require_subcommand(1);
-  app.set_version_flag("--version", "octsuture 0.1.0");
+  {
+    // the full command line, for every result's provenance (quoted where a word needs it)
+    std::string& line = CommandLine();
+    line = "octsuture";
+    for (int i = 1; i < argc; ++i) {
+      const std::string a = argv[i];
+      const bool plain = !a.empty() && a.find_first_of(" \t'\"$\\;&|<>()*?") == std::string::npos;
+      std::string quoted = "'";
+      for (char c : a) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
+      line += " " + (plain ? a : quoted + "'");
+    }
+  }
+  app.set_version_flag("--version", std::string("octsuture 0.1.0 (") + OCTSUTURE_COMMIT + ")");
   auto& reg = Registry();
   std::sort(reg.begin(), reg.end(), [](const Subcommand& a, const Subcommand& b) { return std::string(a.name) < b.name; });
   for (const auto& s : reg) s.setup(app.add_subcommand(s.name, s.help));

@@ -45,9 +45,9 @@ bool WallPointAt(const WoundAnalysis& w, int i0, int i_end, int dir, const Eigen
 // 5. One track: along the tip's circle from the right bite to the left exit
 // the needle is in the tissue, then in the wound's air from the right exit
 // to the left bite, then in the tissue again — four crossings and no more.
-// Across the wound the circle stays cavity_clearance_m above the layer (the
-// floor gives under the needle's body), except within twice that of the exit
-// and the bite.  False, with the reason in p->message and p->arc_meets_tissue
+// Across the wound's floor (the middle three fifths of the way from the left
+// bite to the right exit) the circle stays cavity_clearance_m above the layer
+// (the floor gives under the needle's body).  False, with the reason in p->message and p->arc_meets_tissue
 // set, when it does not.
 bool OneTrack(const WoundAnalysis& w, const SuturePlanOptions& o, SuturePlan* p) {
   const Eigen::Vector2d C = p->centre_L;
@@ -88,9 +88,11 @@ bool OneTrack(const WoundAnalysis& w, const SuturePlanOptions& o, SuturePlan* p)
       closest_at = q;
       break;
     }
-    if (std::abs(q.x() - p->points_L[kRightExit].x()) < 2.0 * clear ||
-        std::abs(q.x() - p->points_L[kLeftBite].x()) < 2.0 * clear)
-      continue;
+    // the floor: the middle three fifths of the way across (nearer the
+    // walls the arc rises away from the floor, and a steep wall's layer
+    // jumps between samples)
+    const double x_l = p->points_L[kLeftBite].x(), x_r = p->points_L[kRightExit].x(), span = x_r - x_l;
+    if (q.x() < x_l + 0.2 * span || q.x() > x_r - 0.2 * span) continue;
     if (const double gap = q.y() - height(q.x()); gap < closest) closest = gap, closest_at = q;
   }
   if (closest < clear) {

@@ -24,7 +24,8 @@ struct SuturePathOptions {
   double step_rad = 0.5 * M_PI / 180.0;  // between milestones
   double lead_in_rad = 0.2;              // the first milestone: the tip this far before the right bite
   double overturn_rad = 0.2;             // the last: the tip this far past the left exit,
-  double min_past_exit_rad = 0.05;       //   cut short where the driver would touch the tissue, but not before this,
+  double min_past_exit_rad = 0.15;       //   cut short where the driver would touch the tissue, but not before this
+                                         //   (the tissue the needle drags delays the exit: 0.05 rad left the tip in it),
   double past_exit_backoff_rad = 0.05;   //   and this much before the touch
   double angular_speed_rad_s = 0.35;     // about the centre (about 20°/s)
 };

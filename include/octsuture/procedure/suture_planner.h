@@ -20,7 +20,8 @@
 //    the top layer outside the wound (beyond the B-scan's ends the unwounded
 //    surface is taken to continue level; the plan says when it did).
 // 5. One track: the circle is in the tissue from the right bite to the right
-//    exit, in the wound's air (cavity_clearance_m above its floor) to the
+//    exit, in the wound's air (cavity_clearance_m above its floor, over the
+//    middle three fifths of the way across) to the
 //    left bite, in the tissue to the left exit: four crossings, no more.
 // When the arc is too long for the needle at 80 %, or would cut the wound
 // again, the plan is made shallower in steps of 5 % down to 50 % (more than

@@ -1,0 +1,41 @@
+#!/usr/bin/env bash
+# Regenerates every study committed under results/studies/ with the command
+# that made it (each study's scenario.resolved.yaml records the command line
+# and the commit).  Long: hours on two cores; run it in the background.
+#
+#   scripts/studies.sh [--list] [NAME ...]   (no NAME: all; --list: the names)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cli="$root/build/octsuture"
+out="$root/results/studies"
+sc="$root/scenarios/default.yaml"
+export OPENBLAS_NUM_THREADS=1
+
+declare -A study
+study[calibration_25trials_15views]="calibrate $sc --trials 25 --views 15"
+study[wound_analysis_590]="wound-analysis $sc --wounds 1000 --bscans 10 --total 590 --pictures 6"
+study[wound_analysis_undercut]="wound-analysis $sc --wounds 1000 --bscans 2 --total 120 --pictures 4 --undercut 0.4e-3,0.4e-3"
+for m in phantom porcine_skin; do
+  study[grading_rigid_${m}_plus]="grading $sc --rigid --count 20 --set tissue.material=$m"
+  study[grading_rigid_${m}_minus]="grading $sc --rigid --count 20 --set tissue.material=$m --plan-offset=-80,56,-24"
+  study[grading_rigid_random_$m]="grading $sc --rigid --random-wounds --count 20 --set tissue.material=$m"
+  study[grading_rigid_random_${m}_unrefined]="grading $sc --rigid --random-wounds --count 20 --set tissue.material=$m --local-reach 0"
+  study[grading_relaxed_$m]="grading $sc --count 8 --set tissue.material=$m"
+  study[grading_relaxed_${m}_unrefined]="grading $sc --count 8 --set tissue.material=$m --local-reach 0"
+  study[insertions_$m]="insertions $sc --count 100 --set tissue.material=$m"
+  study[trials_$m]="run $sc --trials 7 --random-wounds --set tissue.material=$m"
+done
+
+if [ "${1:-}" = "--list" ]; then
+  printf '%s\n' "${!study[@]}" | sort
+  exit 0
+fi
+[ -x "$cli" ] || { echo "studies.sh: no $cli; run scripts/setup.sh first" >&2; exit 1; }
+names=("$@")
+[ ${#names[@]} -gt 0 ] || mapfile -t names < <(printf '%s\n' "${!study[@]}" | sort)
+for n in "${names[@]}"; do
+  [ -n "${study[$n]:-}" ] || { echo "studies.sh: no study '$n' (try --list)" >&2; exit 2; }
+  echo "== $n: octsuture ${study[$n]} --out $out/$n"
+  # shellcheck disable=SC2086
+  "$cli" ${study[$n]} --out "$out/$n"
+done
