@@ -357,12 +357,6 @@ bool NeedleTissue::AddBodyContacts() {
   return added;
 }
 
-bool NeedleTissue::AtLastExit(const Eigen::Vector3d& tip_T) const {
-  if (!params_.deformable || crossings_.empty() || crossings_.back().entry) return false;
-  const Eigen::Vector3d& X = crossings_.back().X_T;
-  return (tip_T - (X + DisplacementAt(X))).norm() < params_.exit_guard_m;
-}
-
 void NeedleTissue::Update(const Pose& X_TN, double t) {
   X_TN_ = X_TN;
   t_ = t;
@@ -387,7 +381,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
   switch (state_) {
     case Tip::kOutside: {
       const Eigen::Vector3d X = RestPointAt(tip);
-      if (InsideRest(X) && !AtLastExit(tip)) {
+      if (InsideRest(X)) {
         const Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
         if (!params_.deformable || params_.puncture_force_n <= 0.0) {
           crossings_.push_back({true, Xs, Xs + DisplacementAt(Xs), t});

@@ -39,12 +39,6 @@ struct NeedleTissueParams {
   double track_spacing_m = 0.2e-3;
   bool deformable = true;
   bool body_contact = true;  // the body presses the surface it comes down on (off: passes into it)
-  // Just after the tip leaves the tissue, the rim of its exit hole, dragged
-  // along the needle's body by friction, lies around the body at the tip's
-  // heels: mapped back to rest it reads as tissue ahead of the tip.  Within
-  // this distance of the exit hole the tip cannot cut a new hole (the body
-  // fills the old one); a bite needs tissue farther off.
-  double exit_guard_m = 0.45e-3;  // the needle's width
 };
 
 struct Crossing {
@@ -115,7 +109,6 @@ class NeedleTissue {
   Eigen::Vector3d Tangent_T(double sigma) const;      // direction of travel at σ, T
   double ProjectOntoNeedle(const Eigen::Vector3d& x_T, double sigma) const;  // σ of the closest centreline point, near σ
   bool AddPoint(const Eigen::Vector3d& X_T, double sigma, bool suture = true);  // false: not on the mesh
-  bool AtLastExit(const Eigen::Vector3d& tip_T) const;  // the tip within exit_guard_m of its last exit hole
   bool StartContact(const Eigen::Vector3d& X_T);  // the indenting patch around a surface point
   void DropContact(bool keep_centre);
   void SolveForces();

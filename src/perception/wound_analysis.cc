@@ -2,7 +2,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <sstream>
 #include <limits>
 #include <stdexcept>
 
@@ -254,39 +253,6 @@ WoundAnalysis AnalyzeWound(const Volume8& v, int bscan, const WoundAnalysisOptio
   if (layer.path_px.empty()) {
     res.message = "no top layer found in the B-scan";
     return res;
-  }
-  // the layer is a tissue surface: tissue below it, brighter than what is
-  // above; a long stretch without (the search took an artefact line across
-  // the wound's air) is no surface to plan on
-  {
-    const int band = std::max(2, static_cast<int>(std::lround(o.surface_band_m / dz))), gap = 3;
-    auto median = [&](int a, int d0, int d1) {
-      std::vector<std::uint8_t> px;
-      for (int d = std::max(0, d0); d < std::min(D, d1); ++d) px.push_back(img[static_cast<size_t>(a) * D + d]);
-      if (px.empty()) return 0;
-      std::nth_element(px.begin(), px.begin() + px.size() / 2, px.end());
-      return static_cast<int>(px[px.size() / 2]);
-    };
-    int run = 0, worst = 0, worst_end = 0;
-    for (int a = 0; a < A; ++a) {
-      if (!std::isfinite(res.layer_px[a])) {
-        run = 0;
-        continue;
-      }
-      const int d = static_cast<int>(std::lround(res.layer_px[a]));
-      const bool surface = median(a, d + gap, d + gap + band) - median(a, d - gap - band, d - gap) >= o.surface_min_contrast;
-      run = surface ? 0 : run + 1;
-      if (run > worst) worst = run, worst_end = a;
-    }
-    if (worst * step > o.max_airborne_m) {
-      std::ostringstream m;
-      m.setf(std::ios::fixed);
-      m.precision(2);
-      m << "the top layer runs " << worst * step * 1e3 << " mm (A-scans " << worst_end - worst + 1 << "–" << worst_end
-        << ") with no tissue under it: no surface to plan on";
-      res.message = m.str();
-      return res;
-    }
   }
   // B-plane points (m): along, depth
   std::vector<Eigen::Vector2d> pts;

@@ -83,13 +83,6 @@ struct WoundAnalysisOptions {
   double rim_fit_depth_m = 100e-6; // and its line is fitted over this much depth
   double deep_sigma_px = 1.5;      // the layer's smoothing for the deepest point
   double min_wound_depth_m = 0.15e-3;  // shallower: no wound in the B-scan
-  // the layer must be a tissue surface: under it, over surface_band_m, the
-  // image is brighter than over it by surface_min_contrast (8-bit counts);
-  // a layer that runs longer than max_airborne_m without that (across a
-  // wound along an artefact line, say) is refused
-  double surface_band_m = 60e-6;
-  int surface_min_contrast = 20;
-  double max_airborne_m = 0.3e-3;
 };
 
 // A keypoint in the B-scan: its place in the image (A-scan, depth pixel,
