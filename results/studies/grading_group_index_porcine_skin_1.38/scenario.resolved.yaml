@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading scenarios/default.yaml --rigid --random-wounds --count 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.38 --out results/studies/grading_group_index_porcine_skin_1.38
-# From commit: c84d4e193029f999e07547f692e0a0f104565c03-dirty
-# At: 2026-12-16 22:57:35 UTC
+# From commit: d04f3ca6c0d19acfb878101a331fdd29e6238c27-dirty
+# At: 2026-12-16 23:18:43 UTC
 
 name: default
 seed: 1
