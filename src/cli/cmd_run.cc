@@ -236,7 +236,7 @@ const Register reg{{"run",
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--trials", a->trials, "number of trials (seeds seed … seed+N−1)")
+                      sub->add_option("--trials", a->trials, "number of trials; trial i (from --start) has seed seed·1000003 + i")
                           ->capture_default_str()->check(CLI::Range(1, 100000));
                       sub->add_option("--start", a->start, "index of the first trial")->capture_default_str()->check(CLI::NonNegativeNumber);
                       sub->add_flag("--random-wounds", a->random_wounds, "draw each trial's wound (shape, width 2.5-5.1 mm, depth 1.2-3.1 mm, tilt ±9°)");
