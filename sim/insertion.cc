@@ -1,7 +1,6 @@
 #include "sim/insertion.h"
 
 #include <chrono>
-#include <functional>
 #include <cmath>
 #include <numbers>
 #include <random>
@@ -43,41 +42,6 @@ Scenario RandomStitchScenario(const Scenario& base, int i) {
   return s;
 }
 
-namespace {
-
-// The tip's path p_T(φ), φ from phi0 to phi1, against the wound's rest
-// surface: "" when it crosses it exactly four times (in, out, in, out) and
-// passes `clearance` above the wound's floor (the middle three fifths of the
-// way across) while it crosses the wound; else why not.  The
-// planner's criterion (suture_planner.h), on the true shape.
-std::string OneTrackAtRest(const WoundShape& wound, const NeedleGeometry& g,
-                           const std::function<Eigen::Vector3d(double)>& tip_T, double phi0, double phi1,
-                           double clearance) {
-  const double dphi = 2e-6 / std::hypot(g.radius_m(), g.tip_length_m);  // the tip moves 2 µm a step
-  std::vector<Eigen::Vector3d> crossings;
-  std::vector<Eigen::Vector3d> in_air;  // tip points between the second and third crossings
-  bool inside = false;
-  for (double phi = phi0; phi <= phi1; phi += dphi) {
-    const Eigen::Vector3d p = tip_T(phi);
-    const bool now = p.y() < wound.TopHeight(p.x(), p.z());
-    if (now != inside) crossings.push_back(p);
-    inside = now;
-    if (!inside && crossings.size() == 2) in_air.push_back(p);
-  }
-  if (crossings.size() != 4)
-    return "the tip's path crosses the rest surface " + std::to_string(crossings.size()) + " times, not 4";
-  for (const Eigen::Vector3d& p : in_air) {
-    const double x_l = std::min(crossings[1].x(), crossings[2].x()), span = std::abs(crossings[1].x() - crossings[2].x());
-    if (p.x() < x_l + 0.2 * span || p.x() > x_l + 0.8 * span) continue;  // the floor: the middle three fifths
-    if (p.y() - wound.TopHeight(p.x(), p.z()) < clearance)
-      return "across the wound the tip's path passes less than " + std::to_string(clearance * 1e3) +
-             " mm above the wound's floor";
-  }
-  return "";
-}
-
-}  // namespace
-
 InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   const auto wall0 = std::chrono::steady_clock::now();
   InsertionResult res;
@@ -117,14 +81,6 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
     // the tip 0.3 mm above the unwounded surface on the far side
     double exit_angle = std::numbers::pi / 2;
     while (exit_angle < std::numbers::pi && (pose_TN(exit_angle) * g.p_NTip()).y() < 0.3e-3) exit_angle += 0.005;
-    // one track at rest: the tip's path crosses the rest surface four times
-    // and crosses the wound clear of its floor and walls; else shallower
-    if (const std::string why = OneTrackAtRest(wound, g, [&](double phi) { return pose_TN(phi) * g.p_NTip(); },
-                                                opt.start_angle_rad, exit_angle, opt.cavity_clearance_m);
-        !why.empty()) {
-      res.message = "no stitch of one track at " + std::to_string(std::lround(100 * fraction)) + " % depth: " + why;
-      continue;
-    }
     JointVector q = s.robot.q_home_rad;
     std::vector<JointVector> path;
     bool feasible = true;

@@ -1,8 +1,7 @@
 // A scripted stitch in the simulated world: the needle turned about a fixed
 // centre above the wound, in the wound's cross-section, deep enough to reach
-// 80 % of the wound's depth (shallower in 10 % steps where its path would not
-// cross the rest surface four times, clear of the wound's floor, or where the
-// driver would reach the tissue); then withdrawal, pull-through and relaxation.
+// 80 % of the wound's depth (shallower in 10 % steps where the driver would
+// reach the tissue); then withdrawal, pull-through and relaxation.
 // It exercises the world (arm, tissue, needle–tissue interaction, ground
 // truth) without the planner under test: its path is made from the truth.
 #pragma once
@@ -26,7 +25,6 @@ struct InsertionOptions {
   double start_angle_rad = -0.45;
   double depth_fraction = 0.8;        // of the wound's depth, as the paper's planner
   double overturn_rad = 0.2;          // beyond the angle where the tip leaves the rest surface
-  double cavity_clearance_m = 0.1e-3; // across the wound the path passes at least this above the floor
 };
 
 struct InsertionResult {

@@ -4,10 +4,6 @@
 
 namespace octsuture::sim {
 
-double TissueGroupIndex(const Scenario& s) {
-  return s.tissue.material == "porcine_skin" ? s.materials.porcine_skin.group_index : s.materials.phantom.group_index;
-}
-
 Pose TissueFrameInBench(const Scenario& s) {
   const BoxParam& b = s.scene.tissue_block;
   Pose X_LB = PoseFromXyzRpy(b.center_m, b.rpy_rad);

@@ -19,9 +19,6 @@ namespace octsuture::sim {
 // (up), z_T = −its y, so the wound runs along the block's y edge).
 Pose TissueFrameInBench(const Scenario& s);
 
-// the group refractive index of the scenario's tissue material
-double TissueGroupIndex(const Scenario& s);
-
 class Tissue {
  public:
   Tissue(const Scenario& s, const Pose& X_WT);

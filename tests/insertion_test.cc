@@ -89,11 +89,10 @@ INSTANTIATE_TEST_SUITE_P(Shapes, DeformableInsertion, ::testing::Values("v", "ra
 
 TEST(Insertion, RandomWoundsTiltsAndGraspsRunStably) {
   // a sample of the study `octsuture insertions` runs (there: 200), on a coarse mesh
-  // One track (exactly four crossings): 9 of these 10 today; stitch 5 (a V)
-  // makes 6, a re-entry where the dragged wall meets the tip again, which
-  // the needle–tissue model does not yet rule out.  A regression guard, far
-  // from the 98 % the scripted stitches are meant to reach.
-  constexpr int kMinOneTrack = 9;
+  // One track (exactly four crossings): all 10 today.  Over more stitches the
+  // needle–tissue model still makes re-entries (README), so this sample is
+  // a regression guard, not the 98 % the scripted stitches are meant to reach.
+  constexpr int kMinOneTrack = 10;
   Scenario base;
   base.tissue.mesh.fine_spacing_m = 0.5e-3;
   int one_track = 0;

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading scenarios/default.yaml --rigid --random-wounds --count 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.4 --out results/studies/grading_group_index_porcine_skin_1.4
-# From commit: d04f3ca6c0d19acfb878101a331fdd29e6238c27-dirty
-# At: 2026-12-16 23:19:11 UTC
+# From commit: 145e91464c930d9fecbd130729a3a3f26f1407ea-dirty
+# At: 2026-12-16 23:59:26 UTC
 
 name: default
 seed: 1
