@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture insertions scenarios/default.yaml --count 20 --start 200 --set tissue.material=porcine_skin --out results/studies/insertions_porcine_skin_start200
-# From commit: d04f3ca6c0d19acfb878101a331fdd29e6238c27-dirty
-# At: 2026-12-16 23:31:22 UTC
+# From commit: 145e91464c930d9fecbd130729a3a3f26f1407ea-dirty
+# At: 2026-12-16 23:57:15 UTC
 
 name: default
 seed: 1
