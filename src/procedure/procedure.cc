@@ -330,24 +330,20 @@ FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const 
   // the routes, in order: lifted at both ends by each height; then through
   // each via configuration, straight and lifted
   std::vector<std::vector<JointVector>> routes;
-  std::vector<double> route_lift;
   std::vector<std::string> route_name;
   for (double h : o.lifts_m) {
     JointVector a, b;
     if (!lifted(from, h, &a) || !lifted(to, h, &b)) continue;
     routes.push_back({from, a, b, to});
-    route_lift.push_back(h);
     route_name.push_back("lifted " + std::to_string(std::lround(h * 1e3)) + " mm");
   }
   for (size_t v = 0; v < via.size(); ++v) {
     routes.push_back({from, via[v], to});
-    route_lift.push_back(0.0);
     route_name.push_back("through via " + std::to_string(v));
     for (double h : o.lifts_m) {
       JointVector a, b, c;
       if (!lifted(from, h, &a) || !lifted(via[v], h, &b) || !lifted(to, h, &c)) continue;
       routes.push_back({from, a, b, c, to});
-      route_lift.push_back(h);
       route_name.push_back("through via " + std::to_string(v) + " lifted " + std::to_string(std::lround(h * 1e3)) + " mm");
     }
   }
@@ -355,7 +351,6 @@ FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const 
     const PathCollisionReport r = checker.CheckPath(routes[k]);
     if (!r.collision) {
       m.ok = true;
-      m.lift_m = route_lift[k];
       m.trajectory = timed(routes[k]);
       return m;
     }

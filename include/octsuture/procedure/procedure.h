@@ -120,7 +120,6 @@ struct FreeMove {
   bool ok = false;
   std::string message;
   JointTrajectory trajectory;
-  double lift_m = 0.0;  // the lift used (0: the straight move)
 };
 FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const JointVector& from,
                       const JointVector& to, const std::vector<JointVector>& via, const IkOptions& ik,
