@@ -357,6 +357,17 @@ bool NeedleTissue::AddBodyContacts() {
   return added;
 }
 
+bool NeedleTissue::NearOwnHole(const Eigen::Vector3d& Xs, bool entry) const {
+  // A needle cannot come out through the hole it went in by, nor go back in
+  // through the one it came out of, while it moves on: the material within
+  // the needle's width of the newest crossing (at rest) is that hole's rim.
+  // Near a held point the finite-element field is too coarse to say on
+  // which side of the rim the tip is, and the rest-mapped tip can flicker
+  // across it; such a flicker is not a crossing.
+  if (!params_.deformable || crossings_.empty() || crossings_.back().entry != entry) return false;
+  return (Xs - crossings_.back().X_T).norm() < needle_.width_m;
+}
+
 void NeedleTissue::Update(const Pose& X_TN, double t) {
   X_TN_ = X_TN;
   t_ = t;
@@ -383,6 +394,12 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
       const Eigen::Vector3d X = RestPointAt(tip);
       if (InsideRest(X)) {
         const Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
+        if (NearOwnHole(Xs, false)) {
+          // the rim of the hole the tip has just come out of: the tip is in
+          // the hole's neighbourhood, not at new tissue; prev_tip_rest_ stays
+          // the last point outside
+          break;
+        }
         if (!params_.deformable || params_.puncture_force_n <= 0.0) {
           crossings_.push_back({true, Xs, Xs + DisplacementAt(Xs), t});
           state_ = Tip::kInside;
@@ -454,13 +471,17 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
           out = true;
           X_out = X_tip;
         }
+        bool exited = false;
         if (out) {
           const Eigen::Vector3d Xs = BoundaryBetween(last_inside, X_out);
-          crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
-          state_ = Tip::kOutside;
+          if (!NearOwnHole(Xs, true)) {
+            crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
+            state_ = Tip::kOutside;
+            exited = true;
+          }
         }
         last_point_rest_ = last_inside;
-        prev_tip_rest_ = X_tip;
+        prev_tip_rest_ = exited || InsideRest(X_tip) ? X_tip : last_inside;
         SolveForces();
       }
       break;
@@ -469,6 +490,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
       const Eigen::Vector3d X = RestPointAt(tip);
       if (!InsideRest(X)) {
         const Eigen::Vector3d Xs = BoundaryBetween(prev_tip_rest_, X);
+        if (NearOwnHole(Xs, true)) break;  // still at the rim of its bite (prev_tip_rest_ stays inside)
         crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
         state_ = Tip::kOutside;
       } else if ((X - last_point_rest_).norm() >= params_.track_spacing_m) {

@@ -116,6 +116,9 @@ class NeedleTissue {
   // every point that holds it (track, patch, body): the body presses the surface
   bool AddBodyContacts();
   void UpdateField();
+  // is the surface point Xs (rest) on the rim of the newest crossing, when
+  // that crossing was an entry (`entry`) or an exit?
+  bool NearOwnHole(const Eigen::Vector3d& Xs, bool entry) const;
   Eigen::Vector3d SurfaceNormal_T(const Eigen::Vector3d& X_T) const;
   Eigen::Vector3d BoundaryBetween(const Eigen::Vector3d& inside, const Eigen::Vector3d& outside) const;
   Eigen::Matrix3d Flex(const Point& at, const Point& load) const;  // displacement at `at` per unit force at `load`
