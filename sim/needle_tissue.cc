@@ -364,8 +364,12 @@ bool NeedleTissue::NearOwnHole(const Eigen::Vector3d& Xs, bool entry) const {
   // Near a held point the finite-element field is too coarse to say on
   // which side of the rim the tip is, and the rest-mapped tip can flicker
   // across it; such a flicker is not a crossing.
+  // The opposite wall of a narrow wound can lie that close too (the needle
+  // fills the gap there): a surface facing away from the hole's (normals
+  // more than 60° apart) is not its rim.
   if (!params_.deformable || crossings_.empty() || crossings_.back().entry != entry) return false;
-  return (Xs - crossings_.back().X_T).norm() < needle_.width_m;
+  const Eigen::Vector3d& X = crossings_.back().X_T;
+  return (Xs - X).norm() < needle_.width_m && SurfaceNormal_T(Xs).dot(SurfaceNormal_T(X)) > 0.5;
 }
 
 void NeedleTissue::Update(const Pose& X_TN, double t) {

@@ -115,8 +115,9 @@ ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan
   for (auto& p : plan.points_O) p += plan_offset_O;
   plan.centre_O = X_OT * out.stitch.p_TC + plan_offset_O;
   plan.radius_m = std::hypot(s.needle.radius_m(), s.needle.tip_length_m);
-  const Volume8 v = ScanVolume(world.scanner(), GradingPattern(plan, before, s.oct, o), processing, truth.X_WO);
-  out.grade = GradeSuture(v, plan, o);
+  out.volume = ScanVolume(world.scanner(), GradingPattern(plan, before, s.oct, o), processing, truth.X_WO);
+  out.plan = plan;
+  out.grade = GradeSuture(out.volume, plan, o);
   if (!out.grade.ok) {
     out.message = "grading: " + out.grade.message;
     return out;

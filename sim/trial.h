@@ -67,6 +67,8 @@ struct ScriptedGrade {
   std::string message;
   InsertionResult stitch;
   SutureGrade grade;
+  SuturePlan plan;   // what the grader was told
+  Volume8 volume;    // the region volume it graded
   std::array<double, 4> error_m{};  // |found − true relaxed crossing| per point
 };
 ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan_offset_O,

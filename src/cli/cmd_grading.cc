@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "common.h"
+#include "grading_picture.h"
 #include "sim/insertion.h"
 #include "octsuture/progress.h"
 #include "sim/trial.h"
@@ -27,6 +28,7 @@ struct Args {
   bool rigid = false;
   std::vector<double> plan_offset_um{80.0, -56.0, 24.0};
   double tolerance_m = 30e-6;
+  int pictures = 0;
   std::optional<double> local_reach_m;  // overrides the grader's default
 };
 
@@ -61,6 +63,9 @@ void Run(const Args& a) {
       csv << ',' << e.norm() << ',' << e.x() << ',' << e.y() << ',' << e.z();
     }
     csv << "\n" << std::flush;
+    if (i - a.start < a.pictures && r.volume.ascans > 0)
+      GradingPicture(r.volume, r.grade, r.plan.points_O, r.stitch.ok ? &r.stitch.account.p_O_relaxed : nullptr,
+                     dir + "/grading_" + std::to_string(i) + ".png");
     progress.Update(i - a.start + 1);
   }
   progress.Finish();
@@ -100,6 +105,11 @@ const Register reg{{"grading", "Measure the OCT grader on scripted stitches whos
                           ->expected(3)->delimiter(',')->capture_default_str();
                       sub->add_option("--local-reach", a->local_reach_m,
                                       "how far (m) the refinement near each crossing may move it along the thread; 0: the circle's crossing (default 0.3e-3)")
+                          ->check(CLI::NonNegativeNumber);
+                      sub->add_option("--pictures", a->pictures,
+                                      "write grading_<i>.png for the first N stitches: the thread found (cyan), circles (orange), "
+                                      "planned (white), found (magenta), true (green)")
+                          ->capture_default_str()
                           ->check(CLI::NonNegativeNumber);
                       sub->add_option("--tolerance", a->tolerance_m, "count points farther off than this (m)")->capture_default_str()
                           ->check(CLI::PositiveNumber);

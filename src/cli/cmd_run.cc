@@ -11,6 +11,7 @@
 #include <map>
 
 #include "common.h"
+#include "grading_picture.h"
 #include "json_records.h"
 #include "octsuture/oct/picture.h"
 #include "octsuture/progress.h"
@@ -64,30 +65,7 @@ void WoundPicture(const ProcedureRecord& r, const std::string& path) {
 }
 
 void PostPicture(const ProcedureRecord& r, const std::string& path) {
-  const Volume8& v = r.grading_volume;
-  const int b = r.grade.surface_bscan;
-  const std::vector<std::uint8_t> img = BscanImage(v, b);
-  Picture pic(img.data(), v.depth, v.ascans);
-  const Eigen::Vector3d o = v.PointO(0, 0, b);
-  auto px = [&](const Eigen::Vector3d& p) {
-    return Eigen::Vector2d((p.x() - o.x()) / v.pattern.LateralStep_m(), p.y() / v.depth_pixel_m);
-  };
-  std::vector<Eigen::Vector2d> surface;  // the tissue's surface the crossings were taken on
-  for (const auto& p : r.grade.surface_O) surface.push_back(px(Eigen::Vector3d(p.x(), p.y(), o.z())));
-  pic.Polyline(surface, kYellow, 1.0);
-  for (const auto& p : r.grade.thread_O) {
-    const Eigen::Vector2d q = px(p);
-    pic.Dot(q.x(), q.y(), 1.0, kCyan);
-  }
-  for (int i = 0; i < 4; ++i) {
-    const Eigen::Vector2d pl = px(r.plan.points_O[i]);
-    pic.Cross(pl.x(), pl.y(), 7, kWhite, 2.0);  // planned
-    if (r.grade.ok) {
-      const Eigen::Vector2d f = px(r.grade.points_O[i]);
-      pic.Dot(f.x(), f.y(), 4, kMagenta);  // found from the image
-    }
-  }
-  pic.Write(path);
+  GradingPicture(r.grading_volume, r.grade, r.plan.points_O, nullptr, path);
 }
 
 // what the pipeline estimated

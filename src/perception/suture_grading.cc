@@ -254,7 +254,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
     const Eigen::Vector3d d_t = (k * d_in + (k * cos_i - std::sqrt(cos_t2)) * nrm).normalized();
     const double L = (top->y_top * dz - ys) / n_g;  // geometric length inside
     Eigen::Vector3d p = v.PointO(tissue[b][a], a, b) + L * d_t;  // the thread's upper surface
-    p.z() = col_z[a];
+    p.z() = col_z[a] + L * d_t.z();  // the beam entered at the column's z and bent along z too
     // thread points at the surface itself are left out of the fits (the thread's end)
     if (p.y() + o.suture_radius_m - ys < o.end_clearance_m) continue;
     const int side = p.x() > x_split ? 0 : 1;
@@ -342,6 +342,32 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
     }
     return out;
   };
+  // per side, the thread's plane z = c0 + c1 x + c2 y, by trimmed least squares
+  std::array<Eigen::Vector3d, 2> plane{};
+  std::array<bool, 2> plane_ok{};
+  for (int s = 0; s < 2; ++s) {
+    const auto& pts = side_xyz[s];
+    std::vector<char> keep(pts.size(), 1);
+    for (int pass = 0; pass < 4; ++pass) {
+      const int m = static_cast<int>(std::count(keep.begin(), keep.end(), 1));
+      if (m < o.min_local_points) {
+        plane_ok[s] = false;
+        break;
+      }
+      Eigen::MatrixXd M(m, 3);
+      Eigen::VectorXd r(m);
+      for (size_t i = 0, j = 0; i < pts.size(); ++i)
+        if (keep[i]) M.row(j) << 1.0, pts[i].x(), pts[i].y(), r[j++] = pts[i].z();
+      plane[s] = M.colPivHouseholderQr().solve(r);
+      plane_ok[s] = plane[s].allFinite();
+      std::vector<double> res;
+      for (const auto& q : pts) res.push_back(std::abs(q.z() - plane[s].dot(Eigen::Vector3d(1.0, q.x(), q.y()))));
+      std::vector<double> sorted = res;
+      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
+      const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
+      for (size_t i = 0; i < pts.size(); ++i) keep[i] = res[i] <= cut;
+    }
+  }
   for (int s = 0; s < 2; ++s) {
     const std::vector<Eigen::Vector2d> x = crossings(g.circle[s]);
     // the crossings nearest the plan's two points on this side
@@ -360,8 +386,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       // refined on the thread within local_fit_m of it: in the frame of the
       // circle's tangent (u) and outward normal (v) there, the thread's
       // course as v(u) = v0 + v1·u − u²/2R (the circle's bend, its offset and
-      // turn free, by a robust line), continued to the surface; its C-scan
-      // place the robust mean z of the thread there
+      // turn free, by a robust line), continued to the surface
       const Eigen::Vector2d nv = (best - g.circle[s].head<2>()).normalized(), tu(-nv.y(), nv.x());
       const double R = plan.radius_m;
       std::vector<double> us, vs, zs;
@@ -373,7 +398,17 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         zs.push_back(q.z());
       }
       Eigen::VectorXd cl, cz;
-      if (o.local_reach_m > 0.0 && us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
+      // only where the thread measurably leaves the circle there: on a
+      // thread that follows it the line's extrapolation to a surface it meets
+      // at a shallow angle only adds error
+      const bool departs = [&] {
+        if (vs.empty()) return false;
+        std::vector<double> m = vs;
+        std::nth_element(m.begin(), m.begin() + m.size() / 2, m.end());
+        return std::abs(m[m.size() / 2]) > o.refine_min_offset_m;
+      }();
+      if (o.local_reach_m > 0.0 && departs && us.size() >= static_cast<size_t>(o.min_local_points) &&
+          FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
         auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (cl[0] + cl[1] * u - u * u / (2.0 * R)) * nv); };
         // the curve's height under the surface at u; its zero nearest u = 0
         auto below = [&](double u) {
@@ -395,8 +430,13 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
           }
         if (found) best = curve(u_best);
       }
+      // its C-scan place: on the side's plane of the thread (the needle's
+      // path is planar; that plane may be tilted against the B-scans), at the
+      // crossing; near the surface fewer B-scans show the thread, so the
+      // columns there alone say little
       double z = z_at_column(std::clamp(static_cast<int>(std::lround((best.x() - v.PointO(0, 0, 0).x()) / v.pattern.LateralStep_m())), 0, A - 1));
-      if (us.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz)) z = cz[0];
+      if (plane_ok[s]) z = plane[s].dot(Eigen::Vector3d(1.0, best.x(), best.y()));
+      else if (us.size() >= 3 && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz)) z = cz[0];
       g.points_O[which] = Eigen::Vector3d(best.x(), best.y(), z);
     }
   }

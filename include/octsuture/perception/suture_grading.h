@@ -24,9 +24,15 @@
 // 5. the four crossing points: where each side's circle meets the region's
 //    surface (at the thread's z) — right bite (outer) and right exit (wall)
 //    on the right, left bite (wall) and left exit (outer) on the left; each
-//    refined on the thread within local_fit_m of it: the circle's bend kept,
-//    its offset and turn fitted there by a robust line, continued to the
-//    surface; its C-scan place the robust mean z of the thread there.
+//    refined on the thread within local_fit_m of it where the thread there
+//    leaves the circle (median offset above refine_min_offset_m): the
+//    circle's bend kept, its offset and turn fitted there by a robust line,
+//    continued to the surface; its C-scan place on the side's plane of the
+//    thread (z as a plane in x and y by trimmed least squares: the needle's
+//    path is planar, and its plane may be tilted against the B-scans), at
+//    the crossing.  Each thread point's z is where the beam, entering at the
+//    B-scans' brightness-weighted mean z, has carried it after refraction (a
+//    surface sloped along z bends the beam along z too).
 // Errors against the plan are along X (the B-scan direction), Y (depth) and Z
 // (the C-scan direction) of O, and in 3-D.
 #pragma once
@@ -60,6 +66,7 @@ struct SutureGradingOptions {
   double local_fit_m = 0.75e-3;            // each crossing refined on the thread within this of it,
   double local_reach_m = 0.3e-3;           //   the refined crossing at most this far along the thread from the circle's (0: none)
   int min_local_points = 10;               //   and only with at least this many thread points there
+  double refine_min_offset_m = 5e-6;       //   and only where their median offset from the circle exceeds this
   WoundAnalysisOptions layer;              // the top layer's graph search
 };
 
