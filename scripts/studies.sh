@@ -13,17 +13,17 @@ export OPENBLAS_NUM_THREADS=1
 
 declare -A study
 study[calibration_25trials_15views]="calibrate $sc --trials 25 --views 15"
-study[wound_analysis_590]="wound-analysis $sc --wounds 1000 --bscans 10 --total 590 --pictures 6"
-study[wound_analysis_undercut]="wound-analysis $sc --wounds 1000 --bscans 2 --total 120 --pictures 4 --undercut 0.4e-3,0.4e-3"
+study[wound_analysis_590]="wound-analysis $sc --random-wounds --trials 1000 --bscans 10 --total 590 --pictures 6"
+study[wound_analysis_undercut]="wound-analysis $sc --random-wounds --trials 1000 --bscans 2 --total 120 --pictures 4 --undercut 0.4e-3,0.4e-3"
 for m in phantom porcine_skin; do
-  study[grading_rigid_${m}_plus]="grading $sc --rigid --count 20 --set tissue.material=$m"
-  study[grading_rigid_${m}_minus]="grading $sc --rigid --count 20 --set tissue.material=$m --plan-offset=-80,56,-24"
-  study[grading_rigid_random_$m]="grading $sc --rigid --random-wounds --count 20 --set tissue.material=$m"
-  study[grading_rigid_random_${m}_unrefined]="grading $sc --rigid --random-wounds --count 20 --set tissue.material=$m --local-reach 0"
-  study[grading_relaxed_$m]="grading $sc --count 8 --set tissue.material=$m"
-  study[grading_relaxed_${m}_unrefined]="grading $sc --count 8 --set tissue.material=$m --local-reach 0"
-  study[insertions_$m]="insertions $sc --count 100 --set tissue.material=$m"
-  study[trials_$m]="run $sc --trials 7 --random-wounds --set tissue.material=$m"
+  study[grading_rigid_${m}_plus]="grading $sc --rigid --trials 20 --set tissue.material=$m"
+  study[grading_rigid_${m}_minus]="grading $sc --rigid --trials 20 --set tissue.material=$m --plan-offset=-80,56,-24"
+  study[grading_rigid_random_$m]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=$m"
+  study[grading_rigid_random_${m}_unrefined]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=$m --local-reach 0"
+  study[grading_relaxed_$m]="grading $sc --trials 8 --set tissue.material=$m"
+  study[grading_relaxed_${m}_unrefined]="grading $sc --trials 8 --set tissue.material=$m --local-reach 0"
+  study[insertions_${m}_start1000]="insertions $sc --random-wounds --trials 100 --start 1000 --set tissue.material=$m"
+  study[trials_${m}_seed52817]="run $sc --random-wounds --trials 50 --seed 52817 --set tissue.material=$m"
 done
 
 if [ "${1:-}" = "--list" ]; then

@@ -95,7 +95,7 @@ TEST(Cli, GradingMeasuresTheGraderOnAKnownTrack) {
   const Result bad = RunCli("grading " + kDefault + " --plan-offset=80,-56");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.output.find("--plan-offset"), std::string::npos) << bad.output;
-  const Result r = RunCli("grading " + kDefault + " --rigid --count 1 --out " + out);
+  const Result r = RunCli("grading " + kDefault + " --rigid --trials 1 --out " + out);
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("1 graded"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("0 above 30.0 um"), std::string::npos) << r.output;

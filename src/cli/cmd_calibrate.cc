@@ -28,7 +28,7 @@ using nlohmann::json;
 
 struct Args {
   CommonArgs common;
-  int trials = 1;
+  StudyArgs study;
   int views = 0;        // 0: the scenario's calibration.views
   int validation = 50;  // poses at which the calibrated tip is checked
   bool pictures = true;
@@ -78,7 +78,8 @@ void IcpPicture(const std::string& path, const Scenario& s, const std::vector<Ei
 }
 
 void Run(const Args& a) {
-  const Scenario base = LoadFromArgs(a.common);
+  Scenario base = LoadFromArgs(a.common);
+  ApplyReduced(a.study, &base);
   const std::string dir = PrepareOutDir(a.common, "calibrate", base);
   std::ofstream csv(dir + "/calibration_trials.csv");
   // the metric columns
@@ -98,10 +99,9 @@ void Run(const Args& a) {
   std::map<std::string, std::vector<double>> col;
   int ok_count = 0;
   json trials = json::array();
-  Progress progress("calibrate", a.trials);
-  for (int t = 0; t < a.trials; ++t) {
-    Scenario st = base;
-    st.seed = base.seed + static_cast<std::uint64_t>(t);
+  Progress progress("calibrate", a.study.trials);
+  for (int t = a.study.start; t < a.study.start + a.study.trials; ++t) {
+    Scenario st = TrialScenario(base, a.study, t);  // the bare stage: the wound does not matter
     if (a.views > 0) st.calibration.views = a.views;
     sim::WorldOptions wo;
     wo.tissue_placed = false;  // the bare stage
@@ -209,7 +209,7 @@ void Run(const Args& a) {
     rec["views"] = vj;
     rec["metrics"] = m;
     trials.push_back(rec);
-    csv << t << ',' << s.seed << ',' << run.ok << ",\"" << run.message << "\"," << used << ',' << run.poses_replaced
+    csv << t << ',' << s.seed << ',' << run.ok << ',' << CsvField(run.message) << ',' << used << ',' << run.poses_replaced
         << ',' << run.jogs;
     for (const std::string& k : keys) {
       const double v = m.count(k) ? m[k] : NAN;
@@ -217,20 +217,20 @@ void Run(const Args& a) {
       if (std::isfinite(v)) col[k].push_back(v);
     }
     csv << ',' << run.wall_s << '\n' << std::flush;
-    if (a.trials == 1) {
+    if (a.study.trials == 1) {
       std::cout << (run.ok ? "calibrated" : "calibration failed: " + run.message) << "\n";
       for (const auto& [k, v] : m) std::cout << "  " << k << " = " << v << "\n";
     }
   }
   // the study's summary: RMSE over trials of each error, range of the residuals
-  json summary = {{"trials", a.trials}, {"ok", ok_count}};
+  json summary = {{"trials", a.study.trials}, {"ok", ok_count}};
   for (const auto& [k, v] : col) {
     const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
     summary[k] = {{"rms", Rms(v)}, {"min", *lo}, {"max", *hi}, {"n", v.size()}};
   }
   std::ofstream(dir + "/calibration_summary.json") << summary.dump(2) << "\n";
   std::ofstream(dir + "/calibration_trials.json") << trials.dump(1) << "\n";
-  std::cout << ok_count << " of " << a.trials << " calibrations succeeded\n";
+  std::cout << ok_count << " of " << a.study.trials << " calibrations succeeded\n";
   for (const auto& [k, v] : col)
     std::cout << "  " << std::left << std::setw(30) << k << " rms " << Rms(v) << "  [" << *std::min_element(v.begin(), v.end())
               << ", " << *std::max_element(v.begin(), v.end()) << "]\n";
@@ -243,8 +243,7 @@ const Register reg{{"calibrate",
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--trials", a->trials, "independent trials (seeds seed … seed+N−1)")
-                          ->capture_default_str()->check(CLI::Range(1, 10000));
+                      AddStudyOptions(sub, &a->study, "trial", 1, false, true);
                       sub->add_option("--views", a->views, "m, the desired poses (default: calibration.views)")
                           ->check(CLI::Range(3, 100));
                       sub->add_option("--validation", a->validation, "poses at which the calibrated tip is checked")

@@ -22,9 +22,7 @@ namespace {
 
 struct Args {
   CommonArgs common;
-  int count = 10;
-  int start = 0;
-  bool random_wounds = false;
+  StudyArgs study;
   bool rigid = false;
   std::vector<double> plan_offset_um{80.0, -56.0, 24.0};
   double tolerance_m = 30e-6;
@@ -45,9 +43,9 @@ void Run(const Args& a) {
   csv << "\n" << std::setprecision(9);
   std::vector<double> errors[4];
   int ok = 0;
-  Progress progress("grading", a.count);
-  for (int i = a.start; i < a.start + a.count; ++i) {
-    Scenario s = a.random_wounds ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
+  Progress progress("grading", a.study.trials);
+  for (int i = a.study.start; i < a.study.start + a.study.trials; ++i) {
+    Scenario s = TrialScenario(base, a.study, i);
     if (a.rigid) s.errors.tissue_deformation = false;
     SutureGradingOptions grading = ProcedureOptions::FromScenario(s).grading;  // the scenario's beliefs
     if (a.local_reach_m) grading.local_reach_m = *a.local_reach_m;
@@ -63,10 +61,10 @@ void Run(const Args& a) {
       csv << ',' << e.norm() << ',' << e.x() << ',' << e.y() << ',' << e.z();
     }
     csv << "\n" << std::flush;
-    if (i - a.start < a.pictures && r.volume.ascans > 0)
+    if (i - a.study.start < a.pictures && r.volume.ascans > 0)
       GradingPicture(r.volume, r.grade, r.plan.points_O, r.stitch.ok ? &r.stitch.account.p_O_relaxed : nullptr,
                      dir + "/grading_" + std::to_string(i) + ".png");
-    progress.Update(i - a.start + 1);
+    progress.Update(i - a.study.start + 1);
   }
   progress.Finish();
   auto stats = [&](const std::vector<double>& v) {
@@ -78,13 +76,13 @@ void Run(const Args& a) {
   };
   std::vector<double> all;
   for (const auto& e : errors) all.insert(all.end(), e.begin(), e.end());
-  nlohmann::json j = {{"material", base.tissue.material}, {"count", a.count}, {"ok", ok},
-                      {"random_wounds", a.random_wounds}, {"rigid", a.rigid}, {"plan_offset_um", a.plan_offset_um},
+  nlohmann::json j = {{"material", base.tissue.material}, {"trials", a.study.trials}, {"ok", ok},
+                      {"random_wounds", a.study.random_wounds}, {"rigid", a.rigid}, {"plan_offset_um", a.plan_offset_um},
                       {"tolerance_m", a.tolerance_m}, {"local_reach_m", a.local_reach_m ? *a.local_reach_m : SutureGradingOptions{}.local_reach_m}, {"all_points", stats(all)}};
   for (int k = 0; k < 4; ++k) j["points"][SuturePointName(k)] = stats(errors[k]);
   std::ofstream(dir + "/grading.json") << j.dump(2) << "\n";
   const auto sa = stats(all);
-  std::cout << a.count << " graded stitches (" << base.tissue.material << (a.rigid ? ", rigid tissue" : "") << "): " << ok
+  std::cout << a.study.trials << " graded stitches (" << base.tissue.material << (a.rigid ? ", rigid tissue" : "") << "): " << ok
             << " graded\n";
   if (sa["n"] != 0)
     std::cout << std::fixed << std::setprecision(1) << "  grader against the truth, " << sa["n"].get<int>()
@@ -97,9 +95,7 @@ const Register reg{{"grading", "Measure the OCT grader on scripted stitches whos
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--count", a->count, "number of stitches")->capture_default_str()->check(CLI::Range(1, 100000));
-                      sub->add_option("--start", a->start, "index of the first stitch")->capture_default_str()->check(CLI::NonNegativeNumber);
-                      sub->add_flag("--random-wounds", a->random_wounds, "draw shape, width, depth and tilt per stitch (else the scenario's wound)");
+                      AddStudyOptions(sub, &a->study, "stitch", 10, true, false);
                       sub->add_flag("--rigid", a->rigid, "the tissue does not deform: the suture lies on the tip's circle (a known circular track)");
                       sub->add_option("--plan-offset", a->plan_offset_um, "the plan the grader is told, moved from the true track by X,Y,Z (um, O)")
                           ->expected(3)->delimiter(',')->capture_default_str();

@@ -23,9 +23,7 @@ namespace {
 
 struct Args {
   CommonArgs common;
-  int count = 10;
-  int start = 0;
-  bool randomize = true;
+  StudyArgs study;
 };
 
 void Run(const Args& a) {
@@ -40,9 +38,9 @@ void Run(const Args& a) {
   int ok = 0, finite = 0;
   std::map<size_t, int> by_crossings;  // crossings per stitch → stitches
   nlohmann::json stitches = nlohmann::json::array();
-  Progress progress("insertions", a.count);
-  for (int i = a.start; i < a.start + a.count; ++i) {
-    const Scenario s = a.randomize ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
+  Progress progress("insertions", a.study.trials);
+  for (int i = a.study.start; i < a.study.start + a.study.trials; ++i) {
+    const Scenario s = TrialScenario(base, a.study, i);
     sim::World world(s, a.common.scenario_path);
     const sim::InsertionResult r = sim::RunInsertion(world);
     // the same stitch in a rigid tissue: where the tip would have crossed
@@ -78,7 +76,7 @@ void Run(const Args& a) {
       csv << ',' << mv << ',' << vr;
     }
     csv << "\n" << std::flush;
-    progress.Update(i - a.start + 1);
+    progress.Update(i - a.study.start + 1);
   }
   progress.Finish();
   auto stats = [](const std::vector<double>& v) {
@@ -87,7 +85,7 @@ void Run(const Args& a) {
     for (double x : v) sum += x, mx = std::max(mx, x);
     return nlohmann::json{{"n", v.size()}, {"mean_m", sum / static_cast<double>(v.size())}, {"max_m", mx}};
   };
-  nlohmann::json j = {{"material", base.tissue.material}, {"count", a.count}, {"ok", ok}, {"finite", finite},
+  nlohmann::json j = {{"material", base.tissue.material}, {"trials", a.study.trials}, {"random_wounds", a.study.random_wounds}, {"ok", ok}, {"finite", finite},
                       {"wall_time_s", stats(walls)}};
   for (const auto& [n, c] : by_crossings) j["stitches_by_crossings"][std::to_string(n)] = c;
   j["stitches"] = stitches;
@@ -96,7 +94,7 @@ void Run(const Args& a) {
     j["relaxed_vs_rigid"][names[k]] = stats(vs_rigid[k]);
   }
   std::ofstream(dir + "/insertions.json") << j.dump(2) << "\n";
-  std::cout << a.count << " insertions (" << base.tissue.material << "): " << ok << " one track, " << finite
+  std::cout << a.study.trials << " insertions (" << base.tissue.material << "): " << ok << " one track, " << finite
             << " free of NaN/inf; crossings per stitch:";
   for (const auto& [n, c] : by_crossings) std::cout << ' ' << n << " × " << c;
   std::cout << "\n";
@@ -115,10 +113,7 @@ const Register reg{{"insertions", "Run many scripted stitches (random wounds, ti
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--count", a->count, "number of stitches")->capture_default_str()->check(CLI::Range(1, 100000));
-                      sub->add_option("--start", a->start, "index of the first stitch (to rerun trial i of a study: --start i --count 1)")
-                          ->capture_default_str()->check(CLI::NonNegativeNumber);
-                      sub->add_flag("!--fixed", a->randomize, "use the scenario's wound and tilt for every stitch (only the seed varies)");
+                      AddStudyOptions(sub, &a->study, "stitch", 10, true, false);
                       sub->callback([a] { Run(*a); });
                     }}};
 

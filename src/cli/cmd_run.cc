@@ -24,10 +24,7 @@ using nlohmann::json;
 
 struct Args {
   CommonArgs common;
-  int trials = 1;
-  int start = 0;
-  bool random_wounds = false;
-  bool reduced = false;
+  StudyArgs study;
   bool pictures = true;
 };
 
@@ -136,10 +133,7 @@ json TrialJson(const sim::TrialRecord& r) {
 
 void Run(const Args& a) {
   Scenario base = LoadFromArgs(a.common);
-  if (a.reduced) {
-    base.oct.samples = Eigen::Vector3i(400, base.oct.samples.y(), 360);
-    base.calibration.views = std::min(base.calibration.views, 6);
-  }
+  ApplyReduced(a.study, &base);
   const std::string dir = PrepareOutDir(a.common, "run", base);
   json trials = json::array();
   // per point, per axis (X, Y, Z, 3-D): OCT-found − plan, and truth − plan
@@ -153,8 +147,8 @@ void Run(const Args& a) {
   for (int i = 0; i < 4; ++i)
     for (const char* k : {"x", "y", "z", "3d"}) csv << ',' << SuturePointName(i) << "_truth_" << k << "_m";
   csv << "\n" << std::setprecision(9);
-  for (int t = a.start; t < a.start + a.trials; ++t) {
-    const Scenario s = a.random_wounds ? sim::RandomStitchScenario(base, t) : sim::StitchScenario(base, t);
+  for (int t = a.study.start; t < a.study.start + a.study.trials; ++t) {
+    const Scenario s = TrialScenario(base, a.study, t);
     sim::TrialOptions opt;
     std::cerr << "trial " << t << " (seed " << s.seed << ", " << s.tissue.material << ", " << s.wound.shape << " wound "
               << s.wound.width_m * 1e3 << " x " << s.wound.depth_m * 1e3 << " mm)\n";
@@ -188,9 +182,9 @@ void Run(const Args& a) {
     std::cerr << "  " << (r.complete() ? std::string("complete") : std::string(sim::TrialOutcomeName(r.outcome)) + ": " + r.message)
               << " (" << r.wall_s << " s)\n";
   }
-  json summary = {{"trials", a.trials}, {"complete", ok}, {"outcomes", outcomes}, {"material", base.tissue.material}};
+  json summary = {{"trials", a.study.trials}, {"complete", ok}, {"outcomes", outcomes}, {"material", base.tissue.material}};
   const char* axes[4] = {"x", "y", "z", "3d"};
-  std::cout << ok << " of " << a.trials << " trials complete (" << base.tissue.material << ")";
+  std::cout << ok << " of " << a.study.trials << " trials complete (" << base.tissue.material << ")";
   for (const auto& [k, n] : outcomes)
     if (k != "complete") std::cout << ", " << n << " " << k;
   std::cout << "\n"
@@ -214,11 +208,7 @@ const Register reg{{"run",
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--trials", a->trials, "number of trials; trial i (from --start) has seed seed·1000003 + i")
-                          ->capture_default_str()->check(CLI::Range(1, 100000));
-                      sub->add_option("--start", a->start, "index of the first trial")->capture_default_str()->check(CLI::NonNegativeNumber);
-                      sub->add_flag("--random-wounds", a->random_wounds, "draw each trial's wound (shape, width 2.5-5.1 mm, depth 1.2-3.1 mm, tilt ±9°)");
-                      sub->add_flag("--reduced", a->reduced, "test resolution: 400 × 360 A-scans per volume, at most 6 calibration views");
+                      AddStudyOptions(sub, &a->study, "trial", 1, true, true);
                       sub->add_flag("!--no-pictures", a->pictures, "no PNGs");
                       sub->callback([a] { Run(*a); });
                     }}};

@@ -35,12 +35,16 @@ struct Args {
 };
 
 void Run(const Args& a) {
-  const Scenario s = LoadFromArgs(a.common);
+  Scenario s = LoadFromArgs(a.common);
+  {
+    StudyArgs reduced;
+    reduced.reduced = a.reduced;
+    ApplyReduced(reduced, &s);
+  }
   const std::string dir = PrepareOutDir(a.common, "scan", s);
   const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
   ScanPattern pattern = ScanPattern::Volume(s.oct);
-  if (a.reduced) pattern.ascans /= 4, pattern.bscans /= 4;
   if (a.pattern == "bscan") {
     const std::vector<double> b = a.bscan.empty() ? std::vector<double>{0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), 0.0, s.oct.field_of_view_m.x()} : a.bscan;
     pattern = ScanPattern::Bscan(b[0], b[1], b[2], b[3], a.ascans > 0 ? a.ascans : s.oct.samples.x());
@@ -155,7 +159,7 @@ const Register reg{{"scan", "Synthetic OCT of the simulated world (or --replay o
                       sub->add_option("--region", a->region, "region: X0 X1 Z0 Z1 (m in O)")->expected(4);
                       sub->add_option("--ascans", a->ascans, "A-scans per B-scan (default: the scenario's)")->check(CLI::PositiveNumber);
                       sub->add_option("--bscans", a->bscans, "B-scans (volume, region)")->check(CLI::PositiveNumber);
-                      sub->add_flag("--reduced", a->reduced, "volume at a quarter of the lateral sampling in each direction");
+                      sub->add_flag("--reduced", a->reduced, "test resolution: 400 × 360 A-scans per volume");
                       sub->add_flag("--no-tissue", a->no_tissue, "image the needle and driver without the tissue block (calibration on the bare stage)");
                       sub->add_option("--during-stitch", a->during_stitch_s, "run a scripted stitch and scan this many seconds after the needle first enters the tissue")
                           ->check(CLI::NonNegativeNumber);

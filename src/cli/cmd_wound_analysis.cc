@@ -25,10 +25,8 @@ namespace {
 
 struct Args {
   CommonArgs common;
-  int wounds = 1;
+  StudyArgs study;
   int bscans = 10;
-  int start = 0;
-  bool randomize = true;
   std::string materials = "both";
   std::vector<double> undercut;  // lip, depth (m)
   int pictures = 4;
@@ -106,12 +104,12 @@ void Run(const Args& a) {
   };
   std::map<std::string, Tally> tally;  // "<method>", "<method>/<material>", "<method>/<shape>"
   int pictures = 0, failure_pictures = 0, skipped = 0, analysed = 0, wounds = 0;
-  const size_t planned = a.total > 0 ? static_cast<size_t>(a.total) : static_cast<size_t>(a.wounds) * a.bscans;
+  const size_t planned = a.total > 0 ? static_cast<size_t>(a.total) : static_cast<size_t>(a.study.trials) * a.bscans;
   Progress progress("wound-analysis", planned);
   auto progress_done = [&] { return a.total > 0 ? static_cast<size_t>(analysed) : static_cast<size_t>(analysed + skipped); };
-  for (int i = a.start; i < a.start + a.wounds && (a.total <= 0 || analysed < a.total); ++i) {
+  for (int i = a.study.start; i < a.study.start + a.study.trials && (a.total <= 0 || analysed < a.total); ++i) {
     ++wounds;
-    Scenario s = a.randomize ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
+    Scenario s = TrialScenario(base, a.study, i);
     s.tissue.material = materials[static_cast<size_t>(i) % materials.size()];
     s.tissue.mesh.fine_spacing_m = std::min(s.tissue.mesh.fine_spacing_m, a.mesh_m);
     sim::World world(s, a.common.scenario_path);
@@ -238,12 +236,9 @@ const Register reg{{"wound-analysis",
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--wounds", a->wounds, "number of random wounds (shape, width 2.5-5.1 mm, depth 1.2-3.1 mm, tilt ±9°)")
-                          ->capture_default_str()->check(CLI::Range(1, 100000));
+                      AddStudyOptions(sub, &a->study, "wound", 1, true, false);
                       sub->add_option("--bscans", a->bscans, "B-scans per wound, spread over 4 mm of its length")
                           ->capture_default_str()->check(CLI::Range(1, 1000));
-                      sub->add_option("--start", a->start, "index of the first wound")->capture_default_str()->check(CLI::NonNegativeNumber);
-                      sub->add_flag("!--fixed", a->randomize, "the scenario's wound and tilt for every wound (only the seed varies)");
                       sub->add_option("--materials", a->materials, "both (alternating), phantom or porcine_skin")
                           ->capture_default_str()->check(CLI::IsMember({"both", "phantom", "porcine_skin"}));
                       sub->add_option("--undercut", a->undercut, "undercut walls: LIP,DEPTH (m): the rims hang LIP over the wound, fading to nothing at DEPTH")

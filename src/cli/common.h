@@ -32,6 +32,28 @@ Scenario LoadFromArgs(const CommonArgs& args);
 // (scenario.resolved.yaml); returns the folder.
 std::string PrepareOutDir(const CommonArgs& args, const std::string& subcommand, const Scenario& s);
 
+// The study options every study subcommand shares, with one meaning each:
+// --trials N, --start I (trial i's seed is seed·1000003 + i, whatever the
+// subcommand), --random-wounds (each trial draws its wound: shape, width
+// 2.5-5.1 mm, depth 1.2-3.1 mm, tilt ±9°; else the scenario's wound) and,
+// where the subcommand images, --reduced (test resolution: 400 × 360 A-scans
+// per volume, at most 6 calibration views).
+struct StudyArgs {
+  int trials = 1;
+  int start = 0;
+  bool random_wounds = false;
+  bool reduced = false;
+};
+// `what`: what one trial is ("trial", "stitch", "wound"); `default_trials`
+// the subcommand's default count; --random-wounds where the wound matters,
+// --reduced where the subcommand images
+void AddStudyOptions(CLI::App* sub, StudyArgs* args, const std::string& what, int default_trials, bool with_wounds,
+                     bool with_reduced);
+// trial i's scenario (its seed, and its wound with --random-wounds)
+Scenario TrialScenario(const Scenario& base, const StudyArgs& args, int i);
+// --reduced applied to the scenario (no change without it)
+void ApplyReduced(const StudyArgs& args, Scenario* s);
+
 // root mean square of the values; NaN when there are none
 double Rms(const std::vector<double>& v);
 // one CSV field: as it is, or quoted (RFC 4180) when it holds a comma, a quote or a line break

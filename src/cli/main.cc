@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "common.h"
+#include "sim/insertion.h"
 #include "octsuture_version.h"
 
 namespace octsuture::cli {
@@ -42,6 +43,33 @@ double Rms(const std::vector<double>& v) {
   double s = 0.0;
   for (double x : v) s += x * x;
   return v.empty() ? NAN : std::sqrt(s / static_cast<double>(v.size()));
+}
+
+void AddStudyOptions(CLI::App* sub, StudyArgs* a, const std::string& what, int default_trials, bool with_wounds,
+                     bool with_reduced) {
+  a->trials = default_trials;
+  const std::string whats = what + (what.ends_with("ch") ? "es" : "s");
+  sub->add_option("--trials", a->trials, "number of " + whats + "; " + what + " i (from --start) has seed seed·1000003 + i")
+      ->capture_default_str()
+      ->check(CLI::Range(1, 100000));
+  sub->add_option("--start", a->start, "index of the first " + what + " (--start i --trials 1 reruns " + what + " i of a study)")
+      ->capture_default_str()
+      ->check(CLI::NonNegativeNumber);
+  if (with_wounds)
+    sub->add_flag("--random-wounds", a->random_wounds,
+                  "draw each " + what + "'s wound (shape, width 2.5-5.1 mm, depth 1.2-3.1 mm, tilt ±9°); else the scenario's wound");
+  if (with_reduced)
+    sub->add_flag("--reduced", a->reduced, "test resolution: 400 × 360 A-scans per volume, at most 6 calibration views");
+}
+
+Scenario TrialScenario(const Scenario& base, const StudyArgs& a, int i) {
+  return a.random_wounds ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
+}
+
+void ApplyReduced(const StudyArgs& a, Scenario* s) {
+  if (!a.reduced) return;
+  s->oct.samples = Eigen::Vector3i(400, s->oct.samples.y(), 360);
+  s->calibration.views = std::min(s->calibration.views, 6);
 }
 
 std::string CsvField(const std::string& text) {
