@@ -25,6 +25,13 @@ for m in phantom porcine_skin; do
   study[insertions_${m}_start1000]="insertions $sc --random-wounds --trials 100 --start 1000 --set tissue.material=$m"
   study[trials_${m}_seed52817]="run $sc --random-wounds --trials 50 --seed 52817 --set tissue.material=$m"
 done
+# the grader's belief of the group index, off by ±0.02 (true: phantom 1.41, porcine skin 1.40)
+for g in 1.39 1.41 1.43; do
+  study[grading_group_index_phantom_$g]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=phantom --set grading.group_index.phantom=$g"
+done
+for g in 1.38 1.4 1.42; do
+  study[grading_group_index_porcine_skin_$g]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=$g"
+done
 
 if [ "${1:-}" = "--list" ]; then
   printf '%s\n' "${!study[@]}" | sort

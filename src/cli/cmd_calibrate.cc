@@ -116,7 +116,7 @@ void Run(const Args& a) {
     const std::vector<NeedleSurfacePoint> model = SampleNeedleSurface(s.needle, s.needle_cloud_spacing_m);
     const CalibrationRun run = RunCalibration(world.arm(), world.scanner(), w, s, opt, [&](const CalibrationViewRecord& r, const Volume8&) {
       X_WE_true[{r.stage, r.index}] = w.robot.FramePose(world.scene().JointPositions(), w.tool_link);
-      if (a.pictures && t == 0 && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
+      if (a.pictures && t == a.study.start && r.segmentation.ok && pictures_done < 2 && (r.stage == "view" || pictures_done == 0)) {
         const std::string tag = r.stage + std::to_string(r.index);
         SegmentationPicture(dir + "/segmentation_" + tag + ".png", r.segmentation);
         if (r.icp.ok) IcpPicture(dir + "/icp_" + tag + ".png", s, r.segmentation.cloud_O, model, r.icp.X_ON);
@@ -124,7 +124,7 @@ void Run(const Args& a) {
         ++pictures_done;
       }
     });
-    progress.Update(t + 1);
+    progress.Update(t - a.study.start + 1);
     json rec = {{"trial", t}, {"seed", s.seed}, {"ok", run.ok}, {"message", run.message}, {"wall_s", run.wall_s},
                 {"poses_replaced", run.poses_replaced}, {"true_X_EN", PoseJson(truth.X_EN)},
                 {"true_X_WO", PoseJson(truth.X_WO)}};

@@ -1,5 +1,6 @@
 #include "octsuture/progress.h"
 
+#include <algorithm>
 #include <cstdio>
 #include <iostream>
 #include <sstream>
@@ -23,7 +24,7 @@ std::string Progress::FormatSeconds(double s) {
 }
 
 void Progress::Update(std::size_t done) {
-  done_ = done;
+  done_ = std::min(done, total_);  // never past the end (a bar of negative length)
   const auto now = std::chrono::steady_clock::now();
   if (tty_) {
     if (now - last_draw_ > std::chrono::milliseconds(100)) {

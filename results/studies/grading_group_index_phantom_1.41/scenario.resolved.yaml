@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture grading scenarios/default.yaml --rigid --random-wounds --count 20 --set tissue.material=phantom --set grading.group_index.phantom=1.41 --out results/studies/grading_group_index_phantom_1.41
-# From commit: 145e91464c930d9fecbd130729a3a3f26f1407ea-dirty
-# At: 2026-12-16 23:57:51 UTC
+# Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=phantom --set grading.group_index.phantom=1.41 --out /work/main/results/studies/grading_group_index_phantom_1.41
+# From commit: 7c349230a5240933c6f9b0f7f408b9fbf0d0167a-dirty
+# At: 2026-12-17 01:43:05 UTC
 
 name: default
 seed: 1

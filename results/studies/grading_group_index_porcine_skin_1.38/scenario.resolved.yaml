@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture grading scenarios/default.yaml --rigid --random-wounds --count 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.38 --out results/studies/grading_group_index_porcine_skin_1.38
-# From commit: 145e91464c930d9fecbd130729a3a3f26f1407ea-dirty
-# At: 2026-12-16 23:58:56 UTC
+# Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.38 --out /work/main/results/studies/grading_group_index_porcine_skin_1.38
+# From commit: 7c349230a5240933c6f9b0f7f408b9fbf0d0167a-dirty
+# At: 2026-12-17 01:46:23 UTC
 
 name: default
 seed: 1
