@@ -19,9 +19,9 @@ for m in phantom porcine_skin; do
   study[grading_rigid_${m}_plus]="grading $sc --rigid --trials 20 --set tissue.material=$m"
   study[grading_rigid_${m}_minus]="grading $sc --rigid --trials 20 --set tissue.material=$m --plan-offset=-80,56,-24"
   study[grading_rigid_random_$m]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=$m"
-  study[grading_rigid_random_${m}_unrefined]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=$m --local-reach 0"
+  study[grading_rigid_random_${m}_unrefined]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=$m --set grading.local_reach_m=0"
   study[grading_relaxed_$m]="grading $sc --trials 8 --set tissue.material=$m"
-  study[grading_relaxed_${m}_unrefined]="grading $sc --trials 8 --set tissue.material=$m --local-reach 0"
+  study[grading_relaxed_${m}_unrefined]="grading $sc --trials 8 --set tissue.material=$m --set grading.local_reach_m=0"
   study[insertions_${m}_start1000]="insertions $sc --random-wounds --trials 100 --start 1000 --set tissue.material=$m"
   study[trials_${m}_seed52817]="run $sc --random-wounds --trials 50 --seed 52817 --set tissue.material=$m"
 done

@@ -96,7 +96,7 @@ ScriptedGrade GradeScriptedStitch(const Scenario& s, const Eigen::Vector3d& plan
     const Volume8 v = ScanVolume(world.scanner(),
                                  ScanPattern::Bscan(c.x(), c.z(), 0.0, s.oct.field_of_view_m.x(), s.oct.samples.x()),
                                  processing, truth.X_WO);
-    before = AnalyzeWound(v, 0);
+    before = AnalyzeWound(v, 0, ProcedureOptions::FromScenario(s).wound);
   }
   if (!before.ok) {
     out.message = "wound analysis: " + before.message;

@@ -20,6 +20,7 @@
 #include "octsuture/kinematics/needle.h"
 #include "octsuture/kinematics/robot_model.h"
 #include "octsuture/kinematics/se3.h"
+#include "octsuture/perception/suture_grading_options.h"
 
 namespace octsuture {
 
@@ -181,7 +182,14 @@ struct Scenario {
       double phantom = 1.41;
       double porcine_skin = 1.40;
     } group_index;
+    // every other threshold of the grader (grading.<field>; its group_index
+    // comes from group_index above, its layer search from wound_analysis)
+    SutureGradingOptions options;
   } grading;
+
+  // the wound analysis's thresholds (wound_analysis.<field>), used by the
+  // procedure's wound scan, the wound-analysis study and the grader's layer
+  WoundAnalysisOptions wound_analysis;
 
   // error sources, each switchable on its own
   struct Errors {

@@ -27,7 +27,6 @@ struct Args {
   std::vector<double> plan_offset_um{80.0, -56.0, 24.0};
   double tolerance_m = 30e-6;
   int pictures = 0;
-  std::optional<double> local_reach_m;  // overrides the grader's default
 };
 
 void Run(const Args& a) {
@@ -48,7 +47,6 @@ void Run(const Args& a) {
     Scenario s = TrialScenario(base, a.study, i);
     if (a.rigid) s.errors.tissue_deformation = false;
     SutureGradingOptions grading = ProcedureOptions::FromScenario(s).grading;  // the scenario's beliefs
-    if (a.local_reach_m) grading.local_reach_m = *a.local_reach_m;
     const sim::ScriptedGrade r = sim::GradeScriptedStitch(s, offset, grading);
     ok += r.ok;
     csv << i << ',' << s.seed << ',' << s.tissue.material << ',' << s.wound.shape << ',' << s.wound.width_m << ','
@@ -78,7 +76,7 @@ void Run(const Args& a) {
   for (const auto& e : errors) all.insert(all.end(), e.begin(), e.end());
   nlohmann::json j = {{"material", base.tissue.material}, {"trials", a.study.trials}, {"ok", ok},
                       {"random_wounds", a.study.random_wounds}, {"rigid", a.rigid}, {"plan_offset_um", a.plan_offset_um},
-                      {"tolerance_m", a.tolerance_m}, {"local_reach_m", a.local_reach_m ? *a.local_reach_m : SutureGradingOptions{}.local_reach_m}, {"all_points", stats(all)}};
+                      {"tolerance_m", a.tolerance_m}, {"local_reach_m", base.grading.options.local_reach_m}, {"all_points", stats(all)}};
   for (int k = 0; k < 4; ++k) j["points"][SuturePointName(k)] = stats(errors[k]);
   std::ofstream(dir + "/grading.json") << j.dump(2) << "\n";
   const auto sa = stats(all);
@@ -99,9 +97,6 @@ const Register reg{{"grading", "Measure the OCT grader on scripted stitches whos
                       sub->add_flag("--rigid", a->rigid, "the tissue does not deform: the suture lies on the tip's circle (a known circular track)");
                       sub->add_option("--plan-offset", a->plan_offset_um, "the plan the grader is told, moved from the true track by X,Y,Z (um, O)")
                           ->expected(3)->delimiter(',')->capture_default_str();
-                      sub->add_option("--local-reach", a->local_reach_m,
-                                      "how far (m) the refinement near each crossing may move it along the thread; 0: the circle's crossing (default 0.3e-3)")
-                          ->check(CLI::NonNegativeNumber);
                       sub->add_option("--pictures", a->pictures,
                                       "write grading_<i>.png for the first N stitches: the thread found (cyan), circles (orange), "
                                       "planned (white), found (magenta), true (green)")

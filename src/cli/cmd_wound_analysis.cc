@@ -154,7 +154,7 @@ void Run(const Args& a) {
       WoundAnalysis results[2];
       Grade grades[2];
       for (int m = 0; m < 2; ++m) {
-        WoundAnalysisOptions opt;
+        WoundAnalysisOptions opt = s.wound_analysis;  // the scenario's thresholds; both searches compared
         opt.search = searches[m];
         const auto t0 = std::chrono::steady_clock::now();
         results[m] = AnalyzeWound(v, 0, opt);

@@ -214,6 +214,51 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("grading.group_index.porcine_skin", s.grading.group_index.porcine_skin, Between(1.0, 2.0),
            "group index the suture grader believes for porcine skin");
 
+  {
+    SutureGradingOptions& g = s.grading.options;
+    const Range um{0.0, 5e-3, false};
+    vis.Real("grading.suture_radius_m", g.suture_radius_m, kPositive, "the suture's radius (m)");
+    vis.Real("grading.surface_trim_m", g.surface_trim_m, um, "the surface lines leave out layers farther off than max(this, 3 robust SD) (m)");
+    vis.Real("grading.min_depth_below_surface_m", g.min_depth_below_surface_m, um, "the thread is looked for this far below the surface's return (m)");
+    vis.Real("grading.search_band_m", g.search_band_m, kPositive, "and at most this far either side of the planned circle (m)");
+    vis.Real("grading.context_m", g.context_m, kPositive, "the tissue around a thread candidate: its median over ± this (m)");
+    f.Int("grading.min_brightness", g.min_brightness, 0, 255, "the thread's return (8-bit, mean over 3 pixels) at least this");
+    f.Int("grading.min_contrast", g.min_contrast, 0, 255, "and this much above the tissue around it");
+    vis.Real("grading.region_half_width_m", g.region_half_width_m, kPositive, "the grading region volume: ± this about the plan's plane (m)");
+    vis.Real("grading.bscan_step_m", g.bscan_step_m, kPositive, "its B-scans this far apart (m)");
+    vis.Real("grading.min_sin_beam_thread", g.min_sin_beam_thread, Between(0.0, 1.0), "thread points where sin(beam, thread) is below this are left out");
+    vis.Real("grading.end_clearance_m", g.end_clearance_m, um, "thread points this close to the surface are left out of the fits (m)");
+    vis.Real("grading.trim_floor_m", g.trim_floor_m, kPositive, "the thread's fits drop points farther off than max(this, 3 × spread) (m)");
+    vis.Real("grading.local_fit_m", g.local_fit_m, kPositive, "each crossing refined on the thread within this of it (m)");
+    vis.Real("grading.local_reach_m", g.local_reach_m, um, "the refined crossing at most this far along the thread from the circle's (m; 0: no refinement)");
+    f.Int("grading.min_local_points", g.min_local_points, 3, 100000, "the refinement needs at least this many thread points");
+    vis.Real("grading.refine_min_offset_m", g.refine_min_offset_m, um, "and refines only where their median offset from the circle exceeds this (m)");
+  }
+  {
+    WoundAnalysisOptions& w = s.wound_analysis;
+    std::string search = w.search == LayerSearch::kAmal ? "amal" : "shortest_path";
+    vis.Choice("wound_analysis.search", search, {"amal", "shortest_path"}, "the top layer's graph search: AMAL (the paper's) or the plain shortest path");
+    w.search = search == "amal" ? LayerSearch::kAmal : LayerSearch::kShortestPath;
+    vis.Real("wound_analysis.amal_exponent", w.amal_exponent, Between(1.0, 10.0), "AMAL's exponent x");
+    f.Int("wound_analysis.graph_step_ascans", w.graph_step_ascans, 1, 64, "graph node spacing (A-scans)");
+    f.Int("wound_analysis.graph_step_depth", w.graph_step_depth, 1, 64, "and depth pixels");
+    vis.Real("wound_analysis.image_blur_sigma_px", w.image_blur_sigma_px, Between(0.0, 100.0), "Gaussian blur before the gradient (px)");
+    vis.Real("wound_analysis.min_edge_weight", w.min_edge_weight, kPositive, "w_min, the smallest edge weight");
+    vis.Real("wound_analysis.step_window_depth_m", w.step_window_depth_m, kPositive, "the step-edge windows: depth (m)");
+    vis.Real("wound_analysis.step_window_lateral_m", w.step_window_lateral_m, kPositive, "and across the A-scans (m)");
+    f.Int("wound_analysis.peak_search_px", w.peak_search_px, 0, 1000, "the surface: the first peak this close below the steepest rise (px)");
+    vis.Real("wound_analysis.gradient_saturation", w.gradient_saturation, Between(1e-6, 1.0), "g = min(1, |∇| / (this × the largest |∇|))");
+    vis.Real("wound_analysis.level_band_m", w.level_band_m, kPositive, "levelling: farther below the level line is wound (m)");
+    vis.Real("wound_analysis.smooth_sigma_px", w.smooth_sigma_px, Between(0.0, 1000.0), "the layer's 1-D Gaussian (A-scan samples)");
+    vis.Real("wound_analysis.start_threshold", w.start_threshold, Between(-1000.0, 0.0), "the wound's start: gradient below this (µm of height per A-scan)");
+    vis.Real("wound_analysis.end_threshold", w.end_threshold, Between(0.0, 1000.0), "its end: gradient above this (µm per A-scan)");
+    vis.Flag("wound_analysis.refine_rims", w.refine_rims, "refine the rims on the wall's line (off: the threshold points)");
+    vis.Real("wound_analysis.rim_drop_m", w.rim_drop_m, kPositive, "the wall begins where the layer is this far below the level (m)");
+    vis.Real("wound_analysis.rim_fit_depth_m", w.rim_fit_depth_m, kPositive, "and its line is fitted over this much depth (m)");
+    vis.Real("wound_analysis.deep_sigma_px", w.deep_sigma_px, Between(0.0, 1000.0), "the layer's smoothing for the deepest point (px)");
+    vis.Real("wound_analysis.min_wound_depth_m", w.min_wound_depth_m, kNonNegative, "shallower: no wound in the B-scan (m)");
+  }
+
   vis.Flag("errors.grasp", s.errors.grasp, "needle grasp error on (X_EN drawn from grasp.error)");
   vis.Flag("errors.repeatability", s.errors.repeatability, "robot repeatability error on");
   vis.Flag("errors.tissue_deformation", s.errors.tissue_deformation, "tissue deforms under the needle (off: rigid)");

@@ -228,6 +228,9 @@ ProcedureOptions ProcedureOptions::FromScenario(const Scenario& s) {
   ProcedureOptions o;
   o.calibration = CalibrationProcedureOptions::FromScenario(s);
   o.plan.grasp_arc_position_m = s.grasp.nominal.arc_position_m;
+  o.wound = s.wound_analysis;
+  o.grading = s.grading.options;
+  o.grading.layer = s.wound_analysis;
   o.grading.group_index = s.tissue.material == "porcine_skin" ? s.grading.group_index.porcine_skin
                                                               : s.grading.group_index.phantom;
   return o;
