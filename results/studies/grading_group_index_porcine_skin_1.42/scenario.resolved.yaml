@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture grading scenarios/default.yaml --rigid --random-wounds --count 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.42 --out results/studies/grading_group_index_porcine_skin_1.42
-# From commit: 145e91464c930d9fecbd130729a3a3f26f1407ea-dirty
-# At: 2026-12-16 23:59:58 UTC
+# Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.42 --out /work/main/results/studies/grading_group_index_porcine_skin_1.42
+# From commit: b0246d95a10a97e758fffd0f8feb6758e5225b05
+# At: 2026-12-17 01:59:11 UTC
 
 name: default
 seed: 1

@@ -1,6 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture grading scenarios/default.yaml --set tissue.material=phantom
-# At: 2026-12-16 17:32:00 UTC
+# Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --trials 20 --set tissue.material=phantom --plan-offset=-80,56,-24 --out /work/main/results/studies/grading_rigid_phantom_minus
+# From commit: b0246d95a10a97e758fffd0f8feb6758e5225b05
+# At: 2026-12-17 02:00:59 UTC
 
 name: default
 seed: 1
@@ -122,6 +123,10 @@ materials:
     dermis_attenuation_per_m: 2000.0
     epidermis_backscatter: 1.5
     dermis_backscatter: 1.0
+grading:
+  group_index:
+    phantom: 1.41
+    porcine_skin: 1.4
 errors:
   grasp: true
   repeatability: true
