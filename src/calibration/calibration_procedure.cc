@@ -362,9 +362,12 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
             }
         if (planned) break;
       }
+      if (!planned && why_first.empty())  // no candidate was even tried
+        why_first = "no turned pose keeps the needle's highest point " +
+                    std::to_string(static_cast<int>(std::lround(o.top_margin_m * 1e6))) + " µm below zero delay";
       if (!planned)
         throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why_first +
-                                 (why != why_first ? "; turned and raised otherwise: " + why : std::string()));
+                                 (!why.empty() && why != why_first ? "; turned and raised otherwise: " + why : std::string()));
       // the first view from several starts; once it is registered, the
       // scanner's place follows from it (with the nominal grasp), and the
       // next views, small moves away, are predicted to a few tenths of a mm
