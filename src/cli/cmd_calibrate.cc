@@ -79,7 +79,7 @@ void IcpPicture(const std::string& path, const Scenario& s, const std::vector<Ei
 
 void Run(const Args& a) {
   Scenario base = LoadFromArgs(a.common);
-  ApplyReduced(a.study, &base);
+  ApplyReduced(a.study.reduced, &base);
   const std::string dir = PrepareOutDir(a.common, "calibrate", base);
   std::ofstream csv(dir + "/calibration_trials.csv");
   // the metric columns

@@ -133,7 +133,7 @@ json TrialJson(const sim::TrialRecord& r) {
 
 void Run(const Args& a) {
   Scenario base = LoadFromArgs(a.common);
-  ApplyReduced(a.study, &base);
+  ApplyReduced(a.study.reduced, &base);
   const std::string dir = PrepareOutDir(a.common, "run", base);
   json trials = json::array();
   // per point, per axis (X, Y, Z, 3-D): OCT-found − plan, and truth − plan

@@ -36,11 +36,7 @@ struct Args {
 
 void Run(const Args& a) {
   Scenario s = LoadFromArgs(a.common);
-  {
-    StudyArgs reduced;
-    reduced.reduced = a.reduced;
-    ApplyReduced(reduced, &s);
-  }
+  ApplyReduced(a.reduced, &s);
   const std::string dir = PrepareOutDir(a.common, "scan", s);
   const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);

@@ -51,8 +51,8 @@ void AddStudyOptions(CLI::App* sub, StudyArgs* args, const std::string& what, in
                      bool with_reduced);
 // trial i's scenario (its seed, and its wound with --random-wounds)
 Scenario TrialScenario(const Scenario& base, const StudyArgs& args, int i);
-// --reduced applied to the scenario (no change without it)
-void ApplyReduced(const StudyArgs& args, Scenario* s);
+// test resolution (--reduced) applied to the scenario (no change when `reduced` is false)
+void ApplyReduced(bool reduced, Scenario* s);
 
 // root mean square of the values; NaN when there are none
 double Rms(const std::vector<double>& v);

@@ -66,8 +66,8 @@ Scenario TrialScenario(const Scenario& base, const StudyArgs& a, int i) {
   return a.random_wounds ? sim::RandomStitchScenario(base, i) : sim::StitchScenario(base, i);
 }
 
-void ApplyReduced(const StudyArgs& a, Scenario* s) {
-  if (!a.reduced) return;
+void ApplyReduced(bool reduced, Scenario* s) {
+  if (!reduced) return;
   s->oct.samples = Eigen::Vector3i(400, s->oct.samples.y(), 360);
   s->calibration.views = std::min(s->calibration.views, 6);
 }
