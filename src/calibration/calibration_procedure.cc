@@ -76,12 +76,13 @@ CalibrationProcedureOptions CalibrationProcedureOptions::FromScenario(const Scen
 }
 
 std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationProcedureOptions& o, int count,
-                                         const std::function<bool(const Pose&)>& accept, int* rejected) {
+                                         const std::function<bool(const Pose&)>& accept, int* rejected,
+                                         const Eigen::Matrix3d* R_centre) {
   std::mt19937_64 rng(o.seed);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
   std::normal_distribution<double> g;
   const double shift_x = u01(rng), shift_z = u01(rng);  // Cranley–Patterson shift of the sequence
-  const Eigen::Matrix3d R0 = ViewOrientation(o).linear();
+  const Eigen::Matrix3d R0 = R_centre ? *R_centre : ViewOrientation(o).linear();
   const double fx = s.oct.field_of_view_m.x(), fz = s.oct.field_of_view_m.z(), m = o.fov_margin_m;
   std::vector<Pose> out;
   int halton = 1, attempts = 0, refused = 0, here_refused = 0;
@@ -145,8 +146,10 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
   // IK and a collision-free joint path to the needle pose X_ON (in the
   // estimated O); false with the reason
   // (clearance: the smallest over the pose and the move there, for choosing among candidates)
-  auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why, double* clearance = nullptr) {
-    const JointVector here = arm.JointPositions();
+  // (from: plan from there rather than from where the arm is)
+  auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why, double* clearance = nullptr,
+                  const JointVector* from = nullptr) {
+    const JointVector here = from ? *from : arm.JointPositions();
     *q = here;
     const IkSummary ik = SolveIk(w.robot, w.tool_link, X_EN, X_WO * X_ON, here, q, s.ik);
     if (!ik.converged) {
@@ -206,7 +209,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       } else {  // millimetres off: wider correspondences, several starts
         IcpOptions wide = o.icp;
         wide.coarse_correspondence_m = std::max(wide.coarse_correspondence_m, 1.5e-3);
-        r.icp = reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, wide);
+        r.icp = reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, wide, o.rough_tilts_rad);
       }
       r.icp_s = Seconds(t0);
       r.used = r.icp.ok;
@@ -233,15 +236,123 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // until the tip sits within 0.3 mm of where it was sent
     // the view orientation, then flatter ones (the needle's depth extent
     // 5.8 mm at the view orientation, 5.2 mm at the last)
-    std::vector<Eigen::Matrix3d> centre_orientations;
-    for (const Eigen::Vector3d& d_rpy : {Eigen::Vector3d(0.0, 0.0, 0.0), Eigen::Vector3d(0.0, -0.3, 0.0),
-                                         Eigen::Vector3d(-0.2, -0.3, 0.0), Eigen::Vector3d(-0.2, 0.0, 0.0)}) {
-      CalibrationProcedureOptions turned = o;
-      turned.view_rpy_rad += d_rpy;
-      const Eigen::Matrix3d R = ViewOrientation(turned).linear();
-      if (TipVisible(R, o)) centre_orientations.push_back(R);
-    }
-    for (int jog = 0; jog < 4; ++jog) {
+    // Where the stage stands high in the volume (the scanner placed low), a
+    // needle at these meets it with its arc or the driver's jaws: then the
+    // tip turned nearer the beam (yaw +0.2 to +0.4 rad, its axis 0.59–0.63
+    // rad from the beam), which lifts the arc's lowest point: depth extent
+    // 3.8–4.9 mm, and with the nominal grasp at least 0.6 mm between the
+    // needle and a stage 3 mm higher than nominal, the driver 1.2 mm or more
+    // from the scanner head.
+    std::vector<Eigen::Matrix3d> centre_orientations, flat_orientations;
+    auto orientations = [&](std::initializer_list<Eigen::Vector3d> d_rpys, std::vector<Eigen::Matrix3d>* out) {
+      for (const Eigen::Vector3d& d_rpy : d_rpys) {
+        CalibrationProcedureOptions turned = o;
+        turned.view_rpy_rad += d_rpy;
+        const Eigen::Matrix3d R = ViewOrientation(turned).linear();
+        if (TipVisible(R, o)) out->push_back(R);
+      }
+    };
+    orientations({Eigen::Vector3d(0.0, 0.0, 0.0), Eigen::Vector3d(0.0, -0.3, 0.0), Eigen::Vector3d(-0.2, -0.3, 0.0),
+                  Eigen::Vector3d(-0.2, 0.0, 0.0)},
+                 &centre_orientations);
+    orientations({Eigen::Vector3d(0.0, 0.0, 0.2), Eigen::Vector3d(0.0, -0.3, 0.4), Eigen::Vector3d(-0.1, 0.0, 0.4),
+                  Eigen::Vector3d(0.0, -0.6, 0.4)},
+                 &flat_orientations);
+    // rough view k > 0: X0 turned through the tip about x_O (k = 1) or y_O
+    // (k = 2), by +turn, or where that cannot be reached or collides, −turn,
+    // then ±turn/2, ±turn/4; view 1 also about z_O, and view 2, where no turn about
+    // y_O plans, about whichever of x_O and z_O view 1 did not use (any two
+    // distinct axes keep the rough solve determined); each also raised
+    // toward zero delay (a turn can bring the far end of the needle down to
+    // the stage), as far as the volume's top allows
+    struct Turn {
+      int axis_index;  // -1: no turn; 0, 1, 2: about x_O, y_O, z_O
+      Eigen::Vector3d axis, shift;
+    };
+    const Turn about_x{0, Eigen::Vector3d::UnitX(), Eigen::Vector3d(o.rough_shift_m, 0, 0)},
+        about_y{1, Eigen::Vector3d::UnitY(), Eigen::Vector3d(0, 0, o.rough_shift_m)},
+        about_z{2, Eigen::Vector3d::UnitZ(), Eigen::Vector3d(o.rough_shift_m, 0, 0)};
+    const std::vector<std::vector<Turn>> turn_tiers[3] = {
+        {{{-1, Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}}}, {{about_x, about_z}}, {{about_y}, {about_x, about_z}}};
+    auto rough_pose = [&](const Pose& Xc, const Turn& turn, double sign, double raise_m) {
+      const Eigen::Vector3d tip0 = Xc * s.needle.p_NTip();
+      Pose X = Xc;
+      if (!turn.axis.isZero()) {
+        Pose T = Pose::Identity();
+        T.linear() = Eigen::AngleAxisd(sign * o.rough_turn_rad, turn.axis).toRotationMatrix();
+        T.translation() = tip0 + sign * turn.shift - T.linear() * tip0;
+        X = T * Xc;
+      }
+      X.translation().y() -= raise_m;
+      return X;
+    };
+    // the same turned as high as the volume's top allows (the farthest from the stage)
+    auto rough_pose_top = [&](const Pose& Xc, const Turn& turn, double sign) {
+      Pose X = rough_pose(Xc, turn, sign, 0.0);
+      double top, bottom;
+      VerticalExtent(s.needle, X.linear(), &top, &bottom);
+      X.translation().y() = o.top_margin_m - top;
+      return X;
+    };
+    auto fits = [&](const Pose& X) {
+      double top, bottom;
+      VerticalExtent(s.needle, X.linear(), &top, &bottom);
+      return X.translation().y() + top >= o.top_margin_m - 1e-9;  // the top variant sits on it exactly
+    };
+    // rough view k from the centre view Xc, planned from `from` (null: from
+    // where the arm is), about any axis but `exclude` (the axis it used in
+    // *used); false with the reasons
+    auto plan_rough = [&](int k, const Pose& Xc, const JointVector* from, int exclude, Pose* X_ON_k, JointVector* q,
+                          int* used, std::string* why_first, std::string* why) {
+      // the full turns first, the half turns where none plans, then the
+      // quarter turns (squeezed between the stage and the scanner head); of
+      // those that plan, the first that clears everything by
+      // centre_clearance_m, else the one farthest from everything
+      for (const std::vector<Turn>& tier : turn_tiers[k])
+        for (const std::vector<double>& signs : {std::vector<double>{1.0, -1.0}, std::vector<double>{0.5, -0.5},
+                                                 std::vector<double>{0.25, -0.25}}) {
+          bool planned = false;
+          double best = -INFINITY;
+          for (const Turn& turn : tier) {
+            if (turn.axis_index >= 0 && turn.axis_index == exclude) continue;
+            for (double raise : {0.0, 0.5e-3, 1.0e-3, -1.0})  // −1: at the top
+              for (double sign : signs) {
+                if (k == 0 && sign != 1.0) continue;
+                const Pose X = raise < 0.0 ? rough_pose_top(Xc, turn, sign) : rough_pose(Xc, turn, sign, raise);
+                if (!fits(X)) continue;
+                JointVector qc;
+                double clearance = 0.0;
+                if (plan(X, &qc, why, &clearance, from)) {
+                  if (clearance > best) best = clearance, *X_ON_k = X, *q = qc, *used = turn.axis_index, planned = true;
+                  // raised no more than needed: nearer zero delay the
+                  // needle's far end may be cut off
+                  if (clearance >= o.centre_clearance_m) return true;
+                } else if (why_first->empty()) {
+                  *why_first = *why;
+                }
+              }
+          }
+          if (planned) return true;
+        }
+      return false;
+    };
+    // the two turned rough views plan from the centre view at Xc, q
+    auto rough_views_plan = [&](const Pose& Xc, const JointVector& q) {
+      int used = -1;
+      for (int k = 1; k < 3; ++k) {
+        Pose X;
+        JointVector qk;
+        std::string why_first, why;
+        if (!plan_rough(k, Xc, &q, used, &X, &qk, &used, &why_first, &why)) return false;
+      }
+      return true;
+    };
+    // where the scan shows the needle cut off at the segmentation's minimum
+    // depth (the grasp's tilt has lifted its far end toward zero delay, where
+    // the reference's residue and mirror images lie), the next centre view
+    // is lowered by lower_step_m
+    double lower_m = 0.0;
+    for (int jog = 0; jog < 5; ++jog) {
       JointVector q;
       std::string why;
       // the first time as high as the volume allows (the scanner's place is
@@ -257,18 +368,49 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       // grasp and the scanner's place are still uncertain by a millimetre or two)
       std::string why_first;  // the view orientation's shallowest pose: the reason that matters
       double best = -INFINITY;
-      for (const Eigen::Matrix3d& R : centre_orientations) {
-        for (double f : depths) {
-          Pose X;
-          JointVector qc;
-          double clearance = 0.0;
-          if (!PlaceTip(s, o, R, 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X)) continue;
-          if (plan(X, &qc, &why, &clearance)) {
-            if (clearance > best) best = clearance, X0 = X, q = qc, planned = true;
-          } else if (&R == &centre_orientations.front() && f == depths.back()) {
-            why_first = why;
+      bool best_rough_ok = false;
+      // the first candidate, in this order, that clears everything by
+      // centre_clearance_m and from which the rough views plan; where none
+      // does, the one farthest from everything; lowered (where the needle
+      // was seen cut off) before not, in any orientation (the view
+      // orientation's needle fills the volume's depth but for 0.35 mm)
+      const std::vector<double> lowerings = lower_m > 0.0 ? std::vector<double>{lower_m, 0.0} : std::vector<double>{0.0};
+      bool found = false;
+      for (double lowering : lowerings) {
+        for (const std::vector<Eigen::Matrix3d>* tier : {&centre_orientations, &flat_orientations}) {
+          for (const Eigen::Matrix3d& R : *tier) {
+            for (double f : depths) {
+              Pose X;
+              JointVector qc;
+              double clearance = 0.0;
+              if (!PlaceTip(s, o, R, 0.5 * s.oct.field_of_view_m.x(), 0.5 * s.oct.field_of_view_m.z(), f, &X)) continue;
+              if (lowering > 0.0) {
+                double top, bottom;
+                VerticalExtent(s.needle, R, &top, &bottom);
+                X.translation().y() += lowering;
+                if (X.translation().y() + bottom > s.oct.field_of_view_m.y() - o.bottom_margin_m) continue;
+              }
+              if (plan(X, &qc, &why, &clearance)) {
+                // once the scanner's place is corrected: a centre view from
+                // which the two turned rough views also plan (the turns can
+                // bring the needle or the jaws down to the stage, or the
+                // driver up to the scanner head)
+                const bool rough_ok = jog == 0 || rough_views_plan(X, qc);
+                if (rough_ok > best_rough_ok || (rough_ok == best_rough_ok && clearance > best))
+                  best = clearance, best_rough_ok = rough_ok, X0 = X, q = qc, planned = true;
+                if (rough_ok && clearance >= o.centre_clearance_m) {
+                  X0 = X, q = qc, found = true;
+                  break;
+                }
+              } else if (&R == &centre_orientations.front() && f == depths.back() && lowering == 0.0) {
+                why_first = why;
+              }
+            }
+            if (found) break;
           }
+          if (found) break;
         }
+        if (found) break;
       }
       if (!planned) {
         std::ostringstream e;
@@ -295,73 +437,21 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       p_obs /= static_cast<double>(k);
       const Eigen::Vector3d delta = X0 * s.needle.p_NTip() - p_obs;
       ++run.jogs;
-      if (jog > 0 && delta.norm() < 0.3e-3) break;  // seen where it was sent, at the working depth
+      double y_min = INFINITY;
+      for (const Eigen::Vector3d& p : seg.cloud_O) y_min = std::min(y_min, p.y());
+      const bool cut_off = y_min < o.segmentation.min_depth_m + o.cut_off_depth_m;
+      if (cut_off && jog > 0) lower_m += o.lower_step_m;  // (at jog 0 the scanner's place can be the cause)
+      if (jog > 0 && delta.norm() < 0.3e-3 && !cut_off) break;  // seen where it was sent, whole, at the working depth
       X_WO.translation() += X_WO.linear() * delta;
     }
-    const Eigen::Vector3d tip0 = X0 * s.needle.p_NTip();
-    // rough view k > 0: X0 turned through the tip about x_O (k = 1) or y_O
-    // (k = 2), by +turn, or where that cannot be reached or collides, −turn,
-    // then ±turn/2; view 1 also about z_O (any axis but view 2's keeps the
-    // rough solve determined); each also raised toward zero delay (a turn
-    // can bring the far end of the needle down to the stage), as far as the
-    // volume's top allows
-    struct Turn {
-      Eigen::Vector3d axis, shift;
-    };
-    const std::vector<Turn> turns[3] = {
-        {{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()}},
-        {{Eigen::Vector3d::UnitX(), Eigen::Vector3d(o.rough_shift_m, 0, 0)},
-         {Eigen::Vector3d::UnitZ(), Eigen::Vector3d(o.rough_shift_m, 0, 0)}},
-        {{Eigen::Vector3d::UnitY(), Eigen::Vector3d(0, 0, o.rough_shift_m)}}};
-    auto rough_pose = [&](const Turn& turn, double sign, double raise_m) {
-      Pose X = X0;
-      if (!turn.axis.isZero()) {
-        Pose T = Pose::Identity();
-        T.linear() = Eigen::AngleAxisd(sign * o.rough_turn_rad, turn.axis).toRotationMatrix();
-        T.translation() = tip0 + sign * turn.shift - T.linear() * tip0;
-        X = T * X0;
-      }
-      X.translation().y() -= raise_m;
-      return X;
-    };
-    // the same turned as high as the volume's top allows (the farthest from the stage)
-    auto rough_pose_top = [&](const Turn& turn, double sign) {
-      Pose X = rough_pose(turn, sign, 0.0);
-      double top, bottom;
-      VerticalExtent(s.needle, X.linear(), &top, &bottom);
-      X.translation().y() = o.top_margin_m - top;
-      return X;
-    };
-    auto fits = [&](const Pose& X) {
-      double top, bottom;
-      VerticalExtent(s.needle, X.linear(), &top, &bottom);
-      return X.translation().y() + top >= o.top_margin_m;
-    };
+    const Eigen::Matrix3d R_views = X0.linear();  // the desired poses turn about the centre view's orientation
+    int view1_axis = -1, used_axis = -1;
     for (int k = 0; k < 3; ++k) {
       JointVector q;
       std::string why, why_first;
       Pose X_ON_k = X0;
-      bool planned = false;
-      // the full turns first, the half turns where none plans; of those that
-      // plan, the one farthest from everything
-      for (const std::vector<double>& signs : {std::vector<double>{1.0, -1.0}, std::vector<double>{0.5, -0.5}}) {
-        double best = -INFINITY;
-        for (const Turn& turn : turns[k])
-          for (double raise : {0.0, 0.5e-3, 1.0e-3, -1.0})  // −1: at the top
-            for (double sign : signs) {
-              if (k == 0 && sign != 1.0) continue;
-              const Pose X = raise < 0.0 ? rough_pose_top(turn, sign) : rough_pose(turn, sign, raise);
-              if (!fits(X)) continue;
-              JointVector qc;
-              double clearance = 0.0;
-              if (plan(X, &qc, &why, &clearance)) {
-                if (clearance > best) best = clearance, X_ON_k = X, q = qc, planned = true;
-              } else if (why_first.empty()) {
-                why_first = why;
-              }
-            }
-        if (planned) break;
-      }
+      const bool planned = plan_rough(k, X0, nullptr, view1_axis, &X_ON_k, &q, &used_axis, &why_first, &why);
+      if (k == 1) view1_axis = used_axis;
       if (!planned && why_first.empty())  // no candidate was even tried
         why_first = "no turned pose keeps the needle's highest point " +
                     std::to_string(static_cast<int>(std::lround(o.top_margin_m * 1e6))) + " µm below zero delay";
@@ -369,12 +459,16 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why_first +
                                  (!why.empty() && why != why_first ? "; turned and raised otherwise: " + why : std::string()));
       // the first view from several starts; once it is registered, the
-      // scanner's place follows from it (with the nominal grasp), and the
-      // next views, small moves away, are predicted to a few tenths of a mm
+      // grasp follows from it (the scanner's place kept as the jog left it:
+      // one view cannot tell the two apart, and the grasp is the less
+      // certain, ±10° against the placement's ±5°; a scanner's place turned
+      // by the grasp's error would misplace the stage in the collision model
+      // by most of a millimetre), and the next views, small moves away, are
+      // predicted to a few tenths of a mm
       const bool first = run.views.empty() || !run.views.front().used;
       if (take("rough", k, X_ON_k, q, first ? o.rough_slides_m : std::vector<double>{}) && first) {
         const CalibrationViewRecord& r = run.views.back();
-        X_WO = r.X_WE * X_EN * r.icp.X_ON.inverse();
+        X_EN = r.X_WE.inverse() * X_WO * r.icp.X_ON;
       }
     }
     std::vector<CalibrationView> rv;
@@ -387,12 +481,12 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       throw std::runtime_error("calibration: the rough calibration needs its three views;" + why);
     }
     run.rough = Calibrate(rv, o.solver);
-    if (!run.rough.ok)  // the closed form can fail on three close views: LM from the nominal grasp
-      run.rough = RefineCalibration(rv, w.X_EN_nominal, X_WO, o.solver);
+    if (!run.rough.ok)  // the closed form can fail on three close views: LM from the first view's grasp
+      run.rough = RefineCalibration(rv, X_EN, X_WO, o.solver);
     if (!run.rough.ok) throw std::runtime_error("calibration: rough solve: " + run.rough.message);
     X_EN = run.rough.X_EN, X_WO = run.rough.X_WO;
 
-    // 2. the desired poses, each reachable and collision-free from where the
+    // 2. the desired poses around the centre view's orientation, each reachable and collision-free from where the
     // previous one leaves the arm (checked again before each move)
     int rejected = 0;
     const std::vector<Pose> desired = SampleCalibrationPoses(
@@ -402,7 +496,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
           std::string why;
           return plan(X_ON, &q, &why);
         },
-        &rejected);
+        &rejected, &R_views);
     run.poses_replaced = rejected;
     for (int k = 0; k < o.views; ++k) {
       JointVector q;

@@ -40,9 +40,21 @@ struct CalibrationProcedureOptions {
   // a 3.5° tilt in the jaws moves the needle's far end about 0.5 mm), after it
   double grasp_needle_clearance_m = 0.5e-3;
   double needle_clearance_m = 0.2e-3;
+  // a centre view at the view orientation (or one near it) is taken where
+  // it clears everything by this, else the one with the tip turned nearer
+  // the beam, if it clears more; a rough view is raised only until it does
+  double centre_clearance_m = 1.5e-3;
+  // the centre view's needle is cut off where its highest segmented point
+  // lies within this of the segmentation's minimum depth; the next one is
+  // then lowered by lower_step_m
+  double cut_off_depth_m = 20e-6;
+  double lower_step_m = 0.4e-3;
   std::uint64_t seed = 1;
   // the rough views' registration starts also slid along the arc by these
   std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};
+  // and, where none of those fits, turned through the tip by ± these (the
+  // grasp's tilt, up to 10°, and the scanner's, up to 5°)
+  std::vector<double> rough_tilts_rad = {0.1, 0.2};
   SegmentationOptions segmentation;
   IcpOptions icp;
   CalibrationOptions solver;
@@ -76,13 +88,15 @@ struct CalibrationRun {
 
 // Desired needle poses in O for the calibration: tip positions from a
 // shifted Halton sequence over the volume's lateral area (any prefix covers
-// it evenly), orientations drawn around the view orientation, depth chosen
+// it evenly), orientations drawn around R_centre (default: the view
+// orientation), depth chosen
 // so the whole needle lies between zero delay and the volume's bottom.
 // Candidates that break a constraint are drawn again; accept(X_ON) lets the
 // caller refuse more (reachability, collisions).  Throws when max_attempts
 // draws do not give `count` poses.
 std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationProcedureOptions& o, int count,
-                                         const std::function<bool(const Pose&)>& accept, int* rejected = nullptr);
+                                         const std::function<bool(const Pose&)>& accept, int* rejected = nullptr,
+                                         const Eigen::Matrix3d* R_centre = nullptr);
 
 // The views' pairs (X_WE, X_ON) from the chosen ICP pass.
 std::vector<CalibrationView> UsedViews(const CalibrationRun& run, bool tip_pass = true, int max_views = -1);
