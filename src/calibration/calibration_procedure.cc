@@ -142,6 +142,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
   const NeedleRegistration reg(s.needle, s.needle_cloud_spacing_m);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
   Pose X_EN = w.X_EN_nominal, X_WO = w.X_WO;  // the estimates, refined as views come in
+  bool grasp_seen = false;                      // X_EN estimated from a registered view
 
   // IK and a collision-free joint path to the needle pose X_ON (in the
   // estimated O); false with the reason
@@ -156,10 +157,10 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       *why = "unreachable: " + ik.message;
       return false;
     }
-    // until the rough calibration has found the grasp, the needle may be
+    // until the first rough view has shown the grasp, the needle may be
     // anywhere its grasp error puts it: more room between it and the stage
     CollisionOptions co = w.collision;
-    co.needle_padding_m = run.rough.ok ? o.needle_clearance_m : o.grasp_needle_clearance_m;
+    co.needle_padding_m = run.rough.ok || grasp_seen ? o.needle_clearance_m : o.grasp_needle_clearance_m;
     const CollisionChecker checker = w.MakeChecker(X_EN, co);
     const CollisionReport cr = checker.Check(*q);
     if (cr.collision) {
@@ -209,7 +210,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       } else {  // millimetres off: wider correspondences, several starts
         IcpOptions wide = o.icp;
         wide.coarse_correspondence_m = std::max(wide.coarse_correspondence_m, 1.5e-3);
-        r.icp = reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, wide, o.rough_tilts_rad);
+        r.icp = reg.RegisterMultiStart(r.segmentation.cloud_O, guess, slides, wide);
       }
       r.icp_s = Seconds(t0);
       r.used = r.icp.ok;
@@ -347,38 +348,25 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       }
       return true;
     };
-    // where the scan shows the needle cut off at the segmentation's minimum
-    // depth (the grasp's tilt has lifted its far end toward zero delay, where
-    // the reference's residue and mirror images lie), the next centre view
-    // is lowered by lower_step_m
-    double lower_m = 0.0;
-    for (int jog = 0; jog < 5; ++jog) {
-      JointVector q;
-      std::string why;
-      // the first time as high as the volume allows (the scanner's place is
-      // uncertain by its placement error, and the stage lies under the
-      // volume); once the tip has been seen and the place corrected, in the
-      // upper part of the depth range, shallower if the needle would touch
-      // the stage; where the stage stands high in the volume, the view
-      // orientation turned about x_O (the needle's plane nearer the
-      // horizontal) so that it fits
+    // The centre view: of the candidates, in this order, the first that
+    // clears everything by centre_clearance_m and (check_rough) from which
+    // the two turned rough views also plan (the turns can bring the needle
+    // or the jaws down to the stage, or the driver up to the scanner head);
+    // where none does, the one farthest from everything (those from which
+    // the rough views plan first).  Lowered by `lower` (where the needle was
+    // seen cut off) before not, in any orientation (the view orientation's
+    // needle fills the volume's depth but for 0.35 mm); the view
+    // orientation and those near it before the ones turned nearer the beam;
+    // at each, the depths (fractions of the allowed range) in order.
+    auto choose_centre = [&](const std::vector<double>& depths, double lower, bool check_rough, Pose* X_c,
+                             JointVector* q_c, bool* rough_ok_c, std::string* why_first, std::string* why) {
       bool planned = false;
-      const std::vector<double> depths = jog == 0 ? std::vector<double>{0.0} : std::vector<double>{0.3, 0.15, 0.0};
-      // of the candidates that plan, the one farthest from everything (the
-      // grasp and the scanner's place are still uncertain by a millimetre or two)
-      std::string why_first;  // the view orientation's shallowest pose: the reason that matters
       double best = -INFINITY;
-      bool best_rough_ok = false;
-      // the first candidate, in this order, that clears everything by
-      // centre_clearance_m and from which the rough views plan; where none
-      // does, the one farthest from everything; lowered (where the needle
-      // was seen cut off) before not, in any orientation (the view
-      // orientation's needle fills the volume's depth but for 0.35 mm)
-      const std::vector<double> lowerings = lower_m > 0.0 ? std::vector<double>{lower_m, 0.0} : std::vector<double>{0.0};
-      bool found = false;
-      for (double lowering : lowerings) {
-        for (const std::vector<Eigen::Matrix3d>* tier : {&centre_orientations, &flat_orientations}) {
-          for (const Eigen::Matrix3d& R : *tier) {
+      *rough_ok_c = false;
+      const std::vector<double> lowerings = lower > 0.0 ? std::vector<double>{lower, 0.0} : std::vector<double>{0.0};
+      for (double lowering : lowerings)
+        for (const std::vector<Eigen::Matrix3d>* tier : {&centre_orientations, &flat_orientations})
+          for (const Eigen::Matrix3d& R : *tier)
             for (double f : depths) {
               Pose X;
               JointVector qc;
@@ -390,28 +378,35 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
                 X.translation().y() += lowering;
                 if (X.translation().y() + bottom > s.oct.field_of_view_m.y() - o.bottom_margin_m) continue;
               }
-              if (plan(X, &qc, &why, &clearance)) {
-                // once the scanner's place is corrected: a centre view from
-                // which the two turned rough views also plan (the turns can
-                // bring the needle or the jaws down to the stage, or the
-                // driver up to the scanner head)
-                const bool rough_ok = jog == 0 || rough_views_plan(X, qc);
-                if (rough_ok > best_rough_ok || (rough_ok == best_rough_ok && clearance > best))
-                  best = clearance, best_rough_ok = rough_ok, X0 = X, q = qc, planned = true;
+              if (plan(X, &qc, why, &clearance)) {
+                const bool rough_ok = !check_rough || rough_views_plan(X, qc);
+                if (rough_ok > *rough_ok_c || (rough_ok == *rough_ok_c && clearance > best))
+                  best = clearance, *rough_ok_c = rough_ok, *X_c = X, *q_c = qc, planned = true;
                 if (rough_ok && clearance >= o.centre_clearance_m) {
-                  X0 = X, q = qc, found = true;
-                  break;
+                  *X_c = X, *q_c = qc, *rough_ok_c = true;
+                  return true;
                 }
               } else if (&R == &centre_orientations.front() && f == depths.back() && lowering == 0.0) {
-                why_first = why;
+                *why_first = *why;
               }
             }
-            if (found) break;
-          }
-          if (found) break;
-        }
-        if (found) break;
-      }
+      return planned;
+    };
+    // where the scan shows the needle cut off at the segmentation's minimum
+    // depth (the grasp's tilt has lifted its far end toward zero delay, where
+    // the reference's residue and mirror images lie), the next centre view
+    // is lowered by lower_step_m
+    double lower_m = 0.0;
+    for (int jog = 0; jog < 5; ++jog) {
+      JointVector q;
+      std::string why, why_first;  // why_first: the view orientation's shallowest pose, the reason that matters
+      // the first time as high as the volume allows (the scanner's place is
+      // uncertain by its placement error, and the stage lies under the
+      // volume); once the tip has been seen and the place corrected, in the
+      // upper part of the depth range first
+      bool rough_ok = false;
+      const bool planned = choose_centre(jog == 0 ? std::vector<double>{0.0} : std::vector<double>{0.3, 0.15, 0.0},
+                                         lower_m, jog > 0, &X0, &q, &rough_ok, &why_first, &why);
       if (!planned) {
         std::ostringstream e;
         e << "calibration: the centre view (jog " << jog << ")";
@@ -444,20 +439,36 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       if (jog > 0 && delta.norm() < 0.3e-3 && !cut_off) break;  // seen where it was sent, whole, at the working depth
       X_WO.translation() += X_WO.linear() * delta;
     }
-    const Eigen::Matrix3d R_views = X0.linear();  // the desired poses turn about the centre view's orientation
+    // Where a turned rough view no longer plans once the first view has
+    // estimated the grasp (the centre view was chosen with the nominal
+    // one), the rough views start again, once, from a centre view chosen
+    // with the estimated grasp; the views already taken stay in the solve.
     int view1_axis = -1, used_axis = -1;
+    bool restarted = false;
     for (int k = 0; k < 3; ++k) {
       JointVector q;
       std::string why, why_first;
       Pose X_ON_k = X0;
       const bool planned = plan_rough(k, X0, nullptr, view1_axis, &X_ON_k, &q, &used_axis, &why_first, &why);
       if (k == 1) view1_axis = used_axis;
+      if (!planned && k > 0 && !restarted && !run.views.empty() && run.views.front().used) {
+        Pose X_c;
+        JointVector q_c;
+        bool rough_ok = false;
+        std::string why_c, why_first_c;
+        if (choose_centre({0.3, 0.15, 0.0}, lower_m, true, &X_c, &q_c, &rough_ok, &why_first_c, &why_c) && rough_ok) {
+          restarted = true, ++run.rough_restarts;
+          X0 = X_c, view1_axis = -1, k = -1;
+          continue;
+        }
+      }
       if (!planned && why_first.empty())  // no candidate was even tried
         why_first = "no turned pose keeps the needle's highest point " +
                     std::to_string(static_cast<int>(std::lround(o.top_margin_m * 1e6))) + " µm below zero delay";
       if (!planned)
         throw std::runtime_error("calibration: rough view " + std::to_string(k) + ": " + why_first +
-                                 (!why.empty() && why != why_first ? "; turned and raised otherwise: " + why : std::string()));
+                                 (!why.empty() && why != why_first ? "; turned and raised otherwise: " + why : std::string()) +
+                                 (restarted ? " (after starting again from another centre view)" : ""));
       // the first view from several starts; once it is registered, the
       // grasp follows from it (the scanner's place kept as the jog left it:
       // one view cannot tell the two apart, and the grasp is the less
@@ -469,8 +480,10 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       if (take("rough", k, X_ON_k, q, first ? o.rough_slides_m : std::vector<double>{}) && first) {
         const CalibrationViewRecord& r = run.views.back();
         X_EN = r.X_WE.inverse() * X_WO * r.icp.X_ON;
+        grasp_seen = true;
       }
     }
+    const Eigen::Matrix3d R_views = X0.linear();  // the desired poses turn about the centre view's orientation
     std::vector<CalibrationView> rv;
     for (const CalibrationViewRecord& r : run.views)
       if (r.used) rv.push_back({r.X_WE, r.icp.X_ON});

@@ -298,8 +298,7 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
 }
 
 IcpResult NeedleRegistration::RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
-                                                 const std::vector<double>& slides_m, const IcpOptions& o,
-                                                 const std::vector<double>& tilts_rad) const {
+                                                 const std::vector<double>& slides_m, const IcpOptions& o) const {
   IcpResult best = Register(cloud_O, X_ON_guess, o);
   auto consider = [&](const Pose& start) {
     const IcpResult r = Register(cloud_O, start, o);
@@ -311,16 +310,6 @@ IcpResult NeedleRegistration::RegisterMultiStart(const std::vector<Eigen::Vector
   };
   for (double s : slides_m)  // the needle turned about its circle's axis: its points move s along the arc
     if (s != 0.0) consider(X_ON_guess * TurnAboutCircleAxis(g_, s / g_.radius_m()));
-  if (best.ok) return best;
-  const Eigen::Vector3d tip = X_ON_guess * g_.p_NTip();
-  for (double a : tilts_rad)
-    for (double sign : {1.0, -1.0})
-      for (int axis = 0; axis < 3; ++axis) {
-        Pose T = Pose::Identity();
-        T.linear() = Eigen::AngleAxisd(sign * a, Eigen::Vector3d::Unit(axis)).toRotationMatrix();
-        T.translation() = tip - T.linear() * tip;
-        consider(T * X_ON_guess);
-      }
   return best;
 }
 

@@ -328,6 +328,20 @@ FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const 
     *up = q;
     return SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q, up, ik).converged;
   };
+  // the flange moved level by r away from the scanner head's vertical axis, from q
+  Eigen::Vector3d head = Eigen::Vector3d::Constant(NAN);
+  for (const Obstacle& ob : w.obstacles)
+    if (ob.name == "scanner_head") head = ob.box.X_WB.translation();
+  auto retreated = [&](const JointVector& q, double r, JointVector* back) {
+    if (!head.allFinite()) return false;
+    Pose X_WE = w.robot.FramePose(q, w.tool_link);
+    Eigen::Vector3d d = X_WE.translation() - head;
+    d.z() = 0.0;
+    if (d.norm() < 1e-6) return false;
+    X_WE.translation() += r * d.normalized();
+    *back = q;
+    return SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q, back, ik).converged;
+  };
   std::string why = "the straight move collides (" + direct.at_first.closest.body_a + " / " +
                     direct.at_first.closest.body_b + ")";
   // the routes, in order: lifted at both ends by each height; then through
@@ -339,6 +353,22 @@ FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const 
     if (!lifted(from, h, &a) || !lifted(to, h, &b)) continue;
     routes.push_back({from, a, b, to});
     route_name.push_back("lifted " + std::to_string(std::lround(h * 1e3)) + " mm");
+  }
+  // drawn back first, the flange moved level away from the scanner head's axis
+  // (where lifting brings the driver up against the scanner head), then
+  // lifted or straight
+  for (double r : o.retreats_m) {
+    JointVector a;
+    if (!retreated(from, r, &a)) continue;
+    routes.push_back({from, a, to});
+    route_name.push_back("drawn back " + std::to_string(std::lround(r * 1e3)) + " mm");
+    for (double h : o.lifts_m) {
+      JointVector b, c;
+      if (!lifted(a, h, &b) || !lifted(to, h, &c)) continue;
+      routes.push_back({from, a, b, c, to});
+      route_name.push_back("drawn back " + std::to_string(std::lround(r * 1e3)) + " mm and lifted " +
+                           std::to_string(std::lround(h * 1e3)) + " mm");
+    }
   }
   for (size_t v = 0; v < via.size(); ++v) {
     routes.push_back({from, via[v], to});

@@ -36,8 +36,9 @@ struct CalibrationProcedureOptions {
   int max_attempts = 400;            // desired poses drawn before giving up
   double speed_fraction = 0.5;       // moves at this fraction of the joint speed limits
   // clearance between the needle and the stage demanded of every planned
-  // pose and move: before the rough calibration (the grasp still uncertain:
-  // a 3.5° tilt in the jaws moves the needle's far end about 0.5 mm), after it
+  // pose and move: before the first rough view has been registered (the
+  // grasp still uncertain: a 3.5° tilt in the jaws moves the needle's far
+  // end about 0.5 mm), after it (the grasp estimated from that view)
   double grasp_needle_clearance_m = 0.5e-3;
   double needle_clearance_m = 0.2e-3;
   // a centre view at the view orientation (or one near it) is taken where
@@ -52,9 +53,6 @@ struct CalibrationProcedureOptions {
   std::uint64_t seed = 1;
   // the rough views' registration starts also slid along the arc by these
   std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};
-  // and, where none of those fits, turned through the tip by ± these (the
-  // grasp's tilt, up to 10°, and the scanner's, up to 5°)
-  std::vector<double> rough_tilts_rad = {0.1, 0.2};
   SegmentationOptions segmentation;
   IcpOptions icp;
   CalibrationOptions solver;
@@ -83,6 +81,7 @@ struct CalibrationRun {
   std::vector<CalibrationViewRecord> views;  // rough ones first
   int poses_replaced = 0;         // desired poses drawn again (unreachable, colliding, outside the volume)
   int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
+  int rough_restarts = 0;         // rough views started again from another centre view (0 or 1)
   double wall_s = 0.0;
 };
 

@@ -114,12 +114,8 @@ class NeedleRegistration {
   // slid along its own circle by each of slides_m (the arc's self-similar
   // direction, where a guess millimetres off goes wrong first); the fit
   // with the most points on the model wins (ties: the smaller inlier RMS).
-  // Where none of those is accepted, also from the guess turned through its
-  // tip by ± each of tilts_rad about x_O, y_O and z_O (a grasp tilted in
-  // the jaws turns the whole needle about the tip the jog has placed).
   IcpResult RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
-                               const std::vector<double>& slides_m, const IcpOptions& options,
-                               const std::vector<double>& tilts_rad = {}) const;
+                               const std::vector<double>& slides_m, const IcpOptions& options) const;
   const std::vector<NeedleSurfacePoint>& model() const { return model_; }
 
  private:

@@ -56,6 +56,10 @@ struct ProcedureOptions {
   // lifts tried, in order, when a free move's straight joint path collides:
   // the flange raised this much straight up (W) at both ends
   std::vector<double> lifts_m = {5e-3, 10e-3, 20e-3, 40e-3};
+  // then drawn back this much first: the flange moved level away from the
+  // scanner head's axis (where a lift brings the driver up against the
+  // head), then straight or lifted
+  std::vector<double> retreats_m = {10e-3, 20e-3};
   // the pipeline's beliefs and thresholds from the scenario
   static ProcedureOptions FromScenario(const Scenario& s);
   // false with the reason (naming the option) when an option is out of range
@@ -113,8 +117,9 @@ JointVector ParkPose(const Scenario& s, const ProcedureOptions& options);
 // A collision-free joint path from `from` to `to` (planned against the
 // workcell's belief, with `checker`): the straight joint move, or where it
 // collides, through the flange raised straight up at both ends by each of
-// options.lifts_m in turn, then through each `via` configuration (the
-// procedure's: home), straight and lifted.  Timed at move_speed_fraction of
+// options.lifts_m in turn, then drawn back level by each of
+// options.retreats_m (straight on, or lifted), then through each `via`
+// configuration (the procedure's: home), straight and lifted.  Timed at move_speed_fraction of
 // the joint speed limits.  ok false with every route's reason when none is clear.
 struct FreeMove {
   bool ok = false;
