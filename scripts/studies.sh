@@ -24,7 +24,7 @@ for m in phantom porcine_skin; do
   study[grading_relaxed_${m}_unrefined]="grading $sc --trials 8 --set tissue.material=$m --set grading.local_reach_m=0"
   study[insertions_${m}_start1000]="insertions $sc --random-wounds --trials 100 --start 1000 --set tissue.material=$m"
   study[trials_${m}_seed52817]="run $sc --random-wounds --trials 50 --seed 52817 --set tissue.material=$m"
-  study[trials_${m}_seed60413]="run $sc --random-wounds --trials 50 --seed 60413 --set tissue.material=$m"
+  study[trials_${m}_seed71209]="run $sc --random-wounds --trials 25 --seed 71209 --set tissue.material=$m"
 done
 # the grader's belief of the group index, off by ±0.02 (true: phantom 1.41, porcine skin 1.40)
 for g in 1.39 1.41 1.43; do

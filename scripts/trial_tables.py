@@ -1,0 +1,100 @@
+#!/usr/bin/env python3
+"""Markdown tables of a trial study from its trials.csv (`octsuture run ... --trials N`).
+
+    scripts/trial_tables.py results/studies/trials_phantom_seed71209/trials.csv [...]
+
+For each file: the completion line, a table of every trial that did not
+complete (stage and reason), and per suture point the true relaxed
+crossing's and the OCT grader's 3-D RMS against the plan, and the grader's
+3-D error against the truth (RMS / max) over the complete trials.
+Standard library only.
+"""
+import csv
+import math
+import sys
+
+POINTS = ("right_bite", "right_exit", "left_bite", "left_exit")
+
+
+def rms(values):
+    return math.sqrt(sum(v * v for v in values) / len(values)) if values else float("nan")
+
+
+def number(row, key):
+    try:
+        v = float(row[key])
+    except (KeyError, ValueError):
+        return float("nan")
+    return v
+
+
+def tables(path):
+    with open(path, newline="") as f:
+        rows = list(csv.DictReader(f))
+    if not rows:
+        return f"{path}: no trials\n"
+    material = rows[0]["material"].replace("_", " ")
+    complete = [r for r in rows if r["outcome"] == "complete"]
+    four = sum(1 for r in complete if r["crossings"] == "4")
+    by_outcome = {}
+    for r in rows:
+        if r["outcome"] != "complete":
+            by_outcome[r["outcome"]] = by_outcome.get(r["outcome"], 0) + 1
+    rest = ", ".join(f"{n} {o}" for o, n in sorted(by_outcome.items()))
+    out = [f"**{material}**: {len(complete)} of {len(rows)} complete ({100.0 * len(complete) / len(rows):.0f} %)"
+           + (f", {rest}" if rest else "")
+           + f"; {four} of {len(complete)} complete trials made exactly four crossings.", ""]
+    if by_outcome:
+        out += ["| trial | outcome at stage | reason |", "|---|---|---|"]
+        for r in rows:
+            if r["outcome"] == "complete":
+                continue
+            msg = r["message"].replace("|", "/")
+            if len(msg) > 260:
+                msg = msg[:257] + " …"
+            out.append(f"| {r['trial']} | {r['outcome']} at {r['stage']} | {msg} |")
+        out.append("")
+    out += ["| point | true relaxed crossing − plan, 3-D RMS (mm) | OCT-graded − plan, 3-D RMS (mm) "
+            "| grader − truth, 3-D RMS / max (µm) |", "|---|---|---|---|"]
+    all_truth, all_oct, all_err = [], [], []
+    for p in POINTS:
+        truth = [number(r, f"{p}_truth_3d_m") for r in complete]
+        oct_ = [number(r, f"{p}_oct_3d_m") for r in complete]
+        err = []
+        for r in complete:
+            d = [number(r, f"{p}_oct_{a}_m") - number(r, f"{p}_truth_{a}_m") for a in "xyz"]
+            if all(math.isfinite(x) for x in d):
+                err.append(math.sqrt(sum(x * x for x in d)))
+        truth = [v for v in truth if math.isfinite(v)]
+        oct_ = [v for v in oct_ if math.isfinite(v)]
+        all_truth += truth
+        all_oct += oct_
+        all_err += err
+        worst = max(err) if err else float("nan")
+        out.append(f"| {p.replace('_', ' ')} | {rms(truth) * 1e3:.3f} | {rms(oct_) * 1e3:.3f} "
+                   f"| {rms(err) * 1e6:.0f} / {worst * 1e6:.0f} |")
+    worst = max(all_err) if all_err else float("nan")
+    out.append(f"| all four | {rms(all_truth) * 1e3:.3f} | {rms(all_oct) * 1e3:.3f} "
+               f"| {rms(all_err) * 1e6:.0f} / {worst * 1e6:.0f} |")
+    walls = [number(r, "wall_s") for r in rows]
+    walls = [w for w in walls if math.isfinite(w)]
+    if walls:
+        out += ["", f"Wall time per trial {min(walls):.0f}–{max(walls):.0f} s."]
+    return "\n".join(out) + "\n"
+
+
+def main(argv):
+    if len(argv) < 2 or argv[1] in ("-h", "--help"):
+        print(__doc__.strip())
+        return 0 if len(argv) >= 2 else 2
+    for path in argv[1:]:
+        try:
+            print(tables(path))
+        except (OSError, KeyError) as e:
+            print(f"trial_tables.py: {path}: {e}", file=sys.stderr)
+            return 1
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv))
