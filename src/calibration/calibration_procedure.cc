@@ -160,7 +160,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // until the first rough view has shown the grasp, the needle may be
     // anywhere its grasp error puts it: more room between it and the stage
     CollisionOptions co = w.collision;
-    co.needle_padding_m = run.rough.ok || grasp_seen ? o.needle_clearance_m : o.grasp_needle_clearance_m;
+    co.needle_padding_m = grasp_seen ? o.needle_clearance_m : o.grasp_needle_clearance_m;
     const CollisionChecker checker = w.MakeChecker(X_EN, co);
     const CollisionReport cr = checker.Check(*q);
     if (cr.collision) {

@@ -300,16 +300,16 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
 IcpResult NeedleRegistration::RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
                                                  const std::vector<double>& slides_m, const IcpOptions& o) const {
   IcpResult best = Register(cloud_O, X_ON_guess, o);
-  auto consider = [&](const Pose& start) {
-    const IcpResult r = Register(cloud_O, start, o);
+  for (double s : slides_m) {
+    if (s == 0.0) continue;
+    // the needle turned about its circle's axis: its points move s along the arc
+    const IcpResult r = Register(cloud_O, X_ON_guess * TurnAboutCircleAxis(g_, s / g_.radius_m()), o);
     const bool better = (r.ok && !best.ok) ||
                         (r.ok == best.ok && (r.inlier_fraction > best.inlier_fraction + 1e-3 ||
                                              (std::abs(r.inlier_fraction - best.inlier_fraction) <= 1e-3 &&
                                               r.inlier_rms_m < best.inlier_rms_m)));
     if (better) best = r;
-  };
-  for (double s : slides_m)  // the needle turned about its circle's axis: its points move s along the arc
-    if (s != 0.0) consider(X_ON_guess * TurnAboutCircleAxis(g_, s / g_.radius_m()));
+  }
   return best;
 }
 

@@ -321,26 +321,24 @@ FreeMove PlanFreeMove(const Workcell& w, const CollisionChecker& checker, const 
     m.trajectory = timed({from, to});
     return m;
   }
-  // the flange raised by h, from q (IK seeded there)
-  auto lifted = [&](const JointVector& q, double h, JointVector* up) {
+  // the flange moved by d (W), from q (IK seeded there)
+  auto shifted = [&](const JointVector& q, const Eigen::Vector3d& d, JointVector* out) {
     Pose X_WE = w.robot.FramePose(q, w.tool_link);
-    X_WE.translation().z() += h;
-    *up = q;
-    return SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q, up, ik).converged;
+    X_WE.translation() += d;
+    *out = q;
+    return SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q, out, ik).converged;
   };
+  auto lifted = [&](const JointVector& q, double h, JointVector* up) { return shifted(q, h * Eigen::Vector3d::UnitZ(), up); };
   // the flange moved level by r away from the scanner head's vertical axis, from q
   Eigen::Vector3d head = Eigen::Vector3d::Constant(NAN);
   for (const Obstacle& ob : w.obstacles)
     if (ob.name == "scanner_head") head = ob.box.X_WB.translation();
   auto retreated = [&](const JointVector& q, double r, JointVector* back) {
     if (!head.allFinite()) return false;
-    Pose X_WE = w.robot.FramePose(q, w.tool_link);
-    Eigen::Vector3d d = X_WE.translation() - head;
+    Eigen::Vector3d d = w.robot.FramePose(q, w.tool_link).translation() - head;
     d.z() = 0.0;
     if (d.norm() < 1e-6) return false;
-    X_WE.translation() += r * d.normalized();
-    *back = q;
-    return SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q, back, ik).converged;
+    return shifted(q, r * d.normalized(), back);
   };
   std::string why = "the straight move collides (" + direct.at_first.closest.body_a + " / " +
                     direct.at_first.closest.body_b + ")";
