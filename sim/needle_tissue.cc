@@ -480,6 +480,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
           const Eigen::Vector3d Xs = BoundaryBetween(last_inside, X_out);
           if (!NearOwnHole(Xs, true)) {
             crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
+            suture_rest_.push_back(Xs);  // the suture leaves by the exit's hole
             state_ = Tip::kOutside;
             exited = true;
           }
@@ -496,6 +497,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
         const Eigen::Vector3d Xs = BoundaryBetween(prev_tip_rest_, X);
         if (NearOwnHole(Xs, true)) break;  // still at the rim of its bite (prev_tip_rest_ stays inside)
         crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
+        suture_rest_.push_back(Xs);  // the suture leaves by the exit's hole
         state_ = Tip::kOutside;
       } else if ((X - last_point_rest_).norm() >= params_.track_spacing_m) {
         AddPoint(X, 0.0);

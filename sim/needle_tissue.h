@@ -138,7 +138,7 @@ class NeedleTissue {
   bool withdrawn_ = false;
   Eigen::Vector3d last_point_rest_ = Eigen::Vector3d::Zero();  // the newest track point
   Eigen::Vector3d contact_rest_ = Eigen::Vector3d::Zero();     // the indented surface point
-  std::vector<Eigen::Vector3d> suture_rest_;                    // every track point ever made, in order
+  std::vector<Eigen::Vector3d> suture_rest_;                    // every track point ever made and each exit crossing, in order
 };
 
 }  // namespace octsuture::sim

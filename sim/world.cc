@@ -183,6 +183,19 @@ void World::ReleaseNeedle() {
   const std::vector<Eigen::Vector3d> suture_T = contact_->Suture_T();
   std::vector<Eigen::Vector3d> suture_W;
   for (const Eigen::Vector3d& p : suture_T) suture_W.push_back(X_WT * p);
+  // the thread does not end at its outer crossings: its tail leaves the
+  // bite, and the end pulled through leaves the last exit, each out along
+  // the track's own direction there (straight, under the pull)
+  if (suture_W.size() >= 2) {
+    static constexpr double kTail_m = 1.0e-3;
+    auto tail = [](const Eigen::Vector3d& end, const Eigen::Vector3d& inside) {
+      return Eigen::Vector3d(end + kTail_m * (end - inside).normalized());
+    };
+    const Eigen::Vector3d first = tail(suture_W[0], suture_W[1]);
+    const Eigen::Vector3d last = tail(suture_W.back(), suture_W[suture_W.size() - 2]);
+    suture_W.insert(suture_W.begin(), first);
+    suture_W.push_back(last);
+  }
   scene_->ShowSuture(suture_W);
   const Pose X_OT = truth_.X_WO.inverse() * X_WT;
   account_.four_crossings = account_.crossings.size() == 4;

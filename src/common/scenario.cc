@@ -230,7 +230,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Real("grading.end_clearance_m", g.end_clearance_m, um, "thread points this close to the surface are left out of the fits (m)");
     vis.Real("grading.trim_floor_m", g.trim_floor_m, kPositive, "the thread's fits drop points farther off than max(this, 3 × spread) (m)");
     vis.Real("grading.local_fit_m", g.local_fit_m, kPositive, "each crossing refined on the thread within this of it (m)");
-    vis.Real("grading.local_reach_m", g.local_reach_m, um, "the refined crossing at most this far along the thread from the circle's (m; 0: no refinement)");
+    vis.Real("grading.end_window_m", g.end_window_m, kPositive, "each crossing first continued from the thread's last stretch this long, nearest the crossing (m)");
+    vis.Real("grading.local_reach_m", g.local_reach_m, um, "the refined crossing at most this far along the thread from where it is continued (m; 0: no refinement)");
     f.Int("grading.min_local_points", g.min_local_points, 3, 100000, "the refinement needs at least this many thread points");
     vis.Real("grading.refine_min_offset_m", g.refine_min_offset_m, um, "and refines only where their median offset from the circle exceeds this (m)");
   }

@@ -174,8 +174,12 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
   // where the layer stands above the tissue's surface the suture lies on it:
   // the image below is the thread's, not the tissue's
   auto covered = [&](int a, int b) { return (tissue[b][a] - layer[b][a]) * dz > o.surface_trim_m; };
+  // Steps 2–4 run twice: first the thread is looked for about the planned
+  // circle, then about each side's circle fitted to what that found. A
+  // relaxed track near its ends can lie farther from the plan than the
+  // search band; it lies near its own circle.
   // 2. the thread in each A-scan: the brightest return within search_band_m
-  // of the planned circle (mapped into the image: depth below the surface
+  // of the guide circle (mapped into the image: depth below the surface
   // × n), below the surface's own return, standing out of the tissue around it
   const double n_g = o.group_index;
   const int band = std::max(2, static_cast<int>(std::lround(o.search_band_m * n_g / dz)));
@@ -184,117 +188,195 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
     double y_top = 0.0;  // image depth of the thread's upper surface (pixels)
     double weight = 0.0;
     int b = 0;
+    bool exposed = false;  // the thread's top stands out of the surface: the layer there is the thread's
+    double standing_limit = 0.0;  // exposed: standing less than this, the thread's axis is under the surface
   };
-  std::vector<std::vector<Hit>> hits(A);
-  const double r_plan = plan.radius_m;
-  std::vector<int> window;
-  for (int b = 0; b < B; ++b)
-    for (int a = 0; a < A; ++a) {
-      if (!std::isfinite(tissue[b][a]) || !std::isfinite(layer[b][a]) || covered(a, b)) continue;
-      const Eigen::Vector3d p = v.PointO(0, a, b);
-      const double dx = p.x() - plan.centre_O.x();
-      if (std::abs(dx) >= r_plan) continue;
-      const double y_arc = plan.centre_O.y() + std::sqrt(r_plan * r_plan - dx * dx);  // the lower arc (y down)
-      const double y_s = tissue[b][a] * dz;
-      if (y_arc < y_s + o.min_depth_below_surface_m) continue;  // the arc is in air here (the gap) or at the surface
-      const int centre = static_cast<int>(std::lround((y_s + n_g * (y_arc - y_s)) / dz));
-      const int below = static_cast<int>(std::ceil(tissue[b][a] + o.min_depth_below_surface_m * n_g / dz));
-      const int d0 = std::max({1, below, centre - band}), d1 = std::min(D - 2, centre + band);
-      if (d1 <= d0) continue;
-      const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * A + a) * D;
-      // the thread's return spans a few pixels, a speckle grain one or two:
-      // the brightest mean of three
-      int best = -1, best_sum = 0;
-      for (int d = d0; d <= d1; ++d) {
-        const int sum = col[d - 1] + col[d] + col[d + 1];
-        if (sum > best_sum) best_sum = sum, best = d;
-      }
-      if (best < 0) continue;
-      const double peak = best_sum / 3.0;
-      // the tissue around it: the median over ±ctx, the thread's own pixels excluded
-      window.clear();
-      for (int d = std::max(0, best - ctx); d <= std::min(D - 1, best + ctx); ++d)
-        if (std::abs(d - best) > 3) window.push_back(col[d]);
-      if (window.size() < 4) continue;
-      std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
-      const double median = window[window.size() / 2];
-      if (peak < o.min_brightness || peak < median + o.min_contrast) continue;
-      hits[a].push_back({static_cast<double>(best), peak - median, b});
-    }
-  // 3. per column: the shallowest top (the B-scan through the thread's
-  // middle), the brightness-weighted z; then into the tissue along the
-  // refracted beam (the surface's normal from its slopes along x and z)
-  std::array<std::vector<Eigen::Vector3d>, 2> side_top, side_dir;
   const double x_split = plan.centre_O.x();
-  std::vector<double> col_z(A, kNaN);
-  for (int a = 1; a + 1 < A; ++a) {
-    if (hits[a].empty()) continue;
-    double wz = 0.0, w = 0.0;
-    const Hit* top = &hits[a].front();
-    for (const Hit& h : hits[a]) {
-      wz += h.weight * v.PointO(0, a, h.b).z();
-      w += h.weight;
-      if (h.y_top < top->y_top) top = &h;
-    }
-    const int b = top->b;
-    col_z[a] = wz / w;
-    const double ys = surface_y(a, b);
-    const double yl = surface_y(a - 1, b), yr = surface_y(a + 1, b);
-    const double yb0 = b > 0 ? surface_y(a, b - 1) : ys, yb1 = b + 1 < B ? surface_y(a, b + 1) : ys;
-    if (!std::isfinite(ys) || !std::isfinite(yl) || !std::isfinite(yr) || !std::isfinite(yb0) || !std::isfinite(yb1)) continue;
-    // surface y(x, z) in O (y down): its upward normal ∝ (∂y/∂x, −1, ∂y/∂z)
-    const double sx = (yr - yl) / (2.0 * v.pattern.LateralStep_m());
-    const double sz = (b > 0 && b + 1 < B ? (yb1 - yb0) / (2.0 * v.pattern.BscanStep_m()) : 0.0);
-    const Eigen::Vector3d nrm = Eigen::Vector3d(sx, -1.0, sz).normalized();
-    const Eigen::Vector3d d_in(0.0, 1.0, 0.0);
-    const double cos_i = -nrm.dot(d_in);
-    const double k = 1.0 / n_g;
-    const double cos_t2 = 1.0 - k * k * (1.0 - cos_i * cos_i);
-    if (cos_t2 <= 0.0) continue;
-    const Eigen::Vector3d d_t = (k * d_in + (k * cos_i - std::sqrt(cos_t2)) * nrm).normalized();
-    const double L = (top->y_top * dz - ys) / n_g;  // geometric length inside
-    Eigen::Vector3d p = v.PointO(tissue[b][a], a, b) + L * d_t;  // the thread's upper surface
-    p.z() = col_z[a] + L * d_t.z();  // the beam entered at the column's z and bent along z too
-    // thread points at the surface itself are left out of the fits (the thread's end)
-    if (p.y() + o.suture_radius_m - ys < o.end_clearance_m) continue;
-    const int side = p.x() > x_split ? 0 : 1;
-    side_top[side].push_back(p);
-    side_dir[side].push_back(d_t);
-  }
-  // 4. a circle of the tip's radius per side, through the thread's axis.
-  // The beam meets the thread's upper surface r / sin θ before the axis, θ
-  // the angle between the beam and the thread (the circle's tangent): first
-  // with θ = 90°, then twice with the tangent of the circle so fitted.
+  // the guide circle per side, (x, y, r) in O: right (x > the plan's centre) first
+  std::array<Eigen::Vector3d, 2> guide;
+  guide.fill(Eigen::Vector3d(plan.centre_O.x(), plan.centre_O.y(), plan.radius_m));
   std::array<std::vector<Eigen::Vector3d>, 2> side_xyz;
-  for (int s = 0; s < 2; ++s) {
-    Eigen::Vector2d c0(plan.centre_O.x(), plan.centre_O.y());
-    for (int pass = 0; pass < 3; ++pass) {
-      std::vector<Eigen::Vector2d> xy;
-      side_xyz[s].clear();
-      for (size_t i = 0; i < side_top[s].size(); ++i) {
-        const Eigen::Vector3d& t = side_top[s][i];
-        const Eigen::Vector3d& d = side_dir[s][i];
-        double along = o.suture_radius_m;
-        if (pass > 0) {
-          const Eigen::Vector3d tangent = Eigen::Vector3d(-(t.y() - c0.y()), t.x() - c0.x(), 0.0).normalized();
-          const double sin_theta = d.cross(tangent).norm();
-          if (sin_theta < o.min_sin_beam_thread) continue;  // the beam runs nearly along the thread
-          along = o.suture_radius_m / sin_theta;
+  // per thread point of side_xyz: the thread's upper surface the beam met, and the beam
+  std::array<std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>>, 2> side_seen;
+  std::vector<double> col_z(A, kNaN);
+  for (int search = 0; search < 2; ++search) {
+    std::vector<std::vector<Hit>> hits(A);
+    std::vector<int> window;
+    for (int b = 0; b < B; ++b)
+      for (int a = 0; a < A; ++a) {
+        if (!std::isfinite(tissue[b][a]) || !std::isfinite(layer[b][a])) continue;
+        const Eigen::Vector3d p = v.PointO(0, a, b);
+        const Eigen::Vector3d& gc = guide[p.x() > x_split ? 0 : 1];
+        const double dx = p.x() - gc.x();
+        if (std::abs(dx) >= gc[2]) continue;
+        const double y_arc = gc.y() + std::sqrt(gc[2] * gc[2] - dx * dx);  // the lower arc (y down)
+        const double y_s = tissue[b][a] * dz;
+        if (covered(a, b)) {
+          // Where the thread runs just under the surface (near a crossing,
+          // more so where it meets the surface at a shallow angle) its upper
+          // side stands out of it: the layer there is the thread's top, in
+          // air. Taken near the guide circle; step 3 keeps the column only
+          // where its highest top stands less than r / sin θ out (θ between
+          // the beam and the guide circle's tangent): the thread's axis is
+          // then under the surface.
+          // Its top is the first bright return from above: where the thread
+          // leaves the tissue steeply, the layer found may pass under it.
+          if (std::abs(y_arc - y_s) <= o.search_band_m) {
+            const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * A + a) * D;
+            const int l = static_cast<int>(std::lround(layer[b][a]));
+            const int d_first = std::max(1, l - static_cast<int>(std::lround((o.search_band_m + 2.0 * o.suture_radius_m) / dz)));
+            double y_top = layer[b][a];
+            bool seen_from_top = true;
+            for (int d = d_first; d < std::min(l, D - 1); ++d)
+              if (col[d - 1] + col[d] + col[d + 1] >= 3 * o.min_brightness) {
+                y_top = d;
+                // a top seen in air has air over it (a thread's width of dark
+                // pixels, inside the image); else it may lie above what is looked at
+                const int air = static_cast<int>(std::lround(2.0 * o.suture_radius_m / dz));
+                seen_from_top = d - air >= 0 && std::all_of(col + d - air, col + d - 1, [&](std::uint8_t c) { return c < o.min_brightness; });
+                break;
+              }
+            if (!seen_from_top) continue;
+            const double sin_g = std::max(o.min_sin_beam_thread, std::sqrt(gc[2] * gc[2] - dx * dx) / gc[2]);
+            hits[a].push_back({y_top, (tissue[b][a] - y_top) * dz, b, true, o.suture_radius_m / sin_g});
+          }
+          continue;
         }
-        const Eigen::Vector3d q = t + along * d;
-        xy.emplace_back(q.x(), q.y());
-        side_xyz[s].push_back(q);
+        if (y_arc < y_s + o.min_depth_below_surface_m) continue;  // the arc is in air here (the gap) or at the surface
+        // the beam meets the thread's upper surface r / sin θ above its axis,
+        // θ the angle between the beam and the circle's tangent
+        const double sin_theta = std::max(o.min_sin_beam_thread, std::sqrt(gc[2] * gc[2] - dx * dx) / gc[2]);
+        const double y_top = std::max(y_s, y_arc - o.suture_radius_m / sin_theta);
+        const int centre = static_cast<int>(std::lround((y_s + n_g * (y_top - y_s)) / dz));
+        const int below = static_cast<int>(std::ceil(tissue[b][a] + o.min_depth_below_surface_m * n_g / dz));
+        const int d0 = std::max({1, below, centre - band}), d1 = std::min(D - 2, centre + band);
+        if (d1 <= d0) continue;
+        const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * A + a) * D;
+        // the thread's return spans a few pixels, a speckle grain one or two:
+        // the brightest mean of three
+        int best = -1, best_sum = 0;
+        for (int d = d0; d <= d1; ++d) {
+          const int sum = col[d - 1] + col[d] + col[d + 1];
+          if (sum > best_sum) best_sum = sum, best = d;
+        }
+        if (best < 0) continue;
+        const double peak = best_sum / 3.0;
+        // the tissue around it: the median over ±ctx, the thread's own pixels excluded
+        window.clear();
+        for (int d = std::max(0, best - ctx); d <= std::min(D - 1, best + ctx); ++d)
+          if (std::abs(d - best) > 3) window.push_back(col[d]);
+        if (window.size() < 4) continue;
+        std::nth_element(window.begin(), window.begin() + window.size() / 2, window.end());
+        const double median = window[window.size() / 2];
+        if (peak < o.min_brightness || peak < median + o.min_contrast) continue;
+        hits[a].push_back({static_cast<double>(best), peak - median, b});
       }
-      int used = 0;
-      if (!FitCentre(xy, plan.radius_m, c0, o.trim_floor_m, &g.circle[s], &g.fit_rms_m[s], &used)) {
-        g.message = std::string("too little of the suture found on the ") + (s == 0 ? "right" : "left") + " side (" +
-                    std::to_string(xy.size()) + " points)";
-        return g;
+    // 3. per column: the shallowest top (the B-scan through the thread's
+    // middle), the brightness-weighted z; then into the tissue along the
+    // refracted beam (the surface's normal from its slopes along x and z)
+    std::array<std::vector<Eigen::Vector3d>, 2> side_top, side_dir;
+    std::fill(col_z.begin(), col_z.end(), kNaN);
+    for (int a = 1; a + 1 < A; ++a) {
+      if (hits[a].empty()) continue;
+      double wz = 0.0, w = 0.0;
+      // a column that shows the thread's top standing out of the surface is
+      // read from that alone
+      const bool exposed = std::any_of(hits[a].begin(), hits[a].end(), [](const Hit& h) { return h.exposed; });
+      const Hit* top = nullptr;
+      for (const Hit& h : hits[a]) {
+        if (h.exposed != exposed) continue;
+        if (!top) top = &h;
+        wz += h.weight * v.PointO(0, a, h.b).z();
+        w += h.weight;
+        if (h.y_top < top->y_top) top = &h;
       }
-      g.thread_points[s] = used;
-      c0 = g.circle[s].head<2>();
+      const int b = top->b;
+      col_z[a] = wz / w;
+      const double ys = surface_y(a, b);
+      if (exposed) {  // in air: the beam's own line, no refraction
+        if (top->weight >= top->standing_limit) continue;  // the thread is out of the tissue here
+        Eigen::Vector3d p = v.PointO(top->y_top, a, b);
+        p.z() = col_z[a];
+        const int side = p.x() > x_split ? 0 : 1;
+        side_top[side].push_back(p);
+        side_dir[side].push_back(Eigen::Vector3d::UnitY());
+        continue;
+      }
+      const double yl = surface_y(a - 1, b), yr = surface_y(a + 1, b);
+      const double yb0 = b > 0 ? surface_y(a, b - 1) : ys, yb1 = b + 1 < B ? surface_y(a, b + 1) : ys;
+      if (!std::isfinite(ys) || !std::isfinite(yl) || !std::isfinite(yr) || !std::isfinite(yb0) || !std::isfinite(yb1)) continue;
+      // surface y(x, z) in O (y down): its upward normal ∝ (∂y/∂x, −1, ∂y/∂z)
+      const double sx = (yr - yl) / (2.0 * v.pattern.LateralStep_m());
+      const double sz = (b > 0 && b + 1 < B ? (yb1 - yb0) / (2.0 * v.pattern.BscanStep_m()) : 0.0);
+      const Eigen::Vector3d nrm = Eigen::Vector3d(sx, -1.0, sz).normalized();
+      const Eigen::Vector3d d_in(0.0, 1.0, 0.0);
+      const double cos_i = -nrm.dot(d_in);
+      const double k = 1.0 / n_g;
+      const double cos_t2 = 1.0 - k * k * (1.0 - cos_i * cos_i);
+      if (cos_t2 <= 0.0) continue;
+      const Eigen::Vector3d d_t = (k * d_in + (k * cos_i - std::sqrt(cos_t2)) * nrm).normalized();
+      const double L = (top->y_top * dz - ys) / n_g;  // geometric length inside
+      Eigen::Vector3d p = v.PointO(tissue[b][a], a, b) + L * d_t;  // the thread's upper surface
+      p.z() = col_z[a] + L * d_t.z();  // the beam entered at the column's z and bent along z too
+      // thread points at the surface itself are left out of the fits (the thread's end)
+      if (p.y() + o.suture_radius_m - ys < o.end_clearance_m) continue;
+      const int side = p.x() > x_split ? 0 : 1;
+      side_top[side].push_back(p);
+      side_dir[side].push_back(d_t);
     }
-    g.thread_O.insert(g.thread_O.end(), side_xyz[s].begin(), side_xyz[s].end());
+    // 4. a circle of the tip's radius per side, through the thread's axis.
+    // The beam meets the thread's upper surface r / sin θ before the axis, θ
+    // the angle between the beam and the thread (the circle's tangent): first
+    // with θ = 90°, then twice with the tangent of the circle so fitted.
+    // (a second search that finds too little keeps the first's result)
+    const SutureGrade before = g;
+    const std::array<std::vector<Eigen::Vector3d>, 2> xyz_before = side_xyz;
+    const auto seen_before = side_seen;
+    const std::vector<double> col_z_before = col_z;
+    g.thread_O.clear();
+    bool found_both = true;
+    for (int s = 0; s < 2 && found_both; ++s) {
+      Eigen::Vector2d c0 = guide[s].head<2>();
+      for (int pass = 0; pass < 3; ++pass) {
+        std::vector<Eigen::Vector2d> xy;
+        side_xyz[s].clear();
+        side_seen[s].clear();
+        for (size_t i = 0; i < side_top[s].size(); ++i) {
+          const Eigen::Vector3d& t = side_top[s][i];
+          const Eigen::Vector3d& d = side_dir[s][i];
+          double along = o.suture_radius_m;
+          if (pass > 0) {
+            const Eigen::Vector3d tangent = Eigen::Vector3d(-(t.y() - c0.y()), t.x() - c0.x(), 0.0).normalized();
+            const double sin_theta = d.cross(tangent).norm();
+            if (sin_theta < o.min_sin_beam_thread) continue;  // the beam runs nearly along the thread
+            along = o.suture_radius_m / sin_theta;
+          }
+          const Eigen::Vector3d q = t + along * d;
+          xy.emplace_back(q.x(), q.y());
+          side_xyz[s].push_back(q);
+          side_seen[s].emplace_back(t, d);
+        }
+        int used = 0;
+        if (!FitCentre(xy, plan.radius_m, c0, o.trim_floor_m, &g.circle[s], &g.fit_rms_m[s], &used)) {
+          g.message = std::string("too little of the suture found on the ") + (s == 0 ? "right" : "left") + " side (" +
+                      std::to_string(xy.size()) + " points)";
+          found_both = false;
+          break;
+        }
+        g.thread_points[s] = used;
+        c0 = g.circle[s].head<2>();
+      }
+      if (found_both) g.thread_O.insert(g.thread_O.end(), side_xyz[s].begin(), side_xyz[s].end());
+    }
+    if (!found_both) {
+      if (search == 0) return g;
+      g = before;
+      side_xyz = xyz_before;
+      side_seen = seen_before;
+      col_z = col_z_before;
+      break;
+    }
+    for (int s = 0; s < 2; ++s) guide[s] = g.circle[s];
   }
   // 5. the surface the crossings are taken on: each column's tissue line at
   // the thread's C-scan place (that of the nearest column showing the thread)
@@ -356,8 +438,11 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       }
       Eigen::MatrixXd M(m, 3);
       Eigen::VectorXd r(m);
-      for (size_t i = 0, j = 0; i < pts.size(); ++i)
-        if (keep[i]) M.row(j) << 1.0, pts[i].x(), pts[i].y(), r[j++] = pts[i].z();
+      for (size_t i = 0, j = 0; i < pts.size(); ++i) {
+        if (!keep[i]) continue;
+        M.row(j) << 1.0, pts[i].x(), pts[i].y();
+        r[j++] = pts[i].z();
+      }
       plane[s] = M.colPivHouseholderQr().solve(r);
       plane_ok[s] = plane[s].allFinite();
       std::vector<double> res;
@@ -389,10 +474,19 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       // turn free, by a robust line), continued to the surface
       const Eigen::Vector2d nv = (best - g.circle[s].head<2>()).normalized(), tu(-nv.y(), nv.x());
       const double R = plan.radius_m;
+      // which way along the tangent the tissue lies (the circle under the surface)
+      const double probe = 0.1e-3;
+      const Eigen::Vector2d ahead = best + probe * tu - probe * probe / (2.0 * R) * nv;
+      const double inward = ahead.y() > surface_at(ahead.x()) ? 1.0 : -1.0;
       std::vector<double> us, vs, zs;
-      for (const auto& q : side_xyz[s]) {
+      std::vector<Eigen::Vector3d> local;
+      std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> seen;
+      for (size_t i = 0; i < side_xyz[s].size(); ++i) {
+        const Eigen::Vector3d& q = side_xyz[s][i];
         const Eigen::Vector2d d = Eigen::Vector2d(q.x(), q.y()) - best;
         if (d.norm() >= o.local_fit_m) continue;
+        local.push_back(q);
+        seen.push_back(side_seen[s][i]);
         us.push_back(d.dot(tu));
         vs.push_back(d.dot(nv) + d.dot(tu) * d.dot(tu) / (2.0 * R));
         zs.push_back(q.z());
@@ -407,7 +501,76 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         std::nth_element(m.begin(), m.begin() + m.size() / 2, m.end());
         return std::abs(m[m.size() / 2]) > o.refine_min_offset_m;
       }();
-      if (o.local_reach_m > 0.0 && departs && us.size() >= static_cast<size_t>(o.min_local_points) &&
+      // the thread's own end first: its outermost stretch seen (end_window
+      // along it from the point nearest the crossing), continued to the
+      // surface; the thread is seen to within some tens of µm of its
+      // crossings, so this reaches least far
+      bool refined = false;
+      if (o.local_reach_m > 0.0 && !us.empty()) {
+        double w_out = 1e18;
+        for (double u : us) w_out = std::min(w_out, inward * u);
+        std::vector<size_t> end;
+        for (size_t i = 0; i < us.size(); ++i)
+          if (inward * us[i] <= w_out + o.end_window_m) end.push_back(i);
+        // there the thread's axis lies r / sin θ beyond the surface the beam
+        // met, θ against the thread's own direction on that stretch (near
+        // its ends the track is no longer the circle)
+        std::vector<Eigen::Vector2d> axis;
+        for (size_t i : end) axis.emplace_back(local[i].x(), local[i].y());
+        for (int it = 0; it < 2 && axis.size() >= 2; ++it) {
+          Eigen::Vector2d mean = Eigen::Vector2d::Zero();
+          for (const auto& q : axis) mean += q;
+          mean /= static_cast<double>(axis.size());
+          Eigen::Matrix2d C = Eigen::Matrix2d::Zero();
+          for (const auto& q : axis) C += (q - mean) * (q - mean).transpose();
+          const Eigen::SelfAdjointEigenSolver<Eigen::Matrix2d> es(C);
+          const Eigen::Vector3d tau(es.eigenvectors()(0, 1), es.eigenvectors()(1, 1), 0.0);
+          for (size_t k = 0; k < end.size(); ++k) {
+            const auto& [top, beam] = seen[end[k]];
+            const double sin_theta = std::max(o.min_sin_beam_thread, beam.cross(tau).norm());
+            const Eigen::Vector3d q = top + o.suture_radius_m / sin_theta * beam;
+            axis[k] = Eigen::Vector2d(q.x(), q.y());
+          }
+        }
+        std::vector<double> ue, ve;
+        for (const auto& q : axis) {
+          const Eigen::Vector2d d = q - best;
+          ue.push_back(d.dot(tu));
+          ve.push_back(d.dot(nv) + d.dot(tu) * d.dot(tu) / (2.0 * R));
+        }
+        // a thread that follows the circle there keeps the circle's crossing:
+        // continuing a short stretch to a surface it meets at a shallow
+        // angle only adds error
+        const bool end_departs = [&] {
+          if (end.empty()) return false;
+          std::vector<double> m;
+          for (size_t i : end) m.push_back(std::abs(vs[i]));
+          std::nth_element(m.begin(), m.begin() + m.size() / 2, m.end());
+          return m[m.size() / 2] > o.refine_min_offset_m;
+        }();
+        if (ue.size() >= static_cast<size_t>(o.min_local_points) && !end_departs) refined = true;
+        Eigen::VectorXd ce;
+        if (!refined && ue.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(ue, ve, 1, o.trim_floor_m, &ce)) {
+          auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (ce[0] + ce[1] * u - u * u / (2.0 * R)) * nv); };
+          auto below = [&](double u) {
+            const Eigen::Vector2d q = curve(u);
+            return q.y() - surface_at(q.x());
+          };
+          // from the outermost point, outward first, at most local_reach_m
+          const double u_out = inward * w_out, step = 2e-6;
+          for (double r = 0.0; r <= o.local_reach_m && !refined; r += step)
+            for (double sgn : {-inward, inward}) {
+              const double u0 = u_out + sgn * r, u1 = u_out + sgn * (r + step);
+              const double f0 = below(u0), f1 = below(u1);
+              if (std::isfinite(f0) && std::isfinite(f1) && (f0 > 0.0) != (f1 > 0.0)) {
+                best = curve(u0 + (u1 - u0) * f0 / (f0 - f1));
+                refined = true;
+                break;
+              }
+            }
+        }
+      }
+      if (!refined && o.local_reach_m > 0.0 && departs && us.size() >= static_cast<size_t>(o.min_local_points) &&
           FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
         auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (cl[0] + cl[1] * u - u * u / (2.0 * R)) * nv); };
         // the curve's height under the surface at u; its zero nearest u = 0

@@ -7,32 +7,45 @@
 //    B-scans' layers, which leaves out those the suture pulls up where it lies
 //    on or just under the surface (the thread is not looked for under those);
 // 2. in each A-scan, the suture: the brightest three-pixel return within
-//    search_band_m of the planned circle (its place in the image: the depth
+//    search_band_m of where the beam meets the thread's upper side on a guide
+//    circle (r / sin θ above its axis; its place in the image: the depth
 //    below the surface times the group index), below the surface's own
 //    return, bright and standing out of the tissue around it; it is put back
 //    where it is by refracting the beam at the surface (its normal from the
 //    slopes along x and z) and dividing the optical depth below the surface
-//    by the tissue's group index;
+//    by the tissue's group index.  Where the thread runs just under the
+//    surface its upper side stands out of it (the layer is pulled up): there
+//    the first bright return from above is the thread's top, in air, taken
+//    where the column's highest top stands less than r / sin θ out (θ against
+//    the guide circle's tangent: the thread's axis is then under the surface);
 // 3. per A-scan column, the thread's C-scan place is the mean z of the
-//    B-scans that show it, weighted by its brightness;
+//    B-scans that show it, weighted by its brightness (by how far it stands
+//    out, where it does);
 // 4. on each side of the wound (right: beyond the plan's centre along +x,
 //    left: before it), a circle of the plan's radius (the tip's path) fitted
 //    to the thread's axis (the centre by geometric least squares, outliers
 //    trimmed); the axis lies r / sin θ beyond the upper surface the beam
 //    meets, θ the angle between the beam and the thread (the fitted circle's
-//    tangent);
+//    tangent).  Steps 2–4 run twice: first with the planned circle as the
+//    guide, then with each side's fitted circle (a relaxed track near its
+//    ends lies farther from the plan than the search band);
 // 5. the four crossing points: where each side's circle meets the region's
-//    surface (at the thread's z) — right bite (outer) and right exit (wall)
-//    on the right, left bite (wall) and left exit (outer) on the left; each
-//    refined on the thread within local_fit_m of it where the thread there
-//    leaves the circle (median offset above refine_min_offset_m): the
-//    circle's bend kept, its offset and turn fitted there by a robust line,
-//    continued to the surface; its C-scan place on the side's plane of the
-//    thread (z as a plane in x and y by trimmed least squares: the needle's
-//    path is planar, and its plane may be tilted against the B-scans), at
-//    the crossing.  Each thread point's z is where the beam, entering at the
-//    B-scans' brightness-weighted mean z, has carried it after refraction (a
-//    surface sloped along z bends the beam along z too).
+//    surface (at the thread's z), nearest the planned ones — right bite
+//    (outer) and right exit (wall) on the right, left bite (wall) and left
+//    exit (outer) on the left.  Each is then continued from the thread's own
+//    end: its last end_window_m nearest the crossing, the axis recomputed
+//    there with that stretch's own direction, the circle's bend kept and its
+//    offset and turn fitted by a robust line, continued to the surface at
+//    most local_reach_m.
+//    Where too little of the thread is there, the older refinement stands:
+//    on the thread within local_fit_m of the crossing where it leaves the
+//    circle (median offset above refine_min_offset_m).  The point's C-scan
+//    place is on the side's plane of the thread (z as a plane in x and y by
+//    trimmed least squares: the needle's path is planar, and its plane may
+//    be tilted against the B-scans), at the crossing.  Each thread point's z
+//    is where the beam, entering at the B-scans' brightness-weighted mean z,
+//    has carried it after refraction (a surface sloped along z bends the
+//    beam along z too).
 // Errors against the plan are along X (the B-scan direction), Y (depth) and Z
 // (the C-scan direction) of O, and in 3-D.
 #pragma once

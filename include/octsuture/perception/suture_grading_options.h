@@ -18,13 +18,14 @@ struct SutureGradingOptions {
   int min_contrast = 70;                   //   and this much above the tissue around it
   double region_half_width_m = 0.3e-3;     // the region volume: ± this about the plan's plane
   double bscan_step_m = 25e-6;             //   B-scans this far apart
-  double min_sin_beam_thread = 0.5;        // points where the beam meets the thread at θ < 30° are left out
+  double min_sin_beam_thread = 0.3;        // points where the beam meets the thread at θ < 17.5° are left out
   double end_clearance_m = 60e-6;          // thread points this close to the surface are left out of the fits
   double trim_floor_m = 25e-6;             // the thread's fits drop points farther off than max(this, 3 × spread)
   double local_fit_m = 0.75e-3;            // each crossing refined on the thread within this of it,
-  double local_reach_m = 0.3e-3;           //   the refined crossing at most this far along the thread from the circle's (0: none)
+  double end_window_m = 0.25e-3;           //   first from the thread's last stretch this long (nearest the crossing),
+  double local_reach_m = 0.3e-3;           //   continued at most this far along the thread (0: no refinement)
   int min_local_points = 10;               //   and only with at least this many thread points there
-  double refine_min_offset_m = 5e-6;       //   and only where their median offset from the circle exceeds this
+  double refine_min_offset_m = 15e-6;      //   and only where their median offset from the circle exceeds this
   WoundAnalysisOptions layer;              // the top layer's graph search
 };
 
