@@ -190,13 +190,18 @@ bool Execute(Run& r) {
   if (r.hooks.release_needle) r.hooks.release_needle();
 
   r.Stage("withdraw");
+  std::string why;
   try {
     r.arm.Execute(Reversed(p.stitch, r.arm.JointPositions()));
   } catch (const std::exception& e) {
-    return r.End(ProcedureOutcome::kFailed, std::string("leaving along the stitch: ") + e.what());
+    // the needle is released and the suture through: the driver may leave
+    // by a free move instead; where that is refused too, it stops there
+    const std::string back = std::string("leaving along the stitch: ") + e.what();
+    if (r.Move(*r.placed, r.q_park, "parking from where the stitch ended", &why)) return true;
+    return r.End(ProcedureOutcome::kStopped, back + "; " + why + "; the driver stopped where the stitch ended (the needle released)");
   }
-  std::string why;
-  if (!r.Move(*r.placed, r.q_park, "parking after the stitch", &why)) return r.End(ProcedureOutcome::kFailed, why);
+  if (!r.Move(*r.placed, r.q_park, "parking after the stitch", &why))
+    return r.End(ProcedureOutcome::kStopped, why + "; the driver stopped where it had left the stitch");
   return true;
 }
 
