@@ -10,7 +10,7 @@
 //   All OCT artefacts are on.  Target: within 30 µm (the issue's).
 // - Relaxed track: the tissue deforms under the needle and relaxes back; the
 //   relaxed track bends away from the circle near the walls and the surface,
-//   and the grader, which follows the circle's bend, is off by more there.
+//   where the grader continues the thread's own last stretch to the surface.
 #include <gtest/gtest.h>
 
 #include "sim/trial.h"
@@ -19,9 +19,10 @@ namespace octsuture::sim {
 namespace {
 
 constexpr double kCircularTrack_m = 30e-6;
-// a guard for the relaxed track of the default scenario (measured 22 µm at
-// most; over other seeds and porcine skin the worst point is 34–91 µm)
-constexpr double kRelaxedTrack_m = 45e-6;
+// the relaxed track of the default scenario: measured 14 µm at most (the
+// issue's target for relaxed tracks is 30 µm; over random wounds the grader
+// is measured by the grading studies)
+constexpr double kRelaxedTrack_m = 30e-6;
 
 void ExpectWithin(const ScriptedGrade& r, double tolerance_m) {
   ASSERT_TRUE(r.ok) << r.message;

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --set grading.group_index.porcine_skin=1.4 --out /work/main/results/studies/grading_group_index_porcine_skin_1.4
-# From commit: b0246d95a10a97e758fffd0f8feb6758e5225b05
-# At: 2026-12-17 01:57:41 UTC
+# From commit: 5167c3b960a2945f894aa3d7b72075951597e40e
+# At: 2026-12-17 08:43:01 UTC
 
 name: default
 seed: 1
@@ -127,6 +127,43 @@ grading:
   group_index:
     phantom: 1.41
     porcine_skin: 1.4
+  suture_radius_m: 7.5e-05
+  surface_trim_m: 1e-05
+  min_depth_below_surface_m: 4e-05
+  search_band_m: 3e-04
+  context_m: 6e-05
+  min_brightness: 120
+  min_contrast: 70
+  region_half_width_m: 3e-04
+  bscan_step_m: 2.5e-05
+  min_sin_beam_thread: 0.3
+  end_clearance_m: 6e-05
+  trim_floor_m: 2.5e-05
+  local_fit_m: 0.00075
+  end_window_m: 0.00025
+  local_reach_m: 3e-04
+  min_local_points: 10
+  refine_min_offset_m: 1.5e-05
+wound_analysis:
+  search: amal
+  amal_exponent: 1.02
+  graph_step_ascans: 2
+  graph_step_depth: 4
+  image_blur_sigma_px: 2.0
+  min_edge_weight: 1e-05
+  step_window_depth_m: 9e-05
+  step_window_lateral_m: 7.5e-05
+  peak_search_px: 6
+  gradient_saturation: 0.5
+  level_band_m: 3e-05
+  smooth_sigma_px: 8.0
+  start_threshold: -1.5
+  end_threshold: 1.5
+  refine_rims: true
+  rim_drop_m: 2e-05
+  rim_fit_depth_m: 1e-04
+  deep_sigma_px: 1.5
+  min_wound_depth_m: 0.00015
 errors:
   grasp: true
   repeatability: true

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --set grading.local_reach_m=0 --out /work/main/results/studies/grading_rigid_random_porcine_skin_unrefined
-# From commit: b0246d95a10a97e758fffd0f8feb6758e5225b05-dirty
-# At: 2026-12-17 02:36:51 UTC
+# From commit: 5167c3b960a2945f894aa3d7b72075951597e40e
+# At: 2026-12-17 08:41:37 UTC
 
 name: default
 seed: 1
@@ -136,13 +136,14 @@ grading:
   min_contrast: 70
   region_half_width_m: 3e-04
   bscan_step_m: 2.5e-05
-  min_sin_beam_thread: 0.5
+  min_sin_beam_thread: 0.3
   end_clearance_m: 6e-05
   trim_floor_m: 2.5e-05
   local_fit_m: 0.00075
+  end_window_m: 0.00025
   local_reach_m: 0.0
   min_local_points: 10
-  refine_min_offset_m: 5e-06
+  refine_min_offset_m: 1.5e-05
 wound_analysis:
   search: amal
   amal_exponent: 1.02

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture run scenarios/default.yaml --random-wounds --trials 25 --seed 71209 --set tissue.material=porcine_skin --out /tmp/st2/trials_porcine_skin_seed71209
-# From commit: fc14fa64262d513ff084751d1198cec2f9ead3a8
-# At: 2026-12-17 04:59:13 UTC
+# Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 25 --seed 71209 --set tissue.material=porcine_skin --out /work/main/results/studies/trials_porcine_skin_seed71209
+# From commit: 5167c3b960a2945f894aa3d7b72075951597e40e
+# At: 2026-12-17 07:54:17 UTC
 
 name: default
 seed: 71209
@@ -136,13 +136,14 @@ grading:
   min_contrast: 70
   region_half_width_m: 3e-04
   bscan_step_m: 2.5e-05
-  min_sin_beam_thread: 0.5
+  min_sin_beam_thread: 0.3
   end_clearance_m: 6e-05
   trim_floor_m: 2.5e-05
   local_fit_m: 0.00075
+  end_window_m: 0.00025
   local_reach_m: 3e-04
   min_local_points: 10
-  refine_min_offset_m: 5e-06
+  refine_min_offset_m: 1.5e-05
 wound_analysis:
   search: amal
   amal_exponent: 1.02
