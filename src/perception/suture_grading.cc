@@ -226,7 +226,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
             const int l = static_cast<int>(std::lround(layer[b][a]));
             const int d_first = std::max(1, l - static_cast<int>(std::lround((o.search_band_m + 2.0 * o.suture_radius_m) / dz)));
             double y_top = layer[b][a];
-            bool seen_from_top = true;
+            bool seen_from_top = false;  // no bright return over the surface: nothing to read there
             for (int d = d_first; d < std::min(l, D - 1); ++d)
               if (col[d - 1] + col[d] + col[d + 1] >= 3 * o.min_brightness) {
                 y_top = d;
