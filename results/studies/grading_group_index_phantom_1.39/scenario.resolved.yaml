@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=phantom --set grading.group_index.phantom=1.39 --out /work/main/results/studies/grading_group_index_phantom_1.39
-# From commit: 5167c3b960a2945f894aa3d7b72075951597e40e
-# At: 2026-12-17 08:42:01 UTC
+# From commit: 10c16b25f3a2d0c74908b8e42c4a9cb61dba1576
+# At: 2026-12-17 08:59:17 UTC
 
 name: default
 seed: 1
