@@ -184,6 +184,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
   const double n_g = o.group_index;
   const int band = std::max(2, static_cast<int>(std::lround(o.search_band_m * n_g / dz)));
   const int ctx = std::max(4, static_cast<int>(std::lround(o.context_m / dz)));
+  const int air = static_cast<int>(std::lround(2.0 * o.suture_radius_m / dz));  // a thread's width, in pixels
   struct Hit {
     double y_top = 0.0;  // image depth of the thread's upper surface (pixels)
     double weight = 0.0;
@@ -209,7 +210,10 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         const Eigen::Vector3d& gc = guide[p.x() > x_split ? 0 : 1];
         const double dx = p.x() - gc.x();
         if (std::abs(dx) >= gc[2]) continue;
-        const double y_arc = gc.y() + std::sqrt(gc[2] * gc[2] - dx * dx);  // the lower arc (y down)
+        const double h = std::sqrt(gc[2] * gc[2] - dx * dx);
+        const double y_arc = gc.y() + h;  // the lower arc (y down)
+        // sin θ, θ the angle between the beam and the guide circle's tangent
+        const double sin_theta = std::max(o.min_sin_beam_thread, h / gc[2]);
         const double y_s = tissue[b][a] * dz;
         if (covered(a, b)) {
           // Where the thread runs just under the surface (near a crossing,
@@ -225,27 +229,20 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
             const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * A + a) * D;
             const int l = static_cast<int>(std::lround(layer[b][a]));
             const int d_first = std::max(1, l - static_cast<int>(std::lround((o.search_band_m + 2.0 * o.suture_radius_m) / dz)));
-            double y_top = layer[b][a];
-            bool seen_from_top = false;  // no bright return over the surface: nothing to read there
-            for (int d = d_first; d < std::min(l, D - 1); ++d)
-              if (col[d - 1] + col[d] + col[d + 1] >= 3 * o.min_brightness) {
-                y_top = d;
-                // a top seen in air has air over it (a thread's width of dark
-                // pixels, inside the image); else it may lie above what is looked at
-                const int air = static_cast<int>(std::lround(2.0 * o.suture_radius_m / dz));
-                seen_from_top = d - air >= 0 && std::all_of(col + d - air, col + d - 1, [&](std::uint8_t c) { return c < o.min_brightness; });
-                break;
-              }
-            if (!seen_from_top) continue;
-            const double sin_g = std::max(o.min_sin_beam_thread, std::sqrt(gc[2] * gc[2] - dx * dx) / gc[2]);
-            hits[a].push_back({y_top, (tissue[b][a] - y_top) * dz, b, true, o.suture_radius_m / sin_g});
+            int top = d_first;
+            while (top < std::min(l, D - 1) && col[top - 1] + col[top] + col[top + 1] < 3 * o.min_brightness) ++top;
+            // none over the surface: nothing to read; a top seen in air has
+            // air over it (a thread's width of dark pixels, inside the image),
+            // else it may lie above what is looked at
+            if (top >= std::min(l, D - 1) || top - air < 0 ||
+                !std::all_of(col + top - air, col + top - 1, [&](std::uint8_t c) { return c < o.min_brightness; }))
+              continue;
+            hits[a].push_back({static_cast<double>(top), (tissue[b][a] - top) * dz, b, true, o.suture_radius_m / sin_theta});
           }
           continue;
         }
         if (y_arc < y_s + o.min_depth_below_surface_m) continue;  // the arc is in air here (the gap) or at the surface
-        // the beam meets the thread's upper surface r / sin θ above its axis,
-        // θ the angle between the beam and the circle's tangent
-        const double sin_theta = std::max(o.min_sin_beam_thread, std::sqrt(gc[2] * gc[2] - dx * dx) / gc[2]);
+        // the beam meets the thread's upper surface r / sin θ above its axis
         const double y_top = std::max(y_s, y_arc - o.suture_radius_m / sin_theta);
         const int centre = static_cast<int>(std::lround((y_s + n_g * (y_top - y_s)) / dz));
         const int below = static_cast<int>(std::ceil(tissue[b][a] + o.min_depth_below_surface_m * n_g / dz));
@@ -478,6 +475,27 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       const double probe = 0.1e-3;
       const Eigen::Vector2d ahead = best + probe * tu - probe * probe / (2.0 * R) * nv;
       const double inward = ahead.y() > surface_at(ahead.x()) ? 1.0 : -1.0;
+      // the refined course v(u) = c0 + c1·u − u²/2R (the circle's bend kept)
+      // and its crossing with the surface nearest u_start within
+      // local_reach_m, looked for toward `first` before back; false if none
+      auto surface_crossing = [&](const Eigen::VectorXd& c, double u_start, double first, Eigen::Vector2d* at) {
+        auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (c[0] + c[1] * u - u * u / (2.0 * R)) * nv); };
+        auto below = [&](double u) {  // the curve's height under the surface at u
+          const Eigen::Vector2d q = curve(u);
+          return q.y() - surface_at(q.x());
+        };
+        const double step = 2e-6;
+        for (double r = 0.0; r <= o.local_reach_m; r += step)
+          for (double sgn : {first, -first}) {
+            const double u0 = u_start + sgn * r, u1 = u_start + sgn * (r + step);
+            const double f0 = below(u0), f1 = below(u1);
+            if (std::isfinite(f0) && std::isfinite(f1) && (f0 > 0.0) != (f1 > 0.0)) {
+              *at = curve(u0 + (u1 - u0) * f0 / (f0 - f1));
+              return true;
+            }
+          }
+        return false;
+      };
       std::vector<double> us, vs, zs;
       std::vector<Eigen::Vector3d> local;
       std::vector<std::pair<Eigen::Vector3d, Eigen::Vector3d>> seen;
@@ -551,47 +569,16 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         if (ue.size() >= static_cast<size_t>(o.min_local_points) && !end_departs) refined = true;
         Eigen::VectorXd ce;
         if (!refined && ue.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(ue, ve, 1, o.trim_floor_m, &ce)) {
-          auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (ce[0] + ce[1] * u - u * u / (2.0 * R)) * nv); };
-          auto below = [&](double u) {
-            const Eigen::Vector2d q = curve(u);
-            return q.y() - surface_at(q.x());
-          };
-          // from the outermost point, outward first, at most local_reach_m
-          const double u_out = inward * w_out, step = 2e-6;
-          for (double r = 0.0; r <= o.local_reach_m && !refined; r += step)
-            for (double sgn : {-inward, inward}) {
-              const double u0 = u_out + sgn * r, u1 = u_out + sgn * (r + step);
-              const double f0 = below(u0), f1 = below(u1);
-              if (std::isfinite(f0) && std::isfinite(f1) && (f0 > 0.0) != (f1 > 0.0)) {
-                best = curve(u0 + (u1 - u0) * f0 / (f0 - f1));
-                refined = true;
-                break;
-              }
-            }
+          // from the outermost point, outward first
+          Eigen::Vector2d at;
+          if (surface_crossing(ce, inward * w_out, -inward, &at)) best = at, refined = true;
         }
       }
       if (!refined && o.local_reach_m > 0.0 && departs && us.size() >= static_cast<size_t>(o.min_local_points) &&
           FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
-        auto curve = [&](double u) { return Eigen::Vector2d(best + u * tu + (cl[0] + cl[1] * u - u * u / (2.0 * R)) * nv); };
-        // the curve's height under the surface at u; its zero nearest u = 0
-        auto below = [&](double u) {
-          const Eigen::Vector2d q = curve(u);
-          return q.y() - surface_at(q.x());
-        };
-        const double step = 2e-6;
-        double u_best = 0.0;
-        bool found = false;
-        for (double r = 0.0; r <= o.local_reach_m && !found; r += step)
-          for (double sgn : {1.0, -1.0}) {
-            const double u0 = sgn * r, u1 = sgn * (r + step);
-            const double f0 = below(u0), f1 = below(u1);
-            if (std::isfinite(f0) && std::isfinite(f1) && (f0 > 0.0) != (f1 > 0.0)) {
-              u_best = u0 + (u1 - u0) * f0 / (f0 - f1);
-              found = true;
-              break;
-            }
-          }
-        if (found) best = curve(u_best);
+        // its crossing nearest the circle's
+        Eigen::Vector2d at;
+        if (surface_crossing(cl, 0.0, 1.0, &at)) best = at;
       }
       // its C-scan place: on the side's plane of the thread (the needle's
       // path is planar; that plane may be tilted against the B-scans), at the

@@ -190,19 +190,21 @@ bool Execute(Run& r) {
   if (r.hooks.release_needle) r.hooks.release_needle();
 
   r.Stage("withdraw");
-  std::string why;
+  // the needle is released and the suture through: where leaving along the
+  // stitch is refused, the driver parks by a free move from where it ended;
+  // where the park is refused too, it stops there
+  std::string refused;
   try {
     r.arm.Execute(Reversed(p.stitch, r.arm.JointPositions()));
   } catch (const std::exception& e) {
-    // the needle is released and the suture through: the driver may leave
-    // by a free move instead; where that is refused too, it stops there
-    const std::string back = std::string("leaving along the stitch: ") + e.what();
-    if (r.Move(*r.placed, r.q_park, "parking from where the stitch ended", &why)) return true;
-    return r.End(ProcedureOutcome::kStopped, back + "; " + why + "; the driver stopped where the stitch ended (the needle released)");
+    refused = std::string("leaving along the stitch: ") + e.what();
   }
-  if (!r.Move(*r.placed, r.q_park, "parking after the stitch", &why))
-    return r.End(ProcedureOutcome::kStopped, why + "; the driver stopped where it had left the stitch");
-  return true;
+  std::string why;
+  if (r.Move(*r.placed, r.q_park, refused.empty() ? "parking after the stitch" : "parking from where the stitch ended", &why))
+    return true;
+  return r.End(ProcedureOutcome::kStopped, refused.empty() ? why + "; the driver stopped where it had left the stitch"
+                                                           : refused + "; " + why +
+                                                                 "; the driver stopped where the stitch ended (the needle released)");
 }
 
 // 5. the suture's crossings from a region volume
