@@ -167,7 +167,16 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       *why = "colliding at the pose (" + cr.closest.body_a + " / " + cr.closest.body_b + ")";
       return false;
     }
-    const PathCollisionReport pr = checker.CheckPath({here, *q});
+    // Where the arm stands nearer an obstacle than the needle's padding
+    // (the estimate of the grasp has just moved the needle lower than the
+    // move there assumed) but nothing touches, the move away is checked
+    // against the clearance it starts with: leaving is no closer than
+    // staying; the pose itself keeps the full padding.
+    const CollisionReport start = checker.Check(here);
+    const bool start_within_padding = start.collision && start.min_clearance_m > co.padding_m;
+    if (start_within_padding) co.needle_padding_m = std::max(0.0, start.min_clearance_m - co.padding_m - 1e-6);
+    const PathCollisionReport pr =
+        (start_within_padding ? w.MakeChecker(X_EN, co) : checker).CheckPath({here, *q});
     if (pr.collision) {
       *why = "the move there collides (" + pr.at_first.closest.body_a + " / " + pr.at_first.closest.body_b + ")";
       return false;
@@ -443,13 +452,22 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // estimated the grasp (the centre view was chosen with the nominal
     // one), the rough views start again, once, from a centre view chosen
     // with the estimated grasp; the views already taken stay in the solve.
+    // Once the first view is registered, the turned views turn the needle
+    // as that view saw it (X_seen), not as the centre view meant to place it
+    // with the nominal grasp: at the arm's pose the estimated grasp puts the
+    // needle at X_seen exactly, so each turned view is a small move from
+    // there, where turning the centre view's pose would first undo the
+    // grasp's error (up to 10°), a joint move that can sweep the needle's
+    // far end through the stage.
     int view1_axis = -1, used_axis = -1;
     bool restarted = false;
+    Pose X_seen = X0;
     for (int k = 0; k < 3; ++k) {
       JointVector q;
       std::string why, why_first;
       Pose X_ON_k = X0;
-      const bool planned = plan_rough(k, X0, nullptr, view1_axis, &X_ON_k, &q, &used_axis, &why_first, &why);
+      const bool planned = plan_rough(k, k > 0 ? X_seen : X0, nullptr, view1_axis, &X_ON_k, &q, &used_axis,
+                                      &why_first, &why);
       if (k == 1) view1_axis = used_axis;
       if (!planned && k > 0 && !restarted && !run.views.empty() && run.views.front().used) {
         Pose X_c;
@@ -458,7 +476,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         std::string why_c, why_first_c;
         if (choose_centre({0.3, 0.15, 0.0}, lower_m, true, &X_c, &q_c, &rough_ok, &why_first_c, &why_c) && rough_ok) {
           restarted = true, ++run.rough_restarts;
-          X0 = X_c, view1_axis = -1, k = -1;
+          X0 = X_c, X_seen = X_c, view1_axis = -1, k = -1;
           continue;
         }
       }
@@ -481,6 +499,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         const CalibrationViewRecord& r = run.views.back();
         X_EN = r.X_WE.inverse() * X_WO * r.icp.X_ON;
         grasp_seen = true;
+        X_seen = r.icp.X_ON;
       }
     }
     const Eigen::Matrix3d R_views = X0.linear();  // the desired poses turn about the centre view's orientation
