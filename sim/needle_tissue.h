@@ -67,6 +67,8 @@ class NeedleTissue {
   // the suture: the track's material points where they are now, in T, in
   // the order the needle made them
   std::vector<Eigen::Vector3d> Suture_T() const;
+  // the same material points at rest, in T
+  const std::vector<Eigen::Vector3d>& SutureRest_T() const { return suture_rest_; }
   // is the rest point X_T inside the tissue's rest shape?
   bool InsideRest(const Eigen::Vector3d& X_T) const;
   // the rest point that is now at p_T (inverse of the deformation)

@@ -1,6 +1,8 @@
 #include "sim/trial.h"
 
+#include <algorithm>
 #include <chrono>
+#include <cmath>
 
 namespace octsuture::sim {
 
@@ -15,6 +17,25 @@ const char* TrialOutcomeName(TrialOutcome o) {
 }
 
 namespace {
+
+// the distance from p to the polyline, its ends continued straight by a
+// suture tail (the thread leaves the outer crossings along the track)
+double DistanceToSuture(const std::vector<Eigen::Vector3d>& suture, const Eigen::Vector3d& p) {
+  if (suture.size() < 2) return NAN;
+  static constexpr double kTail_m = 1.0e-3;
+  std::vector<Eigen::Vector3d> line;
+  line.push_back(suture[0] + kTail_m * (suture[0] - suture[1]).normalized());
+  line.insert(line.end(), suture.begin(), suture.end());
+  const size_t n = suture.size();
+  line.push_back(suture[n - 1] + kTail_m * (suture[n - 1] - suture[n - 2]).normalized());
+  double best = INFINITY;
+  for (size_t i = 0; i + 1 < line.size(); ++i) {
+    const Eigen::Vector3d ab = line[i + 1] - line[i];
+    const double t = ab.squaredNorm() > 0.0 ? std::clamp((p - line[i]).dot(ab) / ab.squaredNorm(), 0.0, 1.0) : 0.0;
+    best = std::min(best, (line[i] + t * ab - p).norm());
+  }
+  return best;
+}
 
 // the procedure's estimates against the world's truth
 void Evaluate(const ProcedureRecord& p, World& world, TrialEvaluation* e) {
@@ -42,7 +63,10 @@ void Evaluate(const ProcedureRecord& p, World& world, TrialEvaluation* e) {
     for (int i = 0; i < 4; ++i) e->truth_error_O[i] = e->stitch.p_O_relaxed[i] - p.plan.points_O[i];
     if (p.grade.ok) {
       e->has_grader_error = true;
-      for (int i = 0; i < 4; ++i) e->grader_error_O[i] = p.grade.points_O[i] - e->stitch.p_O_relaxed[i];
+      for (int i = 0; i < 4; ++i) {
+        e->grader_error_O[i] = p.grade.points_O[i] - e->stitch.p_O_relaxed[i];
+        e->grader_off_thread_m[i] = DistanceToSuture(e->stitch.suture_O, p.grade.points_O[i]);
+      }
     }
   }
 }

@@ -35,6 +35,10 @@ struct TrialEvaluation {
   std::array<Eigen::Vector3d, 4> truth_error_O{};     // true relaxed crossings − plan
   bool has_grader_error = false;
   std::array<Eigen::Vector3d, 4> grader_error_O{};    // OCT-found − true relaxed crossings
+  // the grader's point's distance from the true relaxed suture (its tails
+  // included): what the found thread missed by, without the along-track
+  // part that a track meeting the surface at a shallow angle magnifies
+  std::array<double, 4> grader_off_thread_m{};
 };
 
 // complete: graded and one track.  Otherwise the procedure's outcome

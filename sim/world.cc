@@ -199,11 +199,52 @@ void World::ReleaseNeedle() {
   scene_->ShowSuture(suture_W);
   const Pose X_OT = truth_.X_WO.inverse() * X_WT;
   account_.four_crossings = account_.crossings.size() == 4;
+  // the relaxed surface at a rest surface point X: its rest tangents carried
+  // by the relaxed displacement, by central differences
+  auto relaxed = [&](const Eigen::Vector3d& X) { return Eigen::Vector3d(X + contact_->DisplacementAt(X)); };
+  const WoundShape& wound = tissue_->wound();
+  auto rest_normal = [&](const Eigen::Vector3d& X) {
+    const double h = 1e-6;
+    const double dx = (wound.TopHeight(X.x() + h, X.z()) - wound.TopHeight(X.x() - h, X.z())) / (2 * h);
+    const double dz = (wound.TopHeight(X.x(), X.z() + h) - wound.TopHeight(X.x(), X.z() - h)) / (2 * h);
+    return Eigen::Vector3d(Eigen::Vector3d(-dx, 1.0, -dz).normalized());
+  };
+  auto relaxed_normal = [&](const Eigen::Vector3d& X) {
+    const double eps = 20e-6;
+    const Eigen::Vector3d n0 = rest_normal(X);
+    const Eigen::Vector3d t1 = n0.cross(Eigen::Vector3d::UnitZ()).normalized(), t2 = n0.cross(t1);
+    Eigen::Vector3d n = (relaxed(X + eps * t1) - relaxed(X - eps * t1)).cross(relaxed(X + eps * t2) - relaxed(X - eps * t2));
+    n.normalize();
+    return n.dot(n0) < 0.0 ? Eigen::Vector3d(-n) : n;
+  };
   if (account_.four_crossings)
     for (int i = 0; i < 4; ++i) {
       const Crossing& c = account_.crossings[i];
       account_.p_O_crossing[i] = X_OT * c.p_T;
-      account_.p_O_relaxed[i] = X_OT * (c.X_T + contact_->DisplacementAt(c.X_T));
+      const Eigen::Vector3d p_T = relaxed(c.X_T), n_T = relaxed_normal(c.X_T);
+      account_.p_O_relaxed[i] = X_OT * p_T;
+      account_.n_O_relaxed[i] = X_OT.linear() * n_T;
+      // the track's direction there: the suture over ± 2 of its points about the nearest
+      size_t k = 0;
+      for (size_t j = 1; j < suture_T.size(); ++j)
+        if ((suture_T[j] - p_T).squaredNorm() < (suture_T[k] - p_T).squaredNorm()) k = j;
+      const size_t lo = k >= 2 ? k - 2 : 0, hi = std::min(k + 2, suture_T.size() - 1);
+      const Eigen::Vector3d dir = suture_T.size() >= 2 ? (suture_T[hi] - suture_T[lo]).normalized() : Eigen::Vector3d::Zero();
+      account_.track_angle_rad[i] = std::asin(std::min(1.0, std::abs(dir.dot(n_T))));
+      // inward from the crossing (a bite's track follows it, an exit's
+      // precedes it) while the rest point lies within a suture radius of
+      // the rest surface (its height below it times the normal's vertical part)
+      const std::vector<Eigen::Vector3d>& rest = contact_->SutureRest_T();
+      static constexpr double kSutureRadius_m = 75e-6;
+      double shallow = 0.0;
+      if (rest.size() == suture_T.size())
+        for (long j = static_cast<long>(k), step = c.entry ? 1 : -1;
+             j + step >= 0 && j + step < static_cast<long>(rest.size()); j += step) {
+          const Eigen::Vector3d& X = rest[static_cast<size_t>(j + step)];
+          if ((wound.TopHeight(X.x(), X.z()) - X.y()) * rest_normal(X).y() > kSutureRadius_m) break;
+          shallow += (suture_T[static_cast<size_t>(j + step)] - suture_T[static_cast<size_t>(j)]).norm();
+        }
+      account_.shallow_length_m[i] = shallow;
     }
   for (const Eigen::Vector3d& p : suture_T) account_.suture_O.push_back(X_OT * p);
   for (const auto& p : account_.suture_O) account_.finite = account_.finite && p.allFinite();

@@ -53,6 +53,15 @@ struct StitchAccount {
   // after relaxation, in the true O frame
   bool four_crossings = false;
   std::array<Eigen::Vector3d, 4> p_O_crossing{}, p_O_relaxed{};
+  // at each relaxed crossing: the relaxed surface's outward unit normal (O)
+  // and the angle between the relaxed track and that surface (rad; near 0 a
+  // track that runs along the wall, whose crossing is ill-defined along it)
+  std::array<Eigen::Vector3d, 4> n_O_relaxed{};
+  std::array<double, 4> track_angle_rad{};
+  // and the length of suture inside, next to the crossing, whose axis lies
+  // within one suture radius (75 µm) of the rest surface: there the thread
+  // stands out of the tissue, and its crossing is not seen better than this
+  std::array<double, 4> shallow_length_m{};
   std::vector<Eigen::Vector3d> suture_O;    // the suture after relaxation, true O
   double max_track_displacement_m = 0.0;
   double max_force_n = 0.0;

@@ -16,6 +16,7 @@
 
 #include <Eigen/Core>
 
+#include "octsuture/calibration/calibration_options.h"
 #include "octsuture/kinematics/ik.h"
 #include "octsuture/kinematics/needle.h"
 #include "octsuture/kinematics/robot_model.h"
@@ -198,12 +199,11 @@ struct Scenario {
     bool tissue_deformation = true;  // off: the needle cuts a rigid tissue
   } errors;
 
-  // the calibration procedure (docs/design.md §1 step 1)
-  struct Calibration {
-    int views = 9;                  // m: desired needle poses after the rough calibration (paper: 9)
-    double view_spread_rad = 0.3;   // their orientations: up to this far from the view orientation
-    double rough_turn_rad = 0.15;   // the rough calibration's two small moves turn the needle this much
-  } calibration;
+  // the calibration procedure (docs/design.md §1 step 1): its settings, the
+  // needle perception's and the solver's (calibration.<field>,
+  // calibration.segmentation.<field>, calibration.icp.<field>,
+  // calibration.solver.<field>)
+  CalibrationSettings calibration;
 
   struct CollisionSetting {
     double padding_m = 0.0;             // extra clearance demanded everywhere

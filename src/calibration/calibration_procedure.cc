@@ -68,9 +68,7 @@ bool PlaceTip(const Scenario& s, const CalibrationProcedureOptions& o, const Eig
 
 CalibrationProcedureOptions CalibrationProcedureOptions::FromScenario(const Scenario& s) {
   CalibrationProcedureOptions o;
-  o.views = s.calibration.views;
-  o.view_spread_rad = s.calibration.view_spread_rad;
-  o.rough_turn_rad = s.calibration.rough_turn_rad;
+  static_cast<CalibrationSettings&>(o) = s.calibration;
   o.seed = s.seed ^ 0xca11b7a7eULL;
   return o;
 }

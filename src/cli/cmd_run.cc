@@ -117,8 +117,14 @@ json EvaluationJson(const sim::TrialEvaluation& e) {
     if (e.has_crossings) {
       j["truth_relaxed_O"][n] = Vec(st.p_O_relaxed[i]);
       j["truth_error_vs_plan_O"][n] = Vec(e.truth_error_O[i]);
+      j["truth_relaxed_normal_O"][n] = Vec(st.n_O_relaxed[i]);
+      j["track_angle_rad"][n] = st.track_angle_rad[i];
+      j["shallow_length_m"][n] = st.shallow_length_m[i];
     }
-    if (e.has_grader_error) j["grader_error_vs_truth_O"][n] = Vec(e.grader_error_O[i]);
+    if (e.has_grader_error) {
+      j["grader_error_vs_truth_O"][n] = Vec(e.grader_error_O[i]);
+      j["grader_off_thread_m"][n] = e.grader_off_thread_m[i];
+    }
   }
   return j;
 }
@@ -146,6 +152,12 @@ void Run(const Args& a) {
     for (const char* k : {"x", "y", "z", "3d"}) csv << ',' << SuturePointName(i) << "_oct_" << k << "_m";
   for (int i = 0; i < 4; ++i)
     for (const char* k : {"x", "y", "z", "3d"}) csv << ',' << SuturePointName(i) << "_truth_" << k << "_m";
+  // evaluation at each true relaxed crossing: the track's angle with the
+  // surface, the grader's point's distance from the true thread, and the
+  // length of thread next to it that lies within a suture radius of the surface
+  for (int i = 0; i < 4; ++i) csv << ',' << SuturePointName(i) << "_track_angle_rad";
+  for (int i = 0; i < 4; ++i) csv << ',' << SuturePointName(i) << "_grader_off_thread_m";
+  for (int i = 0; i < 4; ++i) csv << ',' << SuturePointName(i) << "_shallow_length_m";
   csv << "\n" << std::setprecision(9);
   for (int t = a.study.start; t < a.study.start + a.study.trials; ++t) {
     const Scenario s = TrialScenario(base, a.study, t);
@@ -174,6 +186,9 @@ void Run(const Args& a) {
           if (have && r.complete()) (pass == 0 ? found : truth)[i][k].push_back(v);
         }
       }
+    for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_crossings ? ev.stitch.track_angle_rad[i] : NAN);
+    for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_grader_error ? ev.grader_off_thread_m[i] : NAN);
+    for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_crossings ? ev.stitch.shallow_length_m[i] : NAN);
     csv << "\n" << std::flush;
     if (a.pictures) {
       if (!est.wound_bscan.voxels.empty()) WoundPicture(est, dir + "/wound_" + std::to_string(t) + ".png");

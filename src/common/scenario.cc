@@ -264,11 +264,64 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Flag("errors.repeatability", s.errors.repeatability, "robot repeatability error on");
   vis.Flag("errors.tissue_deformation", s.errors.tissue_deformation, "tissue deforms under the needle (off: rigid)");
 
-  f.Int("calibration.views", s.calibration.views, 3, 100, "m: desired needle poses scanned after the rough calibration");
-  vis.Real("calibration.view_spread_rad", s.calibration.view_spread_rad, Between(0.0, 1.0),
-           "the desired poses' orientations: up to this far from the view orientation (rad)");
-  vis.Real("calibration.rough_turn_rad", s.calibration.rough_turn_rad, Between(0.09, 0.5),
-           "the rough calibration's two small moves turn the needle this much (rad)");
+  {
+    CalibrationSettings& c = s.calibration;
+    const Range mm{0.0, 0.02, false};  // clearances and margins: 0 to 20 mm
+    f.Int("calibration.views", c.views, 3, 100, "m: desired needle poses scanned after the rough calibration");
+    vis.Real("calibration.rough_turn_rad", c.rough_turn_rad, Between(0.09, 0.5),
+             "the rough calibration's two small moves turn the needle this much (rad)");
+    vis.Real("calibration.rough_shift_m", c.rough_shift_m, mm, "and shift it this far (m)");
+    f.Vec3("calibration.view_rpy_rad", c.view_rpy_rad, Between(-3.2, 3.2),
+           "every view's orientation: the nominal one turned by this roll, pitch, yaw in O (rad)");
+    vis.Real("calibration.view_spread_rad", c.view_spread_rad, Between(0.0, 1.0),
+             "the desired poses' orientations: up to this far from the view orientation (rad)");
+    vis.Real("calibration.min_tip_angle_rad", c.min_tip_angle_rad, Between(0.0, 1.6), "the tip's axis at least this far from the beam (rad)");
+    vis.Real("calibration.fov_margin_m", c.fov_margin_m, mm, "the tip this far inside the volume's lateral edges (m)");
+    vis.Real("calibration.top_margin_m", c.top_margin_m, mm, "the needle's highest point this far below zero delay (m)");
+    vis.Real("calibration.bottom_margin_m", c.bottom_margin_m, mm, "its lowest this far above the volume's bottom (m)");
+    f.Int("calibration.max_attempts", c.max_attempts, 1, 100000, "desired poses drawn before giving up");
+    vis.Real("calibration.speed_fraction", c.speed_fraction, Between(0.01, 1.0), "moves at this fraction of the joint speed limits");
+    vis.Real("calibration.grasp_needle_clearance_m", c.grasp_needle_clearance_m, mm,
+             "needle–obstacle clearance demanded before the first view has shown the grasp (m)");
+    vis.Real("calibration.needle_clearance_m", c.needle_clearance_m, mm, "and after it (m)");
+    vis.Real("calibration.centre_clearance_m", c.centre_clearance_m, mm,
+             "a centre or rough view clearing everything by this is taken at once (m)");
+    vis.Real("calibration.cut_off_depth_m", c.cut_off_depth_m, mm,
+             "the centre view's needle is cut off where it reaches this near the segmentation's minimum depth (m)");
+    vis.Real("calibration.lower_step_m", c.lower_step_m, mm, "and the next centre view is lowered by this (m)");
+    SegmentationOptions& g = c.segmentation;
+    f.Int("calibration.segmentation.mip_threshold", g.mip_threshold, 0, 255, "8-bit MIP level of needle metal");
+    f.Int("calibration.segmentation.voxel_threshold", g.voxel_threshold, 0, 255, "8-bit level of a surface voxel under the component");
+    vis.Real("calibration.segmentation.driver_min_width_m", g.driver_min_width_m, kPositive, "MIP regions wider than this are the driver (m)");
+    vis.Real("calibration.segmentation.driver_margin_m", g.driver_margin_m, kNonNegative, "removed with this margin (m)");
+    vis.Real("calibration.segmentation.min_component_area_m2", g.min_component_area_m2, kNonNegative, "a smaller component: no needle in the volume (m²)");
+    vis.Real("calibration.segmentation.line_min_length_m", g.line_min_length_m, kPositive, "saturation lines along a B-scan: at least this long (m)");
+    vis.Real("calibration.segmentation.line_edge_margin_m", g.line_edge_margin_m, kNonNegative, "and ending within this of the B-scan's edge (m)");
+    vis.Real("calibration.segmentation.saturated_ascan_depth_m", g.saturated_ascan_depth_m, kPositive, "A-scans with more bright voxels than this depth are clipped (m)");
+    vis.Real("calibration.segmentation.min_depth_m", g.min_depth_m, kNonNegative, "voxels this close to zero delay are dropped (m)");
+    vis.Real("calibration.segmentation.leaf_m", g.leaf_m, kNonNegative, "voxel-grid downsampling of the cloud (m; 0: none)");
+    f.Int("calibration.segmentation.outlier_neighbours", g.outlier_neighbours, 1, 1000, "statistical outlier removal: k");
+    vis.Real("calibration.segmentation.outlier_stddev", g.outlier_stddev, kPositive, "and the multiple of σ beyond which a point goes");
+    vis.Real("calibration.segmentation.isolated_radius_m", g.isolated_radius_m, kPositive, "then points with too few neighbours within this go (m)");
+    f.Int("calibration.segmentation.isolated_min_neighbours", g.isolated_min_neighbours, 0, 100000, "too few: fewer than this");
+    IcpOptions& i = c.icp;
+    vis.Real("calibration.icp.coarse_correspondence_m", i.coarse_correspondence_m, kPositive, "ICP's first correspondence distance (m)");
+    vis.Real("calibration.icp.fine_correspondence_m", i.fine_correspondence_m, kPositive, "shrinking to this (m)");
+    f.Int("calibration.icp.max_iterations", i.max_iterations, 1, 100000, "ICP iterations per stage");
+    vis.Real("calibration.icp.tip_region_m", i.tip_region_m, kPositive, "observed points this close to the fitted tip apex are the tip's (m)");
+    vis.Real("calibration.icp.tip_weight", i.tip_weight, kNonNegative, "and count this many times in the second pass (0: no second pass)");
+    f.Int("calibration.icp.max_points", i.max_points, 10, 10000000, "larger clouds are thinned evenly to this");
+    f.Int("calibration.icp.min_points", i.min_points, 3, 10000000, "fewer points: refused");
+    f.Int("calibration.icp.min_tip_points", i.min_tip_points, 0, 10000000, "fewer tip points: refused");
+    vis.Real("calibration.icp.tip_settle_m", i.tip_settle_m, kPositive, "converged: ten more iterations move the fitted tip less than this (m)");
+    vis.Real("calibration.icp.inlier_distance_m", i.inlier_distance_m, kPositive, "for the inlier RMS and fraction (m)");
+    vis.Real("calibration.icp.max_inlier_rms_m", i.max_inlier_rms_m, kPositive, "a fit with a larger inlier RMS is refused (m)");
+    vis.Real("calibration.icp.min_inlier_fraction", i.min_inlier_fraction, Between(0.0, 1.0), "or with a smaller inlier fraction");
+    CalibrationOptions& o = c.solver;
+    f.Int("calibration.solver.max_iterations", o.max_iterations, 1, 100000, "the solver's iterations");
+    vis.Real("calibration.solver.rotation_length_m", o.rotation_length_m, kPositive, "a rotation error of 1 rad weighs as much as this translation error (m)");
+    vis.Real("calibration.solver.robust_scale_m", o.robust_scale_m, kNonNegative, "Huber loss beyond this residual (m; 0: least squares)");
+  }
 
   vis.Real("collision.padding_m", s.collision.padding_m, Between(0.0, 0.05), "clearance demanded between all bodies (m)");
   vis.Real("collision.path_resolution_m", s.collision.path_resolution_m, Between(1e-6, 0.01),

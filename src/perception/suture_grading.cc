@@ -11,6 +11,12 @@
 namespace octsuture {
 namespace {
 
+// the median (the upper one of an even count)
+double Median(std::vector<double> v) {
+  std::nth_element(v.begin(), v.begin() + static_cast<long>(v.size() / 2), v.end());
+  return v[v.size() / 2];
+}
+
 constexpr double kNaN = std::numeric_limits<double>::quiet_NaN();
 
 // the centre of a circle of radius r through 2-D points, starting from c0:
@@ -65,10 +71,6 @@ bool FitPolynomial(const std::vector<double>& x, const std::vector<double>& y, i
     for (int k = 0; k <= degree; ++k) v += (*c)[k] * p, p *= t;
     return v;
   };
-  auto median = [](std::vector<double> v) {
-    std::nth_element(v.begin(), v.begin() + v.size() / 2, v.end());
-    return v[v.size() / 2];
-  };
   auto least_squares = [&](const std::vector<char>& keep) {
     const int m = static_cast<int>(std::count(keep.begin(), keep.end(), 1));
     if (m < degree + 3) return false;
@@ -85,23 +87,23 @@ bool FitPolynomial(const std::vector<double>& x, const std::vector<double>& y, i
   };
   std::vector<char> keep(n, 1);
   if (degree == 0) {
-    *c = Eigen::VectorXd::Constant(1, median(y));
+    *c = Eigen::VectorXd::Constant(1, Median(y));
   } else if (degree == 1) {
     std::vector<double> slopes, icpt;
     for (size_t i = 0; i < n; ++i)
       for (size_t j = i + 1; j < n; ++j)
         if (x[j] != x[i]) slopes.push_back((y[j] - y[i]) / (x[j] - x[i]));
     if (slopes.empty()) return false;
-    const double b = median(slopes);
+    const double b = Median(slopes);
     for (size_t i = 0; i < n; ++i) icpt.push_back(y[i] - b * x[i]);
-    *c = Eigen::Vector2d(median(icpt), b);
+    *c = Eigen::Vector2d(Median(icpt), b);
   } else if (!least_squares(keep)) {
     return false;
   }
   for (int round = 0; round < 6; ++round) {
     std::vector<double> res(n);
     for (size_t i = 0; i < n; ++i) res[i] = std::abs(y[i] - eval(x[i]));
-    const double cut = std::max(trim_floor, 3.0 * 1.4826 * median(res));
+    const double cut = std::max(trim_floor, 3.0 * 1.4826 * Median(res));
     std::vector<char> next(n);
     for (size_t i = 0; i < n; ++i) next[i] = res[i] <= cut;
     if (round > 0 && next == keep) break;
@@ -444,9 +446,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       plane_ok[s] = plane[s].allFinite();
       std::vector<double> res;
       for (const auto& q : pts) res.push_back(std::abs(q.z() - plane[s].dot(Eigen::Vector3d(1.0, q.x(), q.y()))));
-      std::vector<double> sorted = res;
-      std::nth_element(sorted.begin(), sorted.begin() + sorted.size() / 2, sorted.end());
-      const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * sorted[sorted.size() / 2]);
+      const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * Median(res));
       for (size_t i = 0; i < pts.size(); ++i) keep[i] = res[i] <= cut;
     }
   }
@@ -514,10 +514,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       // thread that follows it the line's extrapolation to a surface it meets
       // at a shallow angle only adds error
       const bool departs = [&] {
-        if (vs.empty()) return false;
-        std::vector<double> m = vs;
-        std::nth_element(m.begin(), m.begin() + m.size() / 2, m.end());
-        return std::abs(m[m.size() / 2]) > o.refine_min_offset_m;
+        return !vs.empty() && std::abs(Median(vs)) > o.refine_min_offset_m;
       }();
       // the thread's own end first: its outermost stretch seen (end_window
       // along it from the point nearest the crossing), continued to the
@@ -563,8 +560,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
           if (end.empty()) return false;
           std::vector<double> m;
           for (size_t i : end) m.push_back(std::abs(vs[i]));
-          std::nth_element(m.begin(), m.begin() + m.size() / 2, m.end());
-          return m[m.size() / 2] > o.refine_min_offset_m;
+          return Median(m) > o.refine_min_offset_m;
         }();
         if (ue.size() >= static_cast<size_t>(o.min_local_points) && !end_departs) refined = true;
         Eigen::VectorXd ce;

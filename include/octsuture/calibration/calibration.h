@@ -10,6 +10,7 @@
 #include <string>
 #include <vector>
 
+#include "octsuture/calibration/calibration_options.h"
 #include "octsuture/kinematics/se3.h"
 
 namespace octsuture {
@@ -29,14 +30,6 @@ struct CalibrationResiduals {
 CalibrationResiduals EvaluateCalibration(const std::vector<CalibrationView>& views, const Pose& X_EN,
                                          const Pose& X_WO);
 
-struct CalibrationOptions {
-  int max_iterations = 200;
-  // a rotation error of 1 rad weighs as much as this translation error: the
-  // needle's radius (a turn of θ moves its points by about r·θ)
-  double rotation_length_m = 4.14e-3;
-  // Huber loss on each view's residual beyond this size (m); 0: least squares
-  double robust_scale_m = 0.0;
-};
 
 struct CalibrationResult {
   bool ok = false;

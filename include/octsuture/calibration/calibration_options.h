@@ -1,0 +1,61 @@
+// The calibration procedure's and solver's options, apart so that the
+// scenario can carry them (calibration.* keys).  Each default is given here
+// only.
+#pragma once
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "octsuture/perception/needle_perception_options.h"
+
+namespace octsuture {
+
+struct CalibrationOptions {
+  int max_iterations = 200;
+  // a rotation error of 1 rad weighs as much as this translation error: the
+  // needle's radius (a turn of θ moves its points by about r·θ)
+  double rotation_length_m = 4.14e-3;
+  // Huber loss on each view's residual beyond this size (m); 0: least squares
+  double robust_scale_m = 0.0;
+};
+
+struct CalibrationSettings {
+  int views = 9;                     // m, the desired poses after the rough calibration
+  double rough_turn_rad = 0.15;      // the two small moves: turns about x_O and y_O through the tip
+  double rough_shift_m = 0.5e-3;     //   and shifts along x_O and z_O
+  // every view's orientation: the nominal one turned by this roll, pitch,
+  // yaw in O (the default turns the tip about 45° from the beam, so that its
+  // taper returns light, and tilts the needle's plane so that the whole arc
+  // fits the volume's depth), then by up to view_spread_rad about a random axis
+  Eigen::Vector3d view_rpy_rad{-0.5, 0.0, -0.6};
+  double view_spread_rad = 0.3;
+  double min_tip_angle_rad = 0.55;   // the tip's axis at least this far from the beam
+  double fov_margin_m = 1.5e-3;      // the tip this far inside the volume's lateral edges
+  double top_margin_m = 0.5e-3;      // the needle's highest point this far below zero delay
+  double bottom_margin_m = 0.5e-3;   // its lowest this far above the volume's bottom
+  int max_attempts = 400;            // desired poses drawn before giving up
+  double speed_fraction = 0.5;       // moves at this fraction of the joint speed limits
+  // clearance between the needle and the stage demanded of every planned
+  // pose and move: before the first rough view has been registered (the
+  // grasp still uncertain: a 3.5° tilt in the jaws moves the needle's far
+  // end about 0.5 mm), after it (the grasp estimated from that view)
+  double grasp_needle_clearance_m = 0.5e-3;
+  double needle_clearance_m = 0.2e-3;
+  // a centre view at the view orientation (or one near it) is taken where
+  // it clears everything by this, else the one with the tip turned nearer
+  // the beam, if it clears more; a rough view is raised only until it does
+  double centre_clearance_m = 1.5e-3;
+  // the centre view's needle is cut off where its highest segmented point
+  // lies within this of the segmentation's minimum depth; the next one is
+  // then lowered by lower_step_m
+  double cut_off_depth_m = 20e-6;
+  double lower_step_m = 0.4e-3;
+  // the rough views' registration starts also slid along the arc by these
+  std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};
+  SegmentationOptions segmentation;
+  IcpOptions icp;
+  CalibrationOptions solver;
+};
+
+}  // namespace octsuture
