@@ -1,6 +1,7 @@
 #include "octsuture/procedure/suture_path.h"
 
 #include <cmath>
+#include <iomanip>
 #include <sstream>
 
 #include <Eigen/Geometry>
@@ -84,6 +85,27 @@ SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, co
       res.q.resize(last_ok + 1);
       res.milestones.resize(last_ok + 1);
       rs = stitch_checker.CheckPath(res.q);
+    }
+  }
+  // the last pose clear by end_clearance_m: the milestones past the exit
+  // dropped until it is (the path up to it was clear already)
+  if (!rs.collision) {
+    const size_t full = res.q.size();
+    CollisionReport end = stitch_checker.Check(res.q.back());
+    while (end.min_clearance_m < o.end_clearance_m && res.q.size() > 1 &&
+           res.milestones[res.q.size() - 2].tip_angle_rad <= plan.exit_angle_rad - o.min_past_exit_rad) {
+      res.q.pop_back(), res.milestones.pop_back();
+      end = stitch_checker.Check(res.q.back());
+    }
+    res.truncated += static_cast<int>(full - res.q.size());
+    if (end.min_clearance_m < o.end_clearance_m) {
+      std::ostringstream m;
+      m << "the stitch would end with " << end.closest.body_a << " " << std::fixed << std::setprecision(2)
+        << end.min_clearance_m * 1e3 << " mm from " << end.closest.body_b << " (" << o.end_clearance_m * 1e3
+        << " mm needed to leave from there), even cut short " << o.min_past_exit_rad << " rad past the exit";
+      res.collides_before_exit = true;
+      res.message = m.str();
+      return res;
     }
   }
   if (rs.collision) {
