@@ -6,7 +6,11 @@
 For each file: the completion line, a table of every trial that did not
 complete (stage and reason), and per suture point the true relaxed
 crossing's and the OCT grader's 3-D RMS against the plan, and the grader's
-3-D error against the truth (RMS / max) over the complete trials.
+3-D error against the truth (RMS / max) over the complete trials; where
+the CSV has them, where the grader errs: the track's angle with the
+surface, the grader's point's distance from the true thread, and the error
+split by the stretch of thread beside the crossing that lies within a
+suture radius of the surface.
 Standard library only.
 """
 import csv
@@ -28,6 +32,35 @@ def number(row, key):
     return v
 
 
+def where_the_grader_errs(complete, shallow_limit_m=100e-6):
+    """Per point: the grader's 3-D error against the truth, its point's
+    distance from the true thread, and the 3-D error split by the length of
+    thread beside the true crossing that lies within a suture radius of the
+    surface (where the thread stands out of the tissue, its crossing is
+    not defined better than that length)."""
+    lim = f"{shallow_limit_m * 1e6:.0f} µm"
+    out = ["| point | track's angle with the surface, median (°) | grader − truth, 3-D RMS (µm) "
+           "| grader's point from the true thread, RMS (µm) "
+           f"| shallow stretch < {lim}: crossings, 3-D RMS (µm) | ≥ {lim}: crossings, 3-D RMS (µm) |",
+           "|---|---|---|---|---|---|"]
+    for p in POINTS:
+        angle, err, off, short, long_ = [], [], [], [], []
+        for r in complete:
+            d = [number(r, f"{p}_oct_{a}_m") - number(r, f"{p}_truth_{a}_m") for a in "xyz"]
+            if not all(math.isfinite(x) for x in d):
+                continue
+            e = math.sqrt(sum(x * x for x in d))
+            err.append(e)
+            angle.append(math.degrees(number(r, f"{p}_track_angle_rad")))
+            off.append(number(r, f"{p}_grader_off_thread_m"))
+            (short if number(r, f"{p}_shallow_length_m") < shallow_limit_m else long_).append(e)
+        angle.sort()
+        med = angle[len(angle) // 2] if angle else float("nan")
+        out.append(f"| {p.replace('_', ' ')} | {med:.0f} | {rms(err) * 1e6:.0f} | {rms(off) * 1e6:.0f} "
+                   f"| {len(short)}, {rms(short) * 1e6:.0f} | {len(long_)}, {rms(long_) * 1e6:.0f} |")
+    return out
+
+
 def tables(path):
     with open(path, newline="") as f:
         rows = list(csv.DictReader(f))
@@ -45,6 +78,14 @@ def tables(path):
            + (f", {rest}" if rest else "")
            + f"; {four} of {len(complete)} complete trials made exactly four crossings.", ""]
     if by_outcome:
+        causes = {}
+        for r in rows:
+            if r["outcome"] != "complete":
+                key = f"{r['outcome']} at {r['stage']}"
+                causes[key] = causes.get(key, 0) + 1
+        out += ["| cause | trials |", "|---|---|"]
+        out += [f"| {k} | {n} |" for k, n in sorted(causes.items(), key=lambda kv: -kv[1])]
+        out.append("")
         out += ["| trial | outcome at stage | reason |", "|---|---|---|"]
         for r in rows:
             if r["outcome"] == "complete":
@@ -76,6 +117,8 @@ def tables(path):
     worst = max(all_err) if all_err else float("nan")
     out.append(f"| all four | {rms(all_truth) * 1e3:.3f} | {rms(all_oct) * 1e3:.3f} "
                f"| {rms(all_err) * 1e6:.0f} / {worst * 1e6:.0f} |")
+    if complete and f"{POINTS[0]}_shallow_length_m" in complete[0]:
+        out += ["", *where_the_grader_errs(complete)]
     walls = [number(r, "wall_s") for r in rows]
     walls = [w for w in walls if math.isfinite(w)]
     if walls:
