@@ -426,6 +426,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
   // per side, the thread's plane z = c0 + c1 x + c2 y, by trimmed least squares
   std::array<Eigen::Vector3d, 2> plane{};
   std::array<bool, 2> plane_ok{};
+  std::array<double, 2> plane_z_lo{}, plane_z_hi{};  // the z range of the points the plane kept
   for (int s = 0; s < 2; ++s) {
     const auto& pts = side_xyz[s];
     std::vector<char> keep(pts.size(), 1);
@@ -447,7 +448,11 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       std::vector<double> res;
       for (const auto& q : pts) res.push_back(std::abs(q.z() - plane[s].dot(Eigen::Vector3d(1.0, q.x(), q.y()))));
       const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * Median(res));
-      for (size_t i = 0; i < pts.size(); ++i) keep[i] = res[i] <= cut;
+      plane_z_lo[s] = INFINITY, plane_z_hi[s] = -INFINITY;
+      for (size_t i = 0; i < pts.size(); ++i) {
+        if (keep[i]) plane_z_lo[s] = std::min(plane_z_lo[s], pts[i].z()), plane_z_hi[s] = std::max(plane_z_hi[s], pts[i].z());
+        keep[i] = res[i] <= cut;
+      }
     }
   }
   for (int s = 0; s < 2; ++s) {
@@ -581,7 +586,11 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       // crossing; near the surface fewer B-scans show the thread, so the
       // columns there alone say little
       double z = z_at_column(std::clamp(static_cast<int>(std::lround((best.x() - v.PointO(0, 0, 0).x()) / v.pattern.LateralStep_m())), 0, A - 1));
-      if (plane_ok[s]) z = plane[s].dot(Eigen::Vector3d(1.0, best.x(), best.y()));
+      // (within the z range of the thread points it was fitted to: the
+      // points of a short arc, as in a narrow notch, leave the plane's
+      // tilt ill-determined, and its extrapolation can leave the image)
+      if (plane_ok[s])
+        z = std::clamp(plane[s].dot(Eigen::Vector3d(1.0, best.x(), best.y())), plane_z_lo[s], plane_z_hi[s]);
       else if (us.size() >= 3 && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz)) z = cz[0];
       g.points_O[which] = Eigen::Vector3d(best.x(), best.y(), z);
     }
