@@ -69,6 +69,8 @@ class NeedleTissue {
   std::vector<Eigen::Vector3d> Suture_T() const;
   // the same material points at rest, in T
   const std::vector<Eigen::Vector3d>& SutureRest_T() const { return suture_rest_; }
+  // the rest surface's outward unit normal at (above or below) X_T, in T
+  Eigen::Vector3d SurfaceNormal_T(const Eigen::Vector3d& X_T) const;
   // is the rest point X_T inside the tissue's rest shape?
   bool InsideRest(const Eigen::Vector3d& X_T) const;
   // the rest point that is now at p_T (inverse of the deformation)
@@ -121,7 +123,6 @@ class NeedleTissue {
   // is the surface point Xs (rest) on the rim of the newest crossing, when
   // that crossing was an entry (`entry`) or an exit?
   bool NearOwnHole(const Eigen::Vector3d& Xs, bool entry) const;
-  Eigen::Vector3d SurfaceNormal_T(const Eigen::Vector3d& X_T) const;
   Eigen::Vector3d BoundaryBetween(const Eigen::Vector3d& inside, const Eigen::Vector3d& outside) const;
   Eigen::Matrix3d Flex(const Point& at, const Point& load) const;  // displacement at `at` per unit force at `load`
 

@@ -18,16 +18,10 @@ const char* TrialOutcomeName(TrialOutcome o) {
 
 namespace {
 
-// the distance from p to the polyline, its ends continued straight by a
-// suture tail (the thread leaves the outer crossings along the track)
+// the distance from p to the suture, its tails included
 double DistanceToSuture(const std::vector<Eigen::Vector3d>& suture, const Eigen::Vector3d& p) {
   if (suture.size() < 2) return NAN;
-  static constexpr double kTail_m = 1.0e-3;
-  std::vector<Eigen::Vector3d> line;
-  line.push_back(suture[0] + kTail_m * (suture[0] - suture[1]).normalized());
-  line.insert(line.end(), suture.begin(), suture.end());
-  const size_t n = suture.size();
-  line.push_back(suture[n - 1] + kTail_m * (suture[n - 1] - suture[n - 2]).normalized());
+  const std::vector<Eigen::Vector3d> line = WithSutureTails(suture);
   double best = INFINITY;
   for (size_t i = 0; i + 1 < line.size(); ++i) {
     const Eigen::Vector3d ab = line[i + 1] - line[i];

@@ -32,6 +32,19 @@ bool StitchAccount::OneTrack() const {
   return std::all_of(crossing_move.begin(), crossing_move.end(), [&](int m) { return m == crossing_move.front(); });
 }
 
+std::vector<Eigen::Vector3d> WithSutureTails(std::vector<Eigen::Vector3d> suture) {
+  if (suture.size() < 2) return suture;
+  static constexpr double kTail_m = 1.0e-3;
+  auto tail = [](const Eigen::Vector3d& end, const Eigen::Vector3d& inside) {
+    return Eigen::Vector3d(end + kTail_m * (end - inside).normalized());
+  };
+  const Eigen::Vector3d first = tail(suture[0], suture[1]);
+  const Eigen::Vector3d last = tail(suture.back(), suture[suture.size() - 2]);
+  suture.insert(suture.begin(), first);
+  suture.push_back(last);
+  return suture;
+}
+
 namespace {
 
 NeedleTissueParams ContactParams(const Scenario& s) {
@@ -183,35 +196,16 @@ void World::ReleaseNeedle() {
   const std::vector<Eigen::Vector3d> suture_T = contact_->Suture_T();
   std::vector<Eigen::Vector3d> suture_W;
   for (const Eigen::Vector3d& p : suture_T) suture_W.push_back(X_WT * p);
-  // the thread does not end at its outer crossings: its tail leaves the
-  // bite, and the end pulled through leaves the last exit, each out along
-  // the track's own direction there (straight, under the pull)
-  if (suture_W.size() >= 2) {
-    static constexpr double kTail_m = 1.0e-3;
-    auto tail = [](const Eigen::Vector3d& end, const Eigen::Vector3d& inside) {
-      return Eigen::Vector3d(end + kTail_m * (end - inside).normalized());
-    };
-    const Eigen::Vector3d first = tail(suture_W[0], suture_W[1]);
-    const Eigen::Vector3d last = tail(suture_W.back(), suture_W[suture_W.size() - 2]);
-    suture_W.insert(suture_W.begin(), first);
-    suture_W.push_back(last);
-  }
-  scene_->ShowSuture(suture_W);
+  scene_->ShowSuture(WithSutureTails(suture_W));
   const Pose X_OT = truth_.X_WO.inverse() * X_WT;
   account_.four_crossings = account_.crossings.size() == 4;
   // the relaxed surface at a rest surface point X: its rest tangents carried
   // by the relaxed displacement, by central differences
   auto relaxed = [&](const Eigen::Vector3d& X) { return Eigen::Vector3d(X + contact_->DisplacementAt(X)); };
   const WoundShape& wound = tissue_->wound();
-  auto rest_normal = [&](const Eigen::Vector3d& X) {
-    const double h = 1e-6;
-    const double dx = (wound.TopHeight(X.x() + h, X.z()) - wound.TopHeight(X.x() - h, X.z())) / (2 * h);
-    const double dz = (wound.TopHeight(X.x(), X.z() + h) - wound.TopHeight(X.x(), X.z() - h)) / (2 * h);
-    return Eigen::Vector3d(Eigen::Vector3d(-dx, 1.0, -dz).normalized());
-  };
   auto relaxed_normal = [&](const Eigen::Vector3d& X) {
     const double eps = 20e-6;
-    const Eigen::Vector3d n0 = rest_normal(X);
+    const Eigen::Vector3d n0 = contact_->SurfaceNormal_T(X);
     const Eigen::Vector3d t1 = n0.cross(Eigen::Vector3d::UnitZ()).normalized(), t2 = n0.cross(t1);
     Eigen::Vector3d n = (relaxed(X + eps * t1) - relaxed(X - eps * t1)).cross(relaxed(X + eps * t2) - relaxed(X - eps * t2));
     n.normalize();
@@ -241,7 +235,7 @@ void World::ReleaseNeedle() {
         for (long j = static_cast<long>(k), step = c.entry ? 1 : -1;
              j + step >= 0 && j + step < static_cast<long>(rest.size()); j += step) {
           const Eigen::Vector3d& X = rest[static_cast<size_t>(j + step)];
-          if ((wound.TopHeight(X.x(), X.z()) - X.y()) * rest_normal(X).y() > kSutureRadius_m) break;
+          if ((wound.TopHeight(X.x(), X.z()) - X.y()) * contact_->SurfaceNormal_T(X).y() > kSutureRadius_m) break;
           shallow += (suture_T[static_cast<size_t>(j + step)] - suture_T[static_cast<size_t>(j)]).norm();
         }
       account_.shallow_length_m[i] = shallow;

@@ -75,6 +75,12 @@ struct StitchAccount {
   bool OneTrack() const;
 };
 
+// The suture as the world shows it: the thread does not end at its outer
+// crossings; its tail leaves the bite, and the end pulled through leaves the
+// last exit, each 1 mm straight out along the track's own direction there
+// (under the pull).  Any frame; fewer than two points come back as they are.
+std::vector<Eigen::Vector3d> WithSutureTails(std::vector<Eigen::Vector3d> suture);
+
 // The scenario with its tissue mesh coarsened, for worlds whose tissue is
 // never imaged or stitched (calibration studies): faster to build.
 Scenario WithCoarseTissue(Scenario s);
