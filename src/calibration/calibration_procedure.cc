@@ -188,6 +188,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     CollisionOptions co = w.collision;
     co.needle_padding_m = o.needle_clearance_m;
     double least = INFINITY;
+    bool model_errs_here = false;
     std::vector<CollisionChecker> checkers;
     const std::vector<Pose> grasps = grasp_hypotheses();
     for (size_t i = 0; i < grasps.size(); ++i) {
@@ -201,37 +202,55 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       // staying; the pose itself keeps the full padding. A grasp hypothesis
       // that puts the needle into an obstacle where the arm stands is ruled
       // out: the arm got there without touching anything.
+      // Where the best estimate (hypothesis 0) puts the needle into an
+      // obstacle where the arm stands, it is the model that errs (the
+      // scanner's estimated turn, which the jog does not correct, misplaces
+      // the stage by tenths of a millimetre a few millimetres from the
+      // volume's centre), by at least that depth: the move is checked
+      // against the clearance it starts with, and the pose must stand the
+      // needle's clearance farther from the obstacle than the needle stands
+      // now (or the full padding, where that is less).
       CollisionChecker checker = w.MakeChecker(X_EN_i, co);
       const CollisionReport start = checker.Check(here);
-      if (i > 0 && start.collision && start.min_clearance_m <= co.padding_m) continue;
-      const CollisionReport cr = checker.Check(*q);
+      const bool start_inside = start.collision && start.min_clearance_m <= co.padding_m;
+      if (i > 0 && start_inside) continue;
+      const bool model_errs = i == 0 && start_inside && start.closest.body_a.rfind("needle", 0) == 0;
+      CollisionOptions cp = co;
+      if (model_errs)
+        cp.needle_padding_m =
+            std::min(co.needle_padding_m, start.min_clearance_m - co.padding_m + o.needle_clearance_m);
+      const CollisionReport cr = model_errs ? w.MakeChecker(X_EN_i, cp).Check(*q) : checker.Check(*q);
       if (cr.collision) {
         *why = "colliding at the pose (" + cr.closest.body_a + " / " + cr.closest.body_b + ")" + which;
         return false;
       }
       const bool start_within_padding = start.collision && start.min_clearance_m > co.padding_m;
-      if (start_within_padding) {
-        ci.needle_padding_m = std::max(0.0, start.min_clearance_m - co.padding_m - 1e-6);
+      model_errs_here = model_errs_here || model_errs;
+      if (start_within_padding || model_errs) {
+        ci.needle_padding_m = start.min_clearance_m - co.padding_m - 1e-6;
+        if (!model_errs) ci.needle_padding_m = std::max(0.0, ci.needle_padding_m);
         checker = w.MakeChecker(X_EN_i, ci);
       }
       checkers.push_back(std::move(checker));
       least = std::min(least, cr.min_clearance_m);
     }
-    auto path_clear = [&](const std::vector<JointVector>& path, std::string* bodies) {
-      double c = INFINITY;
+    // the least clearance along the path (over every hypothesis); false where it collides
+    auto path_clear = [&](const std::vector<JointVector>& path, std::string* bodies, double* c) {
+      *c = INFINITY;
       for (const CollisionChecker& checker : checkers) {
         const PathCollisionReport pr = checker.CheckPath(path);
         if (pr.collision) {
           *bodies = pr.at_first.closest.body_a + " / " + pr.at_first.closest.body_b;
-          return -1.0;
+          return false;
         }
-        c = std::min(c, pr.min_clearance_m);
+        *c = std::min(*c, pr.min_clearance_m);
       }
-      return c;
+      return true;
     };
     std::string bodies;
-    double c = path_clear({here, *q}, &bodies);
-    if (c < 0.0 && via) {
+    double c = INFINITY;
+    bool clear = path_clear({here, *q}, &bodies, &c);
+    if (!clear && via) {
       // lift first: the needle as it stands, raised in O by more than the
       // target is, then on to the target (a turn about the tip swings the
       // needle's far end down before the joint move's end raises it)
@@ -243,17 +262,19 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         JointVector qv = here;
         if (!SolveIk(w.robot, w.tool_link, X_EN, X_WO * X_via, here, &qv, s.ik).converged) continue;
         std::string b;
-        const double cv = path_clear({here, qv, *q}, &b);
-        if (cv >= 0.0) {
-          *via = qv, c = cv;
+        if (path_clear({here, qv, *q}, &b, &c)) {
+          *via = qv, clear = true;
           break;
         }
       }
     }
-    if (c < 0.0) {
+    if (!clear) {
       *why = "the move there collides (" + bodies + ")";
       return false;
     }
+    // (where the model errs at the start, the path's least clearance is the
+    // start's: the candidates are compared by their poses')
+    if (model_errs_here) c = INFINITY;
     if (clearance) *clearance = std::min(least, c);
     return true;
   };
