@@ -98,6 +98,10 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
       path.push_back(q);
       res.end_angle_rad = phi;
     }
+    if (feasible && res.end_angle_rad < exit_angle + opt.min_past_exit_rad - 1e-9) {
+      feasible = false;
+      res.message = "no collision-free stitch: the driver reaches the tissue before the tip is past the exit";
+    }
     if (!feasible) continue;
     stitch = std::move(path);
     res.depth_fraction = fraction;

@@ -1,7 +1,8 @@
 // A scripted stitch in the simulated world: the needle turned about a fixed
 // centre above the wound, in the wound's cross-section, deep enough to reach
 // 80 % of the wound's depth (shallower in 10 % steps where the driver would
-// reach the tissue); then withdrawal, pull-through and relaxation.
+// reach the tissue before the tip has turned min_past_exit_rad past the
+// exit, as the planned stitch); then withdrawal, pull-through and relaxation.
 // It exercises the world (arm, tissue, needle–tissue interaction, ground
 // truth) without the planner under test: its path is made from the truth.
 #pragma once
@@ -10,6 +11,7 @@
 #include <string>
 #include <vector>
 
+#include "octsuture/procedure/suture_path.h"
 #include "octsuture/scenario.h"
 #include "sim/world.h"
 
@@ -24,7 +26,12 @@ struct InsertionOptions {
   double angular_speed_rad_s = 0.35;  // about 20°/s
   double start_angle_rad = -0.45;
   double depth_fraction = 0.8;        // of the wound's depth, as the paper's planner
-  double overturn_rad = 0.2;          // beyond the angle where the tip leaves the rest surface
+  // beyond the angle where the tip leaves the rest surface (0.3 mm above
+  // it): as far as the driver stays clear, up to overturn_rad, and no less
+  // than min_past_exit_rad (the tissue the needle drags delays the exit),
+  // the planned stitch's defaults
+  double overturn_rad = SuturePathOptions{}.overturn_rad;
+  double min_past_exit_rad = SuturePathOptions{}.min_past_exit_rad;
 };
 
 struct InsertionResult {
