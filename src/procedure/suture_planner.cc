@@ -206,6 +206,18 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
     return p;
   }
   p.points_L = {rb, er, bl, le};
+  {
+    const double margin = o.rim_margin_widths * g.width_m;
+    const double right = rb.x() - w.end.p_L.x(), left = w.start.p_L.x() - le.x();
+    if (right < margin || left < margin) {
+      const bool r_side = right < margin;
+      p.near_rim = true;
+      p.message = "at " + std::to_string(static_cast<int>(std::lround(100.0 * fraction))) + " % depth the " +
+                  (r_side ? "right bite" : "left exit") + " is " + Mm(r_side ? right : left) + " outside its rim (" +
+                  Mm(margin) + " needed: the hole would break into the wound's edge)";
+      return p;
+    }
+  }
   p.bite_angle_rad = std::atan2(rb.y() - C.y(), rb.x() - C.x());
   p.exit_angle_rad = std::atan2(le.y() - C.y(), le.x() - C.x());
   if (p.exit_angle_rad > p.bite_angle_rad) p.exit_angle_rad -= 2.0 * M_PI;
@@ -245,9 +257,10 @@ SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const Sut
   // in steps, down to the smallest depth standard practice accepts
   const std::string first = p.message;
   for (double f = o.depth_fraction - o.depth_step;
-       !p.ok && (p.too_long || p.arc_meets_tissue) && f >= o.min_depth_fraction - 1e-12; f -= o.depth_step) {
+       !p.ok && (p.too_long || p.arc_meets_tissue || p.near_rim) && f >= o.min_depth_fraction - 1e-12;
+       f -= o.depth_step) {
     p = PlanAtDepth(w, g, o, f);
-    if (!p.ok && !p.too_long && !p.arc_meets_tissue)
+    if (!p.ok && !p.too_long && !p.arc_meets_tissue && !p.near_rim)
       p.message = first + "; at " + std::to_string(static_cast<int>(std::lround(f * 100))) + " % depth: " + p.message;
   }
   return p;

@@ -58,6 +58,12 @@ struct SuturePlanOptions {
   // across the wound the tip's circle passes at least this above the
   // wound's floor (else the needle cuts it again)
   double cavity_clearance_m = 0.1e-3;
+  // the right bite and the left exit at least this many needle widths
+  // outside their rims: a hole nearer breaks into the wound's edge, and the
+  // thin rim the needle would pass under is dragged along (its dimple
+  // carried across the wall before puncture, the tissue carried out with
+  // the tip) rather than cut
+  double rim_margin_widths = 1.0;
   int arc_samples = 181;                  // points per planned arc
 };
 
@@ -72,6 +78,7 @@ struct SuturePlan {
   double depth_fraction = 0.0;            // of the wound's depth, as planned
   bool too_long = false;                  // refused: the arc is longer than the needle carries
   bool arc_meets_tissue = false;          // refused: more than four crossings (the arc cuts the wound again)
+  bool near_rim = false;                  // refused: the right bite or the left exit within rim_margin_widths of its rim
   double rho_m = 0.0;                     // |E_r − P_d| = |B_l − P_d|
   bool extrapolated = false;              // a bite or exit lies beyond the B-scan, on the level's extension
   Eigen::Vector2d deepest_L = Eigen::Vector2d::Zero();
