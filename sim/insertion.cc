@@ -84,7 +84,7 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
     JointVector q = s.robot.q_home_rad;
     std::vector<JointVector> path;
     bool feasible = true;
-    for (double phi = opt.start_angle_rad; phi <= exit_angle + opt.overturn_rad + 1e-12; phi += dphi) {
+    for (double phi = opt.start_angle_rad; phi <= exit_angle + s.planning.path.overturn_rad + 1e-12; phi += dphi) {
       // IK of each milestone on the true grasp and scanner (this script may read the truth)
       const IkSummary ik = SolveIk(w.robot, w.tool_link, truth.X_EN, X_WT * pose_TN(phi), q, &q, s.ik);
       const bool clear = ik.converged && !stitch_checker.Check(q).collision;
@@ -98,7 +98,7 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
       path.push_back(q);
       res.end_angle_rad = phi;
     }
-    if (feasible && res.end_angle_rad < exit_angle + opt.min_past_exit_rad - 1e-9) {
+    if (feasible && res.end_angle_rad < exit_angle + s.planning.path.min_past_exit_rad - 1e-9) {
       feasible = false;
       res.message = "no collision-free stitch: the driver reaches the tissue before the tip is past the exit";
     }
@@ -110,7 +110,7 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   if (stitch.empty()) return res;
   SimArm& arm = world.arm();
   JointTrajectory tr;
-  const double dt = dphi / opt.angular_speed_rad_s;
+  const double dt = dphi / s.planning.path.angular_speed_rad_s;
   for (size_t i = 0; i < stitch.size(); ++i) {
     tr.t_s.push_back(dt * static_cast<double>(i));
     tr.q_rad.push_back(stitch[i]);

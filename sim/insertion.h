@@ -11,7 +11,6 @@
 #include <string>
 #include <vector>
 
-#include "octsuture/procedure/suture_path.h"
 #include "octsuture/scenario.h"
 #include "sim/world.h"
 
@@ -23,15 +22,13 @@ namespace octsuture::sim {
 Pose StitchPose_TN(const Eigen::Vector3d& p_TC, double r_m, double phi_rad);
 
 struct InsertionOptions {
-  double angular_speed_rad_s = 0.35;  // about 20°/s
+  // (at the scenario's planning.path.angular_speed_rad_s)
   double start_angle_rad = -0.45;
   double depth_fraction = 0.8;        // of the wound's depth, as the paper's planner
-  // beyond the angle where the tip leaves the rest surface (0.3 mm above
-  // it): as far as the driver stays clear, up to overturn_rad, and no less
-  // than min_past_exit_rad (the tissue the needle drags delays the exit),
-  // the planned stitch's defaults
-  double overturn_rad = SuturePathOptions{}.overturn_rad;
-  double min_past_exit_rad = SuturePathOptions{}.min_past_exit_rad;
+  // past the angle where the tip leaves the rest surface (0.3 mm above it)
+  // the needle turns on as far as the driver stays clear, up to the
+  // scenario's planning.path.overturn_rad, and at least its
+  // min_past_exit_rad (else shallower), as the planned stitch
 };
 
 struct InsertionResult {

@@ -22,6 +22,7 @@
 #include "octsuture/kinematics/robot_model.h"
 #include "octsuture/kinematics/se3.h"
 #include "octsuture/perception/suture_grading_options.h"
+#include "octsuture/procedure/suture_options.h"
 
 namespace octsuture {
 
@@ -191,6 +192,13 @@ struct Scenario {
   // the wound analysis's thresholds (wound_analysis.<field>), used by the
   // procedure's wound scan, the wound-analysis study and the grader's layer
   WoundAnalysisOptions wound_analysis;
+
+  // the suture planner's and the stitch path's thresholds
+  // (planning.plan.<field>, planning.path.<field>)
+  struct Planning {
+    SuturePlanOptions plan;
+    SuturePathOptions path;
+  } planning;
 
   // error sources, each switchable on its own
   struct Errors {

@@ -237,6 +237,24 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Flag("grading.gap_line", g.gap_line, "the wall crossings from the thread seen across the gap, where it meets the wall more steeply than the arc");
   }
   {
+    SuturePlanOptions& p = s.planning.plan;
+    vis.Real("planning.plan.depth_fraction", p.depth_fraction, Between(0.05, 1.0), "the suturing depth, a fraction of the wound's depth");
+    vis.Real("planning.plan.depth_step", p.depth_step, Between(0.01, 1.0), "shallower in these steps where a depth does not plan");
+    vis.Real("planning.plan.min_depth_fraction", p.min_depth_fraction, Between(0.05, 1.0), "down to this fraction, else refused");
+    vis.Real("planning.plan.exit_margin_m", p.exit_margin_m, kNonNegative, "the tip this far past the left exit before the grasp reaches the right bite (m)");
+    vis.Real("planning.plan.cavity_clearance_m", p.cavity_clearance_m, kNonNegative, "the tip's circle at least this above the wound's floor (m)");
+    vis.Real("planning.plan.rim_margin_widths", p.rim_margin_widths, Between(0.0, 100.0), "the right bite and the left exit at least this many needle widths outside their rims");
+    f.Int("planning.plan.arc_samples", p.arc_samples, 2, 100000, "points per planned arc");
+    SuturePathOptions& q = s.planning.path;
+    vis.Real("planning.path.step_rad", q.step_rad, Between(1e-4, 0.2), "between the stitch's milestones (rad)");
+    vis.Real("planning.path.lead_in_rad", q.lead_in_rad, Between(0.0, 1.0), "the first milestone: the tip this far before the right bite (rad)");
+    vis.Real("planning.path.overturn_rad", q.overturn_rad, Between(0.0, 1.5), "the last: the tip this far past the left exit (rad)");
+    vis.Real("planning.path.min_past_exit_rad", q.min_past_exit_rad, Between(0.0, 1.5), "cut short where the driver would touch the tissue, not before this past the exit (rad)");
+    vis.Real("planning.path.past_exit_backoff_rad", q.past_exit_backoff_rad, Between(0.0, 1.0), "and this much before the touch (rad)");
+    vis.Real("planning.path.end_clearance_m", q.end_clearance_m, kNonNegative, "the last pose keeps all but the needle this far from the obstacles (m)");
+    vis.Real("planning.path.angular_speed_rad_s", q.angular_speed_rad_s, Between(1e-3, 5.0), "the needle's speed about the centre (rad/s)");
+  }
+  {
     WoundAnalysisOptions& w = s.wound_analysis;
     std::string search = w.search == LayerSearch::kAmal ? "amal" : "shortest_path";
     vis.Choice("wound_analysis.search", search, {"amal", "shortest_path"}, "the top layer's graph search: AMAL (the paper's) or the plain shortest path");

@@ -234,7 +234,9 @@ const char* ProcedureOutcomeName(ProcedureOutcome o) {
 ProcedureOptions ProcedureOptions::FromScenario(const Scenario& s) {
   ProcedureOptions o;
   o.calibration = CalibrationProcedureOptions::FromScenario(s);
+  o.plan = s.planning.plan;
   o.plan.grasp_arc_position_m = s.grasp.nominal.arc_position_m;
+  o.path = s.planning.path;
   o.wound = s.wound_analysis;
   o.grading = s.grading.options;
   o.grading.layer = s.wound_analysis;

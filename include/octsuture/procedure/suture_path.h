@@ -15,26 +15,11 @@
 
 #include "octsuture/kinematics/arm.h"
 #include "octsuture/kinematics/ik.h"
+#include "octsuture/procedure/suture_options.h"
 #include "octsuture/procedure/suture_planner.h"
 #include "octsuture/kinematics/workcell.h"
 
 namespace octsuture {
-
-struct SuturePathOptions {
-  double step_rad = 0.5 * M_PI / 180.0;  // between milestones
-  double lead_in_rad = 0.2;              // the first milestone: the tip this far before the right bite
-  double overturn_rad = 0.2;             // the last: the tip this far past the left exit,
-  double min_past_exit_rad = 0.15;       //   cut short where the driver would touch the tissue, but not before this
-                                         //   (the tissue the needle drags delays the exit: 0.05 rad left the tip in it),
-  double past_exit_backoff_rad = 0.05;   //   and this much before the touch;
-  // and where its last pose would leave anything but the needle nearer an
-  // obstacle than this, cut short (not before min_past_exit_rad) to where it
-  // does not: the arm leaves from there, and the calibration's error and the
-  // arm's repeatability put it tens of µm off the plan (otherwise refused,
-  // as a stitch that collides before the tip is out)
-  double end_clearance_m = 0.3e-3;
-  double angular_speed_rad_s = 0.35;     // about the centre (about 20°/s)
-};
 
 struct NeedleMilestone {
   double tip_angle_rad = 0.0;  // of the tip point about the centre, in L

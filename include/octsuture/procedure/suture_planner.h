@@ -41,31 +41,9 @@
 
 #include "octsuture/kinematics/needle.h"
 #include "octsuture/perception/wound_analysis.h"
+#include "octsuture/procedure/suture_options.h"
 
 namespace octsuture {
-
-struct SuturePlanOptions {
-  double depth_fraction = 0.8;      // of the wound's depth (paper §IV-C)
-  // when that path is too long for the needle, shallower in these steps,
-  // down to this (standard practice: more than half the wound's depth)
-  double depth_step = 0.05;
-  double min_depth_fraction = 0.5;
-  // the arc from the right bite to the left exit, plus this margin, must fit
-  // the needle's arc in front of the grasp (the tip out of the tissue while the
-  // jaws stay clear of it)
-  double grasp_arc_position_m = 10.0e-3;  // the grasped point, arc distance behind N's origin
-  double exit_margin_m = 1.0e-3;          // needle beyond the left exit before the jaws reach the right bite
-  // across the wound the tip's circle passes at least this above the
-  // wound's floor (else the needle cuts it again)
-  double cavity_clearance_m = 0.1e-3;
-  // the right bite and the left exit at least this many needle widths
-  // outside their rims: a hole nearer breaks into the wound's edge, and the
-  // thin rim the needle would pass under is dragged along (its dimple
-  // carried across the wall before puncture, the tissue carried out with
-  // the tip) rather than cut
-  double rim_margin_widths = 1.0;
-  int arc_samples = 181;                  // points per planned arc
-};
 
 enum SuturePoint { kRightBite = 0, kRightExit = 1, kLeftBite = 2, kLeftExit = 3 };
 const char* SuturePointName(int i);  // "right_bite", ...

@@ -1,0 +1,50 @@
+// The suture planner's and the stitch path's thresholds: scenario keys
+// planning.plan.<field> and planning.path.<field> (common/scenario.cc), each
+// default here and nowhere else (grasp_arc_position_m is the scenario's
+// grasp.arc_position_m, not a key of its own).
+#pragma once
+
+#include <cmath>
+
+namespace octsuture {
+
+struct SuturePlanOptions {
+  double depth_fraction = 0.8;      // of the wound's depth (paper §IV-C)
+  // when that path is too long for the needle, shallower in these steps,
+  // down to this (standard practice: more than half the wound's depth)
+  double depth_step = 0.05;
+  double min_depth_fraction = 0.5;
+  // the arc from the right bite to the left exit, plus this margin, must fit
+  // the needle's arc in front of the grasp (the tip out of the tissue while the
+  // jaws stay clear of it)
+  double grasp_arc_position_m = 10.0e-3;  // the grasped point, arc distance behind N's origin
+  double exit_margin_m = 1.0e-3;          // needle beyond the left exit before the jaws reach the right bite
+  // across the wound the tip's circle passes at least this above the
+  // wound's floor (else the needle cuts it again)
+  double cavity_clearance_m = 0.1e-3;
+  // the right bite and the left exit at least this many needle widths
+  // outside their rims: a hole nearer breaks into the wound's edge, and the
+  // thin rim the needle would pass under is dragged along (its dimple
+  // carried across the wall before puncture, the tissue carried out with
+  // the tip) rather than cut
+  double rim_margin_widths = 1.0;
+  int arc_samples = 181;                  // points per planned arc
+};
+
+struct SuturePathOptions {
+  double step_rad = 0.5 * M_PI / 180.0;  // between milestones
+  double lead_in_rad = 0.2;              // the first milestone: the tip this far before the right bite
+  double overturn_rad = 0.2;             // the last: the tip this far past the left exit,
+  double min_past_exit_rad = 0.15;       //   cut short where the driver would touch the tissue, but not before this
+                                         //   (the tissue the needle drags delays the exit: 0.05 rad left the tip in it),
+  double past_exit_backoff_rad = 0.05;   //   and this much before the touch;
+  // and where its last pose would leave anything but the needle nearer an
+  // obstacle than this, cut short (not before min_past_exit_rad) to where it
+  // does not: the arm leaves from there, and the calibration's error and the
+  // arm's repeatability put it tens of µm off the plan (otherwise refused,
+  // as a stitch that collides before the tip is out)
+  double end_clearance_m = 0.3e-3;
+  double angular_speed_rad_s = 0.35;     // about the centre (about 20°/s)
+};
+
+}  // namespace octsuture
