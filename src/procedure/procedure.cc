@@ -81,7 +81,13 @@ bool Calibrate(Run& r) {
 
   r.Stage("park");
   std::string why;
-  if (!r.Move(*r.bare, r.q_park, "parking after calibration", &why)) return r.End(ProcedureOutcome::kRefused, why);
+  CollisionOptions margin = r.w.collision;
+  margin.needle_padding_m = r.o.park_needle_clearance_m;
+  if (const CollisionReport here = r.bare_w.MakeChecker(r.X_EN, margin).Check(r.arm.JointPositions());
+      here.collision && here.min_clearance_m > margin.padding_m)
+    margin.needle_padding_m = std::max(0.0, here.min_clearance_m - margin.padding_m - 1e-6);
+  const CollisionChecker park = r.bare_w.MakeChecker(r.X_EN, margin);
+  if (!r.Move(park, r.q_park, "parking after calibration", &why)) return r.End(ProcedureOutcome::kRefused, why);
   if (r.hooks.place_tissue) r.hooks.place_tissue();
   return true;
 }

@@ -53,6 +53,12 @@ struct ProcedureOptions {
   double park_turn_rad = -0.5;      // the park pose: home turned this much about joint 1 (out of the beam)
   double move_speed_fraction = 0.5;  // free moves at this fraction of the joint speed limits
   double min_move_time_s = 1.0;     // and taking at least this long
+  // the park move after calibration keeps the needle this far from the
+  // stage (or, where it starts nearer, no nearer than it starts): the
+  // calibrated grasp is off by tens of µm and milliradians, some 40 µm at
+  // the needle's far end, and the move's straight joint path may pass the
+  // stage by less than that in the model
+  double park_needle_clearance_m = 0.1e-3;
   // lifts tried, in order, when a free move's straight joint path collides:
   // the flange raised this much straight up (W) at both ends
   std::vector<double> lifts_m = {5e-3, 10e-3, 20e-3, 40e-3};
