@@ -123,7 +123,7 @@ bool Plan(Run& r) {
     if (!r.rec.plan.ok) {
       why = "plan " + at.str() + r.rec.plan.message;
       r.rec.plan_attempts.push_back(why);
-      if (r.rec.plan.too_long || r.rec.plan.arc_meets_tissue || r.rec.plan.near_rim) continue;
+      if (r.rec.plan.ShallowerMayPlan()) continue;
       break;
     }
     r.rec.path = PlanSuturePath(r.rec.plan, r.rec.wound, r.w, r.X_WO, r.X_EN, r.s.robot.q_home_rad, *r.stitch,

@@ -257,10 +257,10 @@ SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const Sut
   // in steps, down to the smallest depth standard practice accepts
   const std::string first = p.message;
   for (double f = o.depth_fraction - o.depth_step;
-       !p.ok && (p.too_long || p.arc_meets_tissue || p.near_rim) && f >= o.min_depth_fraction - 1e-12;
+       !p.ok && p.ShallowerMayPlan() && f >= o.min_depth_fraction - 1e-12;
        f -= o.depth_step) {
     p = PlanAtDepth(w, g, o, f);
-    if (!p.ok && !p.too_long && !p.arc_meets_tissue && !p.near_rim)
+    if (!p.ok && !p.ShallowerMayPlan())
       p.message = first + "; at " + std::to_string(static_cast<int>(std::lround(f * 100))) + " % depth: " + p.message;
   }
   return p;

@@ -57,6 +57,8 @@ struct SuturePlan {
   bool too_long = false;                  // refused: the arc is longer than the needle carries
   bool arc_meets_tissue = false;          // refused: more than four crossings (the arc cuts the wound again)
   bool near_rim = false;                  // refused: the right bite or the left exit within rim_margin_widths of its rim
+  // refused for a reason a shallower depth may not have
+  bool ShallowerMayPlan() const { return too_long || arc_meets_tissue || near_rim; }
   double rho_m = 0.0;                     // |E_r − P_d| = |B_l − P_d|
   bool extrapolated = false;              // a bite or exit lies beyond the B-scan, on the level's extension
   Eigen::Vector2d deepest_L = Eigen::Vector2d::Zero();
