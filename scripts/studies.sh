@@ -35,6 +35,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"
   study[grading_relaxed_random_${m}_seed64117]="grading $sc --random-wounds --trials 20 --seed 64117 --set tissue.material=$m"
 done
+# the rim clearance at which a stitch drags the rim (a script of 60 single stitches)
+study[rim_sweep_seed61603]="@scripts/rim_sweep.sh"
 # the grader's belief of the group index, off by ±0.02 (true: phantom 1.41, porcine skin 1.40)
 for g in 1.39 1.41 1.43; do
   study[grading_group_index_phantom_$g]="grading $sc --rigid --random-wounds --trials 20 --set tissue.material=phantom --set grading.group_index.phantom=$g"
@@ -52,6 +54,11 @@ names=("$@")
 [ ${#names[@]} -gt 0 ] || mapfile -t names < <(printf '%s\n' "${!study[@]}" | sort)
 for n in "${names[@]}"; do
   [ -n "${study[$n]:-}" ] || { echo "studies.sh: no study '$n' (try --list)" >&2; exit 2; }
+  if [ "${study[$n]:0:1}" = "@" ]; then  # a study made by a script of its own
+    echo "== $n: ${study[$n]:1} $out/$n"
+    OCTSUTURE_CLI="$cli" "$root/${study[$n]:1}" "$out/$n"
+    continue
+  fi
   echo "== $n: octsuture ${study[$n]} --out $out/$n"
   # shellcheck disable=SC2086
   "$cli" ${study[$n]} --out "$out/$n"

@@ -106,6 +106,8 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
     stitch = std::move(path);
     res.depth_fraction = fraction;
     res.p_TC = X_TS * p_SC;
+    const double yc = r - fraction * depth;  // the circle's centre above the level
+    res.rim_clearance_m = std::abs(yc) < r ? std::sqrt(r * r - yc * yc) - wound.HalfWidth(0.0) : NAN;
   }
   if (stitch.empty()) return res;
   SimArm& arm = world.arm();

@@ -7,6 +7,7 @@
 // truth) without the planner under test: its path is made from the truth.
 #pragma once
 
+#include <cmath>
 #include <array>
 #include <string>
 #include <vector>
@@ -37,6 +38,9 @@ struct InsertionResult {
   Eigen::Vector3d p_TC = Eigen::Vector3d::Zero();  // the stitch circle's centre, T
   double end_angle_rad = 0.0;
   double depth_fraction = 0.0;              // of the wound's depth, as made
+  // where the stitch circle meets the unwounded surface level, its distance
+  // outside the wound's rim (the nearer of the two sides; < 0: inside)
+  double rim_clearance_m = NAN;
   StitchAccount account;                    // the world's account of the stitch
   double wall_time_s = 0.0;
 };

@@ -150,18 +150,19 @@ TEST(SuturePlanner, RefusesAFailedWoundAnalysis) {
   EXPECT_NE(p.message.find("no wound"), std::string::npos);
 }
 
-TEST(SuturePlanner, KeepsTheBiteAndTheExitANeedleWidthOutsideTheirRims) {
+TEST(SuturePlanner, KeepsTheBiteAndTheExitClearOfTheirRims) {
   // a wide, shallow V (5 x 1.2 mm): with no margin the circle comes out
   // through the surface 0.13 mm outside each rim (at 70 % depth, the
-  // deepest whose arc fits the needle), inside the needle's width
+  // deepest whose arc fits the needle), inside the margin
   const NeedleGeometry g;
+  const double margin = SuturePlanOptions{}.rim_margin_widths * g.width_m;
   const WoundAnalysis wide = VWound(-2.5e-3, 2.5e-3, 0.0, 1.2e-3);
   SuturePlanOptions none;
   none.rim_margin_widths = 0.0;
   const SuturePlan loose = PlanSuture(wide, g, none);
   ASSERT_TRUE(loose.ok) << loose.message;
-  EXPECT_LT(loose.points_L[kRightBite].x() - 2.5e-3, g.width_m);
-  EXPECT_LT(-2.5e-3 - loose.points_L[kLeftExit].x(), g.width_m);
+  EXPECT_LT(loose.points_L[kRightBite].x() - 2.5e-3, margin);
+  EXPECT_LT(-2.5e-3 - loose.points_L[kLeftExit].x(), margin);
   // with the margin every depth down to half is refused, and the reason says which point and by how much
   const SuturePlan p = PlanSuture(wide, g);
   EXPECT_FALSE(p.ok);
@@ -171,8 +172,8 @@ TEST(SuturePlanner, KeepsTheBiteAndTheExitANeedleWidthOutsideTheirRims) {
   // a narrower V of the same depth keeps both points clear at 80 %
   const SuturePlan ok = PlanSuture(VWound(-1.5e-3, 1.5e-3, 0.0, 1.8e-3), g);
   ASSERT_TRUE(ok.ok) << ok.message;
-  EXPECT_GE(ok.points_L[kRightBite].x() - 1.5e-3, g.width_m);
-  EXPECT_GE(-1.5e-3 - ok.points_L[kLeftExit].x(), g.width_m);
+  EXPECT_GE(ok.points_L[kRightBite].x() - 1.5e-3, margin);
+  EXPECT_GE(-1.5e-3 - ok.points_L[kLeftExit].x(), margin);
 }
 
 }  // namespace

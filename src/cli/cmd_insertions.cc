@@ -24,13 +24,14 @@ namespace {
 struct Args {
   CommonArgs common;
   StudyArgs study;
+  sim::InsertionOptions insertion;
 };
 
 void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const std::string dir = PrepareOutDir(a.common, "insertions", base);
   std::ofstream csv(dir + "/insertions.csv");
-  csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m,untracked_sigma_m,untracked_time_s,untracked_tip";
+  csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,rim_clearance_m,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m,untracked_sigma_m,untracked_time_s,untracked_tip";
   const char* names[] = {"right_bite", "right_exit", "left_bite", "left_exit"};
   for (const char* n : names) csv << ",moved_" << n << "_m,vs_rigid_" << n << "_m";
   csv << "\n" << std::setprecision(9);
@@ -42,13 +43,13 @@ void Run(const Args& a) {
   for (int i = a.study.start; i < a.study.start + a.study.trials; ++i) {
     const Scenario s = TrialScenario(base, a.study, i);
     sim::World world(s, a.common.scenario_path);
-    const sim::InsertionResult r = sim::RunInsertion(world);
+    const sim::InsertionResult r = sim::RunInsertion(world, a.insertion);
     // the same stitch in a rigid tissue: where the tip would have crossed
     Scenario rigid_s = s;
     rigid_s.errors.tissue_deformation = false;
     rigid_s.errors.repeatability = false;
     sim::World rigid_world(rigid_s, a.common.scenario_path);
-    const sim::InsertionResult rr = sim::RunInsertion(rigid_world);
+    const sim::InsertionResult rr = sim::RunInsertion(rigid_world, a.insertion);
     const sim::StitchAccount& st = r.account;
     ++by_crossings[st.crossings.size()];
     {
@@ -65,7 +66,7 @@ void Run(const Args& a) {
     walls.push_back(r.wall_time_s);
     csv << i << ',' << s.seed << ',' << s.wound.shape << ',' << s.wound.width_m << ',' << s.wound.depth_m << ','
         << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ',' << r.ok << ',' << st.finite
-        << ',' << CsvField(r.message) << ',' << r.wall_time_s << ',' << r.depth_fraction << ',' << st.crossings.size() << ','
+        << ',' << CsvField(r.message) << ',' << r.wall_time_s << ',' << r.depth_fraction << ',' << r.rim_clearance_m << ',' << st.crossings.size() << ','
         << st.max_track_displacement_m << ',' << st.max_force_n << ',' << st.max_untracked_penetration_m
         << ',' << st.untracked_sigma_m << ',' << st.untracked_time_s << ',' << st.untracked_tip;
     for (int k = 0; k < 4; ++k) {
@@ -114,6 +115,11 @@ const Register reg{{"insertions", "Run many scripted stitches (random wounds, ti
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
                       AddStudyOptions(sub, &a->study, "stitch", 10, true, false);
+                      sub->add_option("--depth-fraction", a->insertion.depth_fraction,
+                                      "the depth the stitch aims at, as a fraction of the wound's depth (it goes "
+                                      "shallower in steps of 0.1 where the driver would reach the tissue)")
+                          ->default_val(a->insertion.depth_fraction)
+                          ->check(CLI::Range(0.3, 1.0));
                       sub->callback([a] { Run(*a); });
                     }}};
 

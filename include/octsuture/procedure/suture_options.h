@@ -23,11 +23,12 @@ struct SuturePlanOptions {
   // wound's floor (else the needle cuts it again)
   double cavity_clearance_m = 0.1e-3;
   // the right bite and the left exit at least this many needle widths
-  // outside their rims: a hole nearer breaks into the wound's edge, and the
-  // thin rim the needle would pass under is dragged along (its dimple
-  // carried across the wall before puncture, the tissue carried out with
-  // the tip) rather than cut
-  double rim_margin_widths = 1.0;
+  // outside their rims: nearer, the thin rim the needle would pass under is
+  // dragged along (its dimple carried across the wall before puncture, the
+  // tissue carried out with the tip) rather than cut. Scripted stitches
+  // dragged the rim at up to 0.21 mm (porcine skin, a U 1.9 mm deep at 50 %
+  // depth) and cut every rim from 0.26 mm on; 0.6 widths is 0.27 mm
+  double rim_margin_widths = 0.6;
   int arc_samples = 181;                  // points per planned arc
 };
 
