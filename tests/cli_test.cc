@@ -88,6 +88,27 @@ TEST(Cli, BadInputGivesAClearErrorAndFailure) {
   EXPECT_NE(bad_material.output.find("--materials"), std::string::npos) << bad_material.output;
 }
 
+TEST(Cli, RegradeNamesWhatIsMissing) {
+  const std::string dir = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_regrade";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  const std::string out = " --out " + dir + "/out";
+  // no record in the folder
+  const Result none = RunCli("regrade " + kDefault + " --from " + dir + out);
+  EXPECT_EQ(none.status, 1);
+  EXPECT_NE(none.output.find(dir + "/trials.json: cannot open"), std::string::npos) << none.output;
+  // a record that is not JSON
+  std::ofstream(dir + "/trials.json") << "[{\"trial\": 0,";
+  const Result bad = RunCli("regrade " + kDefault + " --from " + dir + out);
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.output.find(dir + "/trials.json: not JSON"), std::string::npos) << bad.output;
+  // a record whose trials have no saved volumes
+  std::ofstream(dir + "/trials.json") << "[{\"trial\": 0, \"material\": \"phantom\"}]";
+  const Result empty = RunCli("regrade " + kDefault + " --from " + dir + out);
+  EXPECT_EQ(empty.status, 1);
+  EXPECT_NE(empty.output.find("no trial with a grading volume"), std::string::npos) << empty.output;
+}
+
 TEST(Cli, GradingMeasuresTheGraderOnAKnownTrack) {
   const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_grading";
   std::filesystem::remove_all(out);

@@ -5,6 +5,7 @@
 #include <nlohmann/json.hpp>
 
 #include <cmath>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <iostream>
@@ -13,6 +14,7 @@
 #include "common.h"
 #include "grading_picture.h"
 #include "json_records.h"
+#include "octsuture/oct/oct.h"
 #include "octsuture/oct/picture.h"
 #include "octsuture/progress.h"
 #include "sim/trial.h"
@@ -26,6 +28,7 @@ struct Args {
   CommonArgs common;
   StudyArgs study;
   bool pictures = true;
+  bool volumes = false;
 };
 
 // O → (column, row) of a B-scan image of the wound analysis
@@ -194,6 +197,12 @@ void Run(const Args& a) {
       if (!est.wound_bscan.voxels.empty()) WoundPicture(est, dir + "/wound_" + std::to_string(t) + ".png");
       if (!est.grading_volume.voxels.empty()) PostPicture(est, dir + "/post_suture_" + std::to_string(t) + ".png");
     }
+    if (a.volumes) {  // what the pipeline saw, for `octsuture regrade` and viewers
+      std::filesystem::create_directories(dir + "/volumes");
+      if (!est.wound_bscan.voxels.empty()) WriteNrrd(dir + "/volumes/wound_" + std::to_string(t) + ".nrrd", est.wound_bscan);
+      if (!est.grading_volume.voxels.empty())
+        WriteNrrd(dir + "/volumes/grading_" + std::to_string(t) + ".nrrd", est.grading_volume);
+    }
     std::cerr << "  " << (r.complete() ? std::string("complete") : std::string(sim::TrialOutcomeName(r.outcome)) + ": " + r.message)
               << " (" << r.wall_s << " s)\n";
   }
@@ -225,6 +234,9 @@ const Register reg{{"run",
                       AddCommonOptions(sub, &a->common);
                       AddStudyOptions(sub, &a->study, "trial", 1, true, true);
                       sub->add_flag("!--no-pictures", a->pictures, "no PNGs");
+                      sub->add_flag("--volumes", a->volumes,
+                                    "also write each trial's wound B-scan and grading volume (volumes/*.nrrd, about "
+                                    "20 MB a trial): `octsuture regrade` grades them again");
                       sub->callback([a] { Run(*a); });
                     }}};
 
