@@ -392,12 +392,26 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
   const Eigen::Vector3d tip = Centreline_T(0.0);
   force_T_.setZero();
   for (const Point& p : track_) force_T_ -= p.f;
+  // The tip crosses the surface where it passes through the deformed
+  // surface: the boundary point between its previous and present rest
+  // points, deformed, lies at the tip. Where the tissue about the tip is
+  // folded (points the needle holds pull it steeply), X + u(X) = tip has
+  // solutions on both sides of the surface and the rest-mapped tip can jump
+  // from one to the other; the boundary between such a pair lies far from
+  // the tip once deformed (0.55 mm, in a porcine-skin stitch whose real
+  // crossings came within 6 µm of the tip). That is a jump of the map, not
+  // a crossing: the tip keeps its side.
+  constexpr double kCrossingAtTip_m = 50e-6;
+  auto at_tip = [&](const Eigen::Vector3d& Xs) {
+    return !params_.deformable || (Xs + DisplacementAt(Xs) - tip).norm() <= kCrossingAtTip_m;
+  };
 
   switch (state_) {
     case Tip::kOutside: {
       const Eigen::Vector3d X = RestPointAt(tip);
       if (InsideRest(X)) {
         const Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
+        if (have_prev_ && !at_tip(Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point outside)
         if (NearOwnHole(Xs, false)) {
           // the rim of the hole the tip has just come out of: the tip is in
           // the hole's neighbourhood, not at new tissue; prev_tip_rest_ stays
@@ -496,6 +510,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
       if (!InsideRest(X)) {
         const Eigen::Vector3d Xs = BoundaryBetween(prev_tip_rest_, X);
         if (NearOwnHole(Xs, true)) break;  // still at the rim of its bite (prev_tip_rest_ stays inside)
+        if (!at_tip(Xs)) break;            // the map jumped (prev_tip_rest_ stays the last point inside)
         crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
         suture_rest_.push_back(Xs);  // the suture leaves by the exit's hole
         state_ = Tip::kOutside;

@@ -109,6 +109,15 @@ json EvaluationJson(const sim::TrialEvaluation& e) {
             {"stitch", {{"released", st.released}, {"crossings", st.crossings.size()}, {"one_track", st.OneTrack()},
                         {"describe", st.Describe()}, {"max_force_n", st.max_force_n},
                         {"max_track_displacement_m", st.max_track_displacement_m}, {"finite", st.finite}}}};
+  // each crossing of the tip: into or out of the tissue, the material
+  // point at rest and where it was when crossed (T), when, in which move
+  json cj = json::array();
+  for (size_t k = 0; k < st.crossings.size(); ++k) {
+    const auto& c = st.crossings[k];
+    cj.push_back({{"entry", c.entry}, {"rest_T", Vec(c.X_T)}, {"at_T", Vec(c.p_T)}, {"time_s", c.time_s},
+                  {"move", k < st.crossing_move.size() ? st.crossing_move[k] : -1}});
+  }
+  j["stitch"]["crossing_list"] = cj;
   if (e.has_calibration)
     j["calibration_error"] = {{"X_EN_m", e.X_EN_error_m}, {"X_EN_rad", e.X_EN_error_rad},
                               {"X_WO_m", e.X_WO_error_m}, {"X_WO_rad", e.X_WO_error_rad}};
