@@ -194,8 +194,15 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
     bool exposed = false;  // the thread's top stands out of the surface: the layer there is the thread's
     double standing_limit = 0.0;  // exposed: standing less than this, the thread's axis is under the surface
   };
-  const double x_split = plan.centre_O.x();
-  // the guide circle per side, (x, y, r) in O: right (x > the plan's centre) first
+  // the two sides divide at the circle's centre, or, where that stands
+  // beyond a planned wall point (over a wall: a tilted surface, an uneven
+  // wound), in the middle of the wound's gap between them, where the thread
+  // runs in air: the thread under that wall belongs to the side it leaves from
+  const double x_er = plan.points_O[kRightExit].x(), x_bl = plan.points_O[kLeftBite].x();
+  const double x_split = plan.centre_O.x() > std::min(x_er, x_bl) && plan.centre_O.x() < std::max(x_er, x_bl)
+                             ? plan.centre_O.x()
+                             : 0.5 * (x_er + x_bl);
+  // the guide circle per side, (x, y, r) in O: right (x > x_split) first
   std::array<Eigen::Vector3d, 2> guide;
   guide.fill(Eigen::Vector3d(plan.centre_O.x(), plan.centre_O.y(), plan.radius_m));
   std::array<std::vector<Eigen::Vector3d>, 2> side_xyz;
@@ -541,11 +548,14 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
   };
   // a wall point lies on its own wall: the right exit where the surface
   // rises toward +x (y down: dy/dx < 0), the left bite where it falls
-  // (in a narrow V a side's arc also meets the other wall within reach)
+  // (in a narrow V a side's arc also meets the other wall within reach),
+  // or where it falls back by at most own_wall_slack_rad (the corner of a
+  // floor tilted against the wall, where a relaxed track may come out)
   auto on_own_wall = [&](const Eigen::Vector2d& q, int side) {
     const Eigen::Vector2d t = surface_dir(q);
     if (!t.allFinite()) return true;
-    return side == 0 ? t.y() < 0.0 : t.y() > 0.0;
+    const double slack = std::sin(o.own_wall_slack_rad);
+    return side == 0 ? t.y() < slack : t.y() > -slack;
   };
   for (int s = 0; s < 2; ++s) {
     const std::vector<Eigen::Vector2d> x = crossings(g.circle[s]);
@@ -662,14 +672,18 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         }();
         if (ue.size() >= static_cast<size_t>(o.min_local_points) && !end_departs) refined = true;
         Eigen::VectorXd ce;
-        if (!refined && ue.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(ue, ve, 1, o.trim_floor_m, &ce)) {
+        // (a line turned far from the circle is no stretch of thread: a few
+        // returns across the track, such as under the shadow of the suture
+        // standing out of its hole, with a stretch of thread farther in)
+        if (!refined && ue.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(ue, ve, 1, o.trim_floor_m, &ce) &&
+            std::atan(std::abs(ce[1])) <= o.max_end_turn_rad) {
           // from the outermost point, outward first
           Eigen::Vector2d at;
           if (surface_crossing(ce, inward * w_out, -inward, &at)) best = at, refined = true;
         }
       }
       if (!refined && o.local_reach_m > 0.0 && departs && us.size() >= static_cast<size_t>(o.min_local_points) &&
-          FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
+          FitPolynomial(us, vs, 1, o.trim_floor_m, &cl) && std::atan(std::abs(cl[1])) <= o.max_end_turn_rad) {
         // its crossing nearest the circle's
         Eigen::Vector2d at;
         if (surface_crossing(cl, 0.0, 1.0, &at)) best = at;
