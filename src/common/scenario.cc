@@ -234,7 +234,6 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Real("grading.local_reach_m", g.local_reach_m, um, "the refined crossing at most this far along the thread from where it is continued (m; 0: no refinement)");
     f.Int("grading.min_local_points", g.min_local_points, 3, 100000, "the refinement needs at least this many thread points");
     vis.Real("grading.refine_min_offset_m", g.refine_min_offset_m, um, "and refines only where their median offset from the circle exceeds this (m)");
-    vis.Real("grading.max_end_turn_rad", g.max_end_turn_rad, Between(0.0, 1.5), "and only where the line it continues turns at most this far from the circle (rad)");
     vis.Real("grading.own_wall_slack_rad", g.own_wall_slack_rad, Between(0.0, 1.0), "a wall point (right exit, left bite) may lie where the surface falls back against its wall's rise by up to this (rad): a tilted floor's corner");
     vis.Flag("grading.gap_line", g.gap_line, "the wall crossings from the thread seen across the gap, where it meets the wall more steeply than the arc");
   }

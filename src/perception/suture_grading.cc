@@ -672,18 +672,14 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         }();
         if (ue.size() >= static_cast<size_t>(o.min_local_points) && !end_departs) refined = true;
         Eigen::VectorXd ce;
-        // (a line turned far from the circle is no stretch of thread: a few
-        // returns across the track, such as under the shadow of the suture
-        // standing out of its hole, with a stretch of thread farther in)
-        if (!refined && ue.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(ue, ve, 1, o.trim_floor_m, &ce) &&
-            std::atan(std::abs(ce[1])) <= o.max_end_turn_rad) {
+        if (!refined && ue.size() >= static_cast<size_t>(o.min_local_points) && FitPolynomial(ue, ve, 1, o.trim_floor_m, &ce)) {
           // from the outermost point, outward first
           Eigen::Vector2d at;
           if (surface_crossing(ce, inward * w_out, -inward, &at)) best = at, refined = true;
         }
       }
       if (!refined && o.local_reach_m > 0.0 && departs && us.size() >= static_cast<size_t>(o.min_local_points) &&
-          FitPolynomial(us, vs, 1, o.trim_floor_m, &cl) && std::atan(std::abs(cl[1])) <= o.max_end_turn_rad) {
+          FitPolynomial(us, vs, 1, o.trim_floor_m, &cl)) {
         // its crossing nearest the circle's
         Eigen::Vector2d at;
         if (surface_crossing(cl, 0.0, 1.0, &at)) best = at;

@@ -26,7 +26,6 @@ struct SutureGradingOptions {
   double local_reach_m = 0.3e-3;           //   continued at most this far along the thread (0: no refinement)
   int min_local_points = 10;               //   and only with at least this many thread points there
   double refine_min_offset_m = 15e-6;      //   and only where their median offset from the circle exceeds this
-  double max_end_turn_rad = 0.45;          //   and only where the line continued turns at most this far from the circle
   double own_wall_slack_rad = 0.3;         // a wall point may lie where the surface falls back against its wall by up to this
   bool gap_line = true;                    // the wall points from the thread across the gap where it meets the wall more steeply
   WoundAnalysisOptions layer;              // the top layer's graph search
