@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture insertions /work/main/scenarios/default.yaml --random-wounds --trials 100 --start 1000 --set tissue.material=phantom --out /work/main/results/studies/insertions_phantom_start1000
-# From commit: 40e7f188e5396b52b14b94112e0badc82b190178
-# At: 2026-12-22 03:44:42 UTC
+# From commit: bedc6bd8112f6cd45cd3160384b055d591ea9892
+# At: 2026-12-22 07:51:19 UTC
 
 name: default
 seed: 1
@@ -144,7 +144,26 @@ grading:
   local_reach_m: 3e-04
   min_local_points: 10
   refine_min_offset_m: 1.5e-05
+  max_end_turn_rad: 0.45
+  own_wall_slack_rad: 0.3
   gap_line: true
+planning:
+  plan:
+    depth_fraction: 0.8
+    depth_step: 0.05
+    min_depth_fraction: 0.5
+    exit_margin_m: 0.001
+    cavity_clearance_m: 1e-04
+    rim_margin_widths: 0.6
+    arc_samples: 181
+  path:
+    step_rad: 0.008726646259971648
+    lead_in_rad: 0.2
+    overturn_rad: 0.2
+    min_past_exit_rad: 0.15
+    past_exit_backoff_rad: 0.05
+    end_clearance_m: 3e-04
+    angular_speed_rad_s: 0.35
 wound_analysis:
   search: amal
   amal_exponent: 1.02
