@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=phantom --out /work/main/results/studies/grading_rigid_random_phantom
-# From commit: 56ed9263fc3aad0e6637248ab799b2b2b7dcf916
-# At: 2026-12-17 13:32:30 UTC
+# From commit: d1ef583dea77a6f62e2f27436795024745426163
+# At: 2026-12-22 08:42:12 UTC
 
 name: default
 seed: 1
@@ -144,7 +144,25 @@ grading:
   local_reach_m: 3e-04
   min_local_points: 10
   refine_min_offset_m: 1.5e-05
+  own_wall_slack_rad: 0.3
   gap_line: true
+planning:
+  plan:
+    depth_fraction: 0.8
+    depth_step: 0.05
+    min_depth_fraction: 0.5
+    exit_margin_m: 0.001
+    cavity_clearance_m: 1e-04
+    rim_margin_widths: 0.6
+    arc_samples: 181
+  path:
+    step_rad: 0.008726646259971648
+    lead_in_rad: 0.2
+    overturn_rad: 0.2
+    min_past_exit_rad: 0.15
+    past_exit_backoff_rad: 0.05
+    end_clearance_m: 3e-04
+    angular_speed_rad_s: 0.35
 wound_analysis:
   search: amal
   amal_exponent: 1.02
