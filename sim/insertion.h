@@ -7,8 +7,8 @@
 // truth) without the planner under test: its path is made from the truth.
 #pragma once
 
-#include <cmath>
 #include <array>
+#include <cmath>
 #include <string>
 #include <vector>
 

@@ -21,10 +21,11 @@
 // 3. per A-scan column, the thread's C-scan place is the mean z of the
 //    B-scans that show it, weighted by its brightness (by how far it stands
 //    out, where it does);
-// 4. on each side of the wound (right: beyond the middle of the gap between
-//    the planned wall points along +x, left: before it), a circle of the plan's radius (the tip's path) fitted
-//    to the thread's axis (the centre by geometric least squares, outliers
-//    trimmed); the axis lies r / sin θ beyond the upper surface the beam
+// 4. on each side of the wound (right: beyond the circle's centre along +x,
+//    or beyond the middle of the gap between the planned wall points where
+//    the centre stands outside that gap; left: before it), a circle of the
+//    plan's radius (the tip's path) fitted to the thread's axis (the centre
+//    by geometric least squares, outliers trimmed); the axis lies r / sin θ beyond the upper surface the beam
 //    meets, θ the angle between the beam and the thread (the fitted circle's
 //    tangent).  Steps 2–4 run twice: first with the planned circle as the
 //    guide, then with each side's fitted circle (a relaxed track near its
