@@ -173,6 +173,7 @@ add_executable(octsuture
   src/cli/cmd_run.cc
   src/cli/cmd_grading.cc
   src/cli/cmd_regrade.cc
+  src/cli/cmd_replan.cc
   src/cli/grading_picture.cc
 )
 # octsuture_sim before octsuture_calibration: OpenBLAS (CHOLMOD's) ahead of Ceres' ATLAS BLAS

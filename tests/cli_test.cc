@@ -109,6 +109,32 @@ TEST(Cli, RegradeNamesWhatIsMissing) {
   EXPECT_NE(empty.output.find("no trial with a grading volume"), std::string::npos) << empty.output;
 }
 
+TEST(Cli, ReplanPlansASavedWoundAndNamesWhatIsMissing) {
+  const std::string dir = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_replan";
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir + "/volumes");
+  const std::string out = " --out " + dir + "/out";
+  const Result none = RunCli("replan " + kDefault + " --from " + dir + out);
+  EXPECT_EQ(none.status, 1);
+  EXPECT_NE(none.output.find(dir + "/trials.json: cannot open"), std::string::npos) << none.output;
+  std::ofstream(dir + "/trials.json")
+      << "[{\"trial\": 0, \"material\": \"phantom\", \"estimates\": {\"outcome\": \"refused\", \"stage\": \"plan\", "
+         "\"plan\": {\"ok\": false}}}]";
+  const Result empty = RunCli("replan " + kDefault + " --from " + dir + out);
+  EXPECT_EQ(empty.status, 1);
+  EXPECT_NE(empty.output.find("no trial with a wound volume"), std::string::npos) << empty.output;
+  // the default wound's B-scan across the middle of the field, as the procedure takes it
+  const Result scan = RunCli("scan " + kDefault + " --pattern bscan --pose home --out " + dir + "/scan");
+  ASSERT_EQ(scan.status, 0) << scan.output;
+  std::filesystem::copy_file(dir + "/scan/volume.nrrd", dir + "/volumes/wound_0.nrrd");
+  const Result r = RunCli("replan " + kDefault + " --from " + dir + out + " --profiles");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("trial 0 (phantom): was not planned; now planned at 80 %"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("1 of 1 planned now (0 were)"), std::string::npos) << r.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/out/replan.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/out/profile_0.csv"));
+}
+
 TEST(Cli, GradingMeasuresTheGraderOnAKnownTrack) {
   const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_grading";
   std::filesystem::remove_all(out);

@@ -69,12 +69,15 @@ TEST(SuturePlanner, SymmetricVWoundGivesASymmetricPathAt80PercentDepth) {
   EXPECT_GT(p.bite_angle_rad, p.exit_angle_rad);
 }
 
-TEST(SuturePlanner, LopsidedWoundKeepsEqualDistancesFromTheDeepestPoint) {
+TEST(SuturePlanner, LopsidedWoundKeepsEqualDistancesFromTheFloor) {
   const NeedleGeometry g;
   const double D = 1.8e-3;
   const SuturePlan p = PlanSuture(VWound(-2.2e-3, 1.0e-3, -0.4e-3, D), g);
   ASSERT_TRUE(p.ok) << p.message;
-  const Eigen::Vector2d deep(-0.4e-3, -D);
+  // P_d: the middle of the layer within floor_tolerance_m of the apex's
+  // depth, a few µm from the apex where the walls' slopes differ
+  const Eigen::Vector2d deep = p.deepest_L;
+  EXPECT_NEAR(deep.x(), -0.4e-3, 5e-6);
   EXPECT_NEAR((p.points_L[kRightExit] - deep).norm(), p.rho_m, kExact);
   EXPECT_NEAR((p.points_L[kLeftBite] - deep).norm(), p.rho_m, kExact);
   EXPECT_NEAR(-0.5 * (p.points_L[kRightExit].y() + p.points_L[kLeftBite].y()), 0.8 * D, kExact);
@@ -82,6 +85,43 @@ TEST(SuturePlanner, LopsidedWoundKeepsEqualDistancesFromTheDeepestPoint) {
   EXPECT_GT(p.points_L[kRightExit].y(), p.points_L[kLeftBite].y());
   ExpectOnCircle(p);
   EXPECT_GT(p.centre_L.y(), 0.0);
+}
+
+// A flat-floored (trapezoid) wound whose deepest sample, by the layer's
+// noise, lies at one end of its floor: the wall points are equidistant from
+// the floor's middle, and the plan is the symmetric one.
+TEST(SuturePlanner, TakesTheWallPointsFromTheMiddleOfAFlatFloor) {
+  const NeedleGeometry g;
+  const double D = 2.1e-3, top = 2.3e-3, floor = 0.9e-3;  // half widths at the rims and on the floor
+  const double ripple = 8e-6;                              // less than floor_tolerance_m
+  auto trapezoid = [=](double x) {
+    const double a = std::abs(x);
+    if (a >= top) return 0.0;
+    const double h = a <= floor ? -D : -D * (top - a) / (top - floor);
+    return a <= floor ? h + ripple * (0.5 + 0.5 * std::sin(x * 2.0e4)) : h;
+  };
+  const double x_corner = -floor + 0.02e-3;  // the sample the analysis called deepest
+  WoundAnalysis w = Profile(trapezoid, -top, top, x_corner);
+  w.deepest.p_L = {x_corner, -D};
+  w.depth_m = D;
+  const SuturePlan p = PlanSuture(w, g);
+  ASSERT_TRUE(p.ok) << p.message;
+  constexpr double kSample = 2e-6;  // m: the floor's ends are found to a sample or so
+  EXPECT_NEAR(p.deepest_L.x(), 0.0, kSample);
+  EXPECT_NEAR(p.points_L[kRightExit].x(), -p.points_L[kLeftBite].x(), 2.0 * kSample);
+  EXPECT_NEAR(p.points_L[kRightExit].y(), p.points_L[kLeftBite].y(), kSample);
+  EXPECT_NEAR(p.centre_L.x(), 0.0, 2.0 * kSample);
+  EXPECT_DOUBLE_EQ(p.depth_fraction, 0.8);
+  ExpectOnCircle(p);
+  // without the floor's tolerance the corner is P_d, and the chord tilts
+  SuturePlanOptions corner;
+  corner.floor_tolerance_m = 0.0;
+  corner.min_depth_fraction = 0.8;
+  const SuturePlan q = PlanSuture(w, g, corner);
+  EXPECT_NEAR(q.deepest_L.x(), x_corner, kExact);
+  if (q.ok) {
+    EXPECT_GT(std::abs(q.points_L[kRightExit].y() - q.points_L[kLeftBite].y()), 0.3e-3);
+  }
 }
 
 TEST(SuturePlanner, MapsThePlanIntoTheScannerFrame) {

@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "common.h"
+#include "json_records.h"
 #include "grading_picture.h"
 #include "octsuture/oct/oct.h"
 #include "octsuture/perception/suture_grading.h"
@@ -27,8 +28,7 @@ using nlohmann::json;
 
 struct Args {
   CommonArgs common;
-  std::string from;
-  std::vector<int> only;
+  RunFolderArgs run;
   bool pictures = false;
 };
 
@@ -39,16 +39,8 @@ Eigen::Vector3d Vec3(const json& j, const std::string& where) {
 
 void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
-  const std::string record = a.from + "/trials.json";
-  std::ifstream in(record);
-  if (!in) throw std::runtime_error(record + ": cannot open (--from names a folder `octsuture run` wrote)");
-  json trials;
-  try {
-    trials = json::parse(in);
-  } catch (const std::exception& e) {
-    throw std::runtime_error(record + ": not JSON (" + e.what() + ")");
-  }
-  if (!trials.is_array()) throw std::runtime_error(record + ": not a list of trial records");
+  const std::string record = a.run.from + "/trials.json";
+  const json trials = ReadTrialRecords(a.run.from);
   const std::string dir = PrepareOutDir(a.common, "regrade", base);
   std::ofstream csv(dir + "/regrade.csv");
   csv << "trial,material,ok,message";
@@ -59,8 +51,8 @@ void Run(const Args& a) {
   int graded = 0, ok = 0;
   for (const json& t : trials) {
     const int i = t.value("trial", -1);
-    if (!a.only.empty() && std::find(a.only.begin(), a.only.end(), i) == a.only.end()) continue;
-    const std::string vol = a.from + "/volumes/grading_" + std::to_string(i) + ".nrrd";
+    if (!a.run.Takes(i)) continue;
+    const std::string vol = a.run.from + "/volumes/grading_" + std::to_string(i) + ".nrrd";
     if (!std::filesystem::exists(vol)) continue;
     const std::string where = record + ": trial " + std::to_string(i);
     const json& p = t.at("estimates").at("plan");
@@ -106,7 +98,7 @@ void Run(const Args& a) {
     if (a.pictures)
       GradingPicture(v, g, plan.points_O, truth ? &truth_O : nullptr, dir + "/post_suture_" + std::to_string(i) + ".png");
   }
-  if (graded == 0) throw std::runtime_error(a.from + ": no trial with a grading volume (volumes/grading_<trial>.nrrd; run with --volumes)");
+  if (graded == 0) throw std::runtime_error(a.run.from + ": no trial with a grading volume (volumes/grading_<trial>.nrrd; run with --volumes)");
   std::cout << ok << " of " << graded << " graded; RMS vs the true crossings (um), now [recorded]:";
   for (int k = 0; k < 4; ++k)
     std::cout << "  " << SuturePointName(k) << ' ' << std::fixed << std::setprecision(1) << Rms(now[k]) * 1e6 << " ["
@@ -120,10 +112,7 @@ const Register reg{{"regrade",
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
-                      sub->add_option("--from", a->from, "the folder `octsuture run --volumes` wrote")
-                          ->required()
-                          ->check(CLI::ExistingDirectory);
-                      sub->add_option("--only", a->only, "only these trials (their numbers in the record)");
+                      AddRunFolderOptions(sub, &a->run);
                       sub->add_flag("--pictures", a->pictures, "a post-suture picture per trial");
                       sub->callback([a] { Run(*a); });
                     }}};

@@ -84,9 +84,13 @@ json EstimatesJson(const ProcedureRecord& r) {
   const SuturePlan& p = r.plan;
   j["plan"] = {{"ok", p.ok}, {"message", p.message}, {"attempts", r.plan_attempts}, {"radius_m", p.radius_m},
                {"suture_depth_m", p.suture_depth_m}, {"depth_fraction", p.depth_fraction},
-               {"extrapolated", p.extrapolated}, {"rho_m", p.rho_m}, {"centre_O", Vec(p.centre_O)},
+               {"extrapolated", p.extrapolated}, {"rho_m", p.rho_m}, {"deepest_L", Vec2(p.deepest_L)},
+               {"centre_O", Vec(p.centre_O)},
                {"centre_L", Vec2(p.centre_L)}, {"rejected_centre_L", Vec2(p.rejected_centre_L)}};
-  for (int i = 0; i < 4; ++i) j["plan"]["points_O"][SuturePointName(i)] = Vec(p.points_O[i]);
+  for (int i = 0; i < 4; ++i) {
+    j["plan"]["points_O"][SuturePointName(i)] = Vec(p.points_O[i]);
+    j["plan"]["points_L"][SuturePointName(i)] = Vec2(p.points_L[i]);
+  }
   j["path"] = {{"ok", r.path.ok}, {"message", r.path.message}, {"milestones", r.path.milestones.size()},
                {"stitch_s", r.path.stitch.t_s.empty() ? 0.0 : r.path.stitch.t_s.back()},
                {"approach_knots", r.path.approach.q_rad.size()},

@@ -111,8 +111,8 @@ void Run(const Args& a) {
   if (raw) raw->Close();
   std::cout << pattern.ascans * pattern.bscans << " A-scans in " << wall << " s ("
             << pattern.ascans * pattern.bscans / wall << " A-scans/s)\n";
+  WriteNrrd(dir + "/volume.nrrd", v);
   if (pattern.kind != ScanPattern::Kind::kBscan) {
-    WriteNrrd(dir + "/volume.nrrd", v);
     const auto mip = DepthMip(v);
     WritePngGray(dir + "/mip.png", mip.data(), v.bscans, v.ascans);
     std::cout << "wrote " << dir << "/volume.nrrd (" << v.depth << " x " << v.ascans << " x " << v.bscans << ") and mip.png\n";

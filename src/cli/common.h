@@ -26,6 +26,14 @@ struct CommonArgs {
 std::string& CommandLine();
 // Adds the shared positional and options to a subcommand.
 void AddCommonOptions(CLI::App* sub, CommonArgs* args);
+// The subcommands that work on a `run --volumes` folder: --from DIR (required)
+// and --only N ... (those trials of its record).
+struct RunFolderArgs {
+  std::string from;
+  std::vector<int> only;
+  bool Takes(int trial) const;  // no --only, or trial among them
+};
+void AddRunFolderOptions(CLI::App* sub, RunFolderArgs* args);
 // Loads the scenario with --seed and --set applied.
 Scenario LoadFromArgs(const CommonArgs& args);
 // Creates the output folder and saves the resolved scenario in it

@@ -32,6 +32,13 @@ void AddCommonOptions(CLI::App* sub, CommonArgs* a) {
   sub->add_option("--set", a->sets, "override a scenario key, e.g. --set robot.repeatability_m=2e-5 (repeatable)");
 }
 
+bool RunFolderArgs::Takes(int trial) const { return only.empty() || std::find(only.begin(), only.end(), trial) != only.end(); }
+
+void AddRunFolderOptions(CLI::App* sub, RunFolderArgs* a) {
+  sub->add_option("--from", a->from, "the folder `octsuture run --volumes` wrote")->required()->check(CLI::ExistingDirectory);
+  sub->add_option("--only", a->only, "only these trials (their numbers in the record)");
+}
+
 Scenario LoadFromArgs(const CommonArgs& a) {
   std::vector<Override> overrides;
   for (const auto& kv : a.sets) overrides.push_back(ParseOverride(kv));

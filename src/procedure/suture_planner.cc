@@ -127,8 +127,24 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
   // the walls, to a little past the rims (a vertical wall's top sample may lie either side of its rim)
   const int past = static_cast<int>(std::ceil(0.1e-3 / w.step_m));
   const int i_start = std::max(0, index_of(w.start.p_L.x()) - past), i_end = std::min(n - 1, index_of(w.end.p_L.x()) + past);
-  const int i_deep = index_of(w.deepest.p_L.x());
-  p.deepest_L = w.deepest.p_L;
+  // P_d: the middle of the floor, the samples next to the deepest that lie
+  // within floor_tolerance_m of its depth (three samples above it end the floor)
+  int i_deep = index_of(w.deepest.p_L.x());
+  {
+    const double below = w.deepest.p_L.y() + o.floor_tolerance_m;
+    auto floor_end = [&](int dir) {
+      int last = i_deep, above = 0;
+      for (int i = i_deep + dir; i >= i_start && i <= i_end && above < 3; i += dir) {
+        if (w.height_m[i] <= below) last = i, above = 0;
+        else ++above;
+      }
+      return last;
+    };
+    const int lo = floor_end(-1), hi = floor_end(+1);
+    if (hi - lo >= 2) i_deep = (lo + hi) / 2;
+  }
+  p.deepest_L = i_deep == index_of(w.deepest.p_L.x()) ? w.deepest.p_L
+                                                       : Eigen::Vector2d(w.x0_m + i_deep * w.step_m, w.height_m[i_deep]);
   p.wound_depth_m = w.depth_m;
   p.depth_fraction = fraction;
   p.suture_depth_m = fraction * p.wound_depth_m;

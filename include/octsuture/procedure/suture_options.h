@@ -29,6 +29,10 @@ struct SuturePlanOptions {
   // dragged the rim at up to 0.21 mm (porcine skin, a U 1.9 mm deep at 50 %
   // depth) and cut every rim from 0.26 mm on; 0.6 widths is 0.27 mm
   double rim_margin_widths = 0.6;
+  // the wall points are taken at equal distance from the middle of the
+  // wound's floor: the layer's samples, next to its deepest, within this of
+  // its depth (a flat floor's deepest sample lies anywhere on it, by noise)
+  double floor_tolerance_m = 25e-6;
   int arc_samples = 181;                  // points per planned arc
 };
 

@@ -8,7 +8,11 @@
 //    wall lie at the same distance ρ from the deepest point P_d, so that the
 //    two sides meet without dead space when the suture is tied; ρ is chosen
 //    so that their mean depth below the level is the suturing depth (for a
-//    symmetric wound both lie exactly at it).
+//    symmetric wound both lie exactly at it).  P_d is the middle of the
+//    wound's floor, the layer next to the deepest sample within
+//    floor_tolerance_m of its depth: on a flat floor the deepest sample lies
+//    anywhere on it by the layer's noise, and ρ measured from one end of the
+//    floor would tilt the chord and put one outer hole at its rim.
 // 3. The tip's circle through E_r and B_l (radius r = sqrt(R² + t²) for the
 //    body's radius R and the straight taper point's length t: the apex turns
 //    a little outside the body, and the track it cuts is what the suture
@@ -61,11 +65,11 @@ struct SuturePlan {
   bool ShallowerMayPlan() const { return too_long || arc_meets_tissue || near_rim; }
   double rho_m = 0.0;                     // |E_r − P_d| = |B_l − P_d|
   bool extrapolated = false;              // a bite or exit lies beyond the B-scan, on the level's extension
-  Eigen::Vector2d deepest_L = Eigen::Vector2d::Zero();
+  Eigen::Vector2d deepest_L = Eigen::Vector2d::Zero();  // P_d: the middle of the wound's floor
   Eigen::Vector2d centre_L = Eigen::Vector2d::Zero();
   Eigen::Vector2d rejected_centre_L = Eigen::Vector2d::Zero();  // the in-tissue solution
-  std::array<Eigen::Vector2d, 4> points_L{};  // right bite, right exit, left bite, left exit
-  std::array<Eigen::Vector3d, 4> points_O{};
+  std::array<Eigen::Vector2d, 4> points_L{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};  // right bite, right exit, left bite, left exit
+  std::array<Eigen::Vector3d, 4> points_O{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   Eigen::Vector3d centre_O = Eigen::Vector3d::Zero();
   // the needle's rotation about the centre, in O: the plane's normal, the
   // direction of travel at the bottom of the circle being +axis × (p − c)
