@@ -5,6 +5,8 @@
 
 #include <cmath>
 #include <functional>
+#include <string>
+#include <vector>
 
 #include "octsuture/procedure/suture_planner.h"
 
@@ -180,6 +182,41 @@ TEST(SuturePlanner, GoesShallowerWhenTheArcIsLongerThanTheNeedleCarriesAndRefuse
   SuturePlanOptions far;
   far.grasp_arc_position_m = 12.5e-3;  // grasped nearer the tail: the same wound fits
   EXPECT_TRUE(PlanSuture(VWound(-1.5e-3, 1.5e-3, 0.0, 3.8e-3), NeedleGeometry{}, far).ok);
+}
+
+// The caller's check (the procedure's joint path) in the same loop: refused
+// with "shallower may pass", the next depth is tried; refused without, the
+// loop ends there.  Every depth tried is recorded.
+TEST(SuturePlanner, TakesTheCallersCheckIntoTheOneFallbackLoop) {
+  const WoundAnalysis w = VWound(-1.75e-3, 1.75e-3, 0.0, 2.0e-3);
+  std::vector<double> asked;
+  const PlanCheck deeper_than_70 = [&](const SuturePlan& p, std::string* why, bool* shallower_may) {
+    asked.push_back(p.depth_fraction);
+    if (p.depth_fraction < 0.7 + 1e-9) return true;
+    *why = "check: the driver reaches the tissue";
+    *shallower_may = true;
+    return false;
+  };
+  std::vector<std::string> attempts;
+  const SuturePlan p = PlanSuture(w, NeedleGeometry{}, SuturePlanOptions{}, deeper_than_70, &attempts);
+  ASSERT_TRUE(p.ok) << p.message;
+  EXPECT_NEAR(p.depth_fraction, 0.7, 1e-9);
+  ASSERT_EQ(asked.size(), 3u);
+  EXPECT_NEAR(asked[0], 0.8, 1e-9);
+  ASSERT_EQ(attempts.size(), 3u);
+  EXPECT_EQ(attempts[0], "check: the driver reaches the tissue");
+  EXPECT_EQ(attempts[2], "at 70 % depth: planned");
+  // a refusal a shallower depth cannot mend ends the loop at once
+  const PlanCheck never = [](const SuturePlan&, std::string* why, bool* shallower_may) {
+    *why = "check: the arm cannot reach";
+    *shallower_may = false;
+    return false;
+  };
+  std::vector<std::string> once;
+  const SuturePlan q = PlanSuture(w, NeedleGeometry{}, SuturePlanOptions{}, never, &once);
+  EXPECT_FALSE(q.ok);
+  EXPECT_EQ(q.message, "check: the arm cannot reach");
+  EXPECT_EQ(once.size(), 1u);
 }
 
 TEST(SuturePlanner, RefusesAFailedWoundAnalysis) {

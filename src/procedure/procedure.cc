@@ -111,32 +111,21 @@ bool AnalyseWound(Run& r) {
 bool Plan(Run& r) {
   r.Stage("plan");
   const auto t0 = std::chrono::steady_clock::now();
-  const SuturePlanOptions& po = r.o.plan;
-  std::string why = "no depth tried";
-  bool planned = false;
-  for (double f = po.depth_fraction; f >= po.min_depth_fraction - 1e-9 && !planned; f -= po.depth_step) {
-    SuturePlanOptions pf = po;
-    pf.depth_fraction = pf.min_depth_fraction = f;
-    std::ostringstream at;
-    at << "at " << std::lround(100.0 * f) << " % depth: ";
-    r.rec.plan = PlanSuture(r.rec.wound, r.s.needle, pf);
-    if (!r.rec.plan.ok) {
-      why = "plan " + at.str() + r.rec.plan.message;
-      r.rec.plan_attempts.push_back(why);
-      if (r.rec.plan.ShallowerMayPlan()) continue;
-      break;
-    }
-    r.rec.path = PlanSuturePath(r.rec.plan, r.rec.wound, r.w, r.X_WO, r.X_EN, r.s.robot.q_home_rad, *r.stitch,
-                                r.s.ik, r.o.path);
-    if (!r.rec.path.ok) {
-      why = "joint path " + at.str() + r.rec.path.message;
-      r.rec.plan_attempts.push_back(why);
-      if (r.rec.path.collides_before_exit) continue;
-      break;
-    }
-    r.rec.plan_attempts.push_back(at.str() + "planned");
-    planned = true;
-  }
+  // the joint path checks each plan the geometry accepts: where the driver
+  // would touch the tissue before the tip is out, shallower may pass
+  auto path_ok = [&](const SuturePlan& plan, std::string* why, bool* shallower_may) {
+    r.rec.path = PlanSuturePath(plan, r.rec.wound, r.w, r.X_WO, r.X_EN, r.s.robot.q_home_rad, *r.stitch, r.s.ik,
+                                r.o.path);
+    if (r.rec.path.ok) return true;
+    std::ostringstream m;
+    m << "joint path at " << std::lround(100.0 * plan.depth_fraction) << " % depth: " << r.rec.path.message;
+    *why = m.str();
+    *shallower_may = r.rec.path.collides_before_exit;
+    return false;
+  };
+  r.rec.plan = PlanSuture(r.rec.wound, r.s.needle, r.o.plan, path_ok, &r.rec.plan_attempts);
+  bool planned = r.rec.plan.ok;
+  std::string why = r.rec.plan_attempts.empty() ? r.rec.plan.message : r.rec.plan_attempts.back();
   if (planned) {
     const FreeMove approach =
         PlanFreeMove(r.w, *r.placed, r.q_park, r.rec.path.q.front(), {r.s.robot.q_home_rad}, r.s.ik, r.o);

@@ -267,17 +267,33 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
 
 }  // namespace
 
-SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o) {
-  SuturePlan p = PlanAtDepth(w, g, o, o.depth_fraction);
-  // a path too long for the needle's reach in front of its grasp: shallower,
-  // in steps, down to the smallest depth standard practice accepts
-  const std::string first = p.message;
-  for (double f = o.depth_fraction - o.depth_step;
-       !p.ok && p.ShallowerMayPlan() && f >= o.min_depth_fraction - 1e-12;
-       f -= o.depth_step) {
+SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o,
+                      const PlanCheck& check, std::vector<std::string>* attempts) {
+  auto note = [&](const std::string& m) {
+    if (attempts) attempts->push_back(m);
+  };
+  SuturePlan p;
+  p.message = "no depth tried";
+  // deepest first; shallower in steps down to the smallest depth standard
+  // practice accepts
+  for (double f = o.depth_fraction; f >= o.min_depth_fraction - 1e-9; f -= o.depth_step) {
+    const std::string at = "at " + std::to_string(static_cast<int>(std::lround(100.0 * f))) + " % depth: ";
     p = PlanAtDepth(w, g, o, f);
-    if (!p.ok && !p.ShallowerMayPlan())
-      p.message = first + "; at " + std::to_string(static_cast<int>(std::lround(f * 100))) + " % depth: " + p.message;
+    if (!p.ok) {
+      note("plan " + at + p.message);
+      if (p.ShallowerMayPlan()) continue;
+      break;
+    }
+    std::string why;
+    bool shallower_may = false;
+    if (!check || check(p, &why, &shallower_may)) {
+      note(at + "planned");
+      return p;
+    }
+    note(why);
+    p.ok = false;
+    p.message = why;
+    if (!shallower_may) break;
   }
   return p;
 }

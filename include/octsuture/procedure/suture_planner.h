@@ -38,6 +38,7 @@
 #pragma once
 
 #include <array>
+#include <functional>
 #include <string>
 #include <vector>
 
@@ -83,6 +84,19 @@ struct SuturePlan {
   std::vector<Eigen::Vector3d> inside_O, outside_O, tip_O;
 };
 
-SuturePlan PlanSuture(const WoundAnalysis& wound, const NeedleGeometry& needle, const SuturePlanOptions& options = {});
+// What the caller checks of a plan the geometry accepts (the procedure: its
+// joint path): true to take it; false with the reason in *why and
+// *shallower_may set where a shallower plan may pass.
+using PlanCheck = std::function<bool(const SuturePlan& plan, std::string* why, bool* shallower_may)>;
+
+// The plan at depth_fraction, and shallower in depth_step down to
+// min_depth_fraction while the geometry refuses it for a reason a shallower
+// depth may not have (ShallowerMayPlan) or `check` refuses it saying so: the
+// one fallback loop.  Each depth tried is recorded in *attempts ("plan at
+// 80 % depth: …", "check at 75 % depth: …" as `check` words it, "at 70 %
+// depth: planned").  A plan `check` refused is returned with ok false and
+// its reason as the message.
+SuturePlan PlanSuture(const WoundAnalysis& wound, const NeedleGeometry& needle, const SuturePlanOptions& options = {},
+                      const PlanCheck& check = {}, std::vector<std::string>* attempts = nullptr);
 
 }  // namespace octsuture
