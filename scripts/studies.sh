@@ -33,6 +33,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed83719]="run $sc --random-wounds --trials 50 --seed 83719 --no-pictures --volumes --set tissue.material=$m"
   # the seed-83719 trials graded again from their saved volumes (run trials_${m}_seed83719 first)
   study[trials_${m}_seed83719_regraded]="regrade $sc --from $out/trials_${m}_seed83719"
+  # and their wounds planned again (the floor's-middle wall points)
+  study[trials_${m}_seed83719_replanned]="replan $sc --from $out/trials_${m}_seed83719"
   # the floor's-middle wall points (fresh seed)
   study[trials_${m}_seed35963]="run $sc --random-wounds --trials 50 --seed 35963 --no-pictures --volumes --set tissue.material=$m"
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture insertions /work/main/scenarios/default.yaml --random-wounds --trials 100 --start 1000 --set tissue.material=porcine_skin --out /work/main/results/studies/insertions_porcine_skin_start1000
-# From commit: bedc6bd8112f6cd45cd3160384b055d591ea9892
-# At: 2026-12-22 07:51:19 UTC
+# From commit: 3bc70b82a80b3f13e7325dd14e3ebb62d0435b9f
+# At: 2026-12-22 10:03:58 UTC
 
 name: default
 seed: 1
@@ -144,7 +144,6 @@ grading:
   local_reach_m: 3e-04
   min_local_points: 10
   refine_min_offset_m: 1.5e-05
-  max_end_turn_rad: 0.45
   own_wall_slack_rad: 0.3
   gap_line: true
 planning:
@@ -155,6 +154,7 @@ planning:
     exit_margin_m: 0.001
     cavity_clearance_m: 1e-04
     rim_margin_widths: 0.6
+    floor_tolerance_m: 2.5e-05
     arc_samples: 181
   path:
     step_rad: 0.008726646259971648
