@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --out /work/main/results/studies/grading_rigid_random_porcine_skin
-# From commit: d1ef583dea77a6f62e2f27436795024745426163
-# At: 2026-12-22 08:42:12 UTC
+# From commit: 3bc70b82a80b3f13e7325dd14e3ebb62d0435b9f
+# At: 2026-12-22 11:00:33 UTC
 
 name: default
 seed: 1
@@ -154,6 +154,7 @@ planning:
     exit_margin_m: 0.001
     cavity_clearance_m: 1e-04
     rim_margin_widths: 0.6
+    floor_tolerance_m: 2.5e-05
     arc_samples: 181
   path:
     step_rad: 0.008726646259971648
