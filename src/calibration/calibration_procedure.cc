@@ -537,6 +537,22 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
           e << ", the scanner's place corrected by " << std::fixed << std::setprecision(2)
             << (X_WO.translation() - w.X_WO.translation()).transpose() * 1e3 << " mm (W)";
         e << ": at the view orientation and the top of the volume: " << why_first << "; flatter: " << why;
+        // where the stage's top stands inside the volume's depth range (the
+        // scanner placed low), say how far: that is what leaves no room
+        for (const Obstacle& ob : w.obstacles) {
+          if (ob.name != "stage") continue;
+          double top = INFINITY;  // the box's least depth in O
+          for (int c = 0; c < 8; ++c) {
+            const Eigen::Vector3d corner((c & 1 ? 1 : -1) * ob.box.half_size_m.x(), (c & 2 ? 1 : -1) * ob.box.half_size_m.y(),
+                                         (c & 4 ? 1 : -1) * ob.box.half_size_m.z());
+            top = std::min(top, (X_WO.inverse() * ob.box.X_WB * corner).y());
+          }
+          const double inside = s.oct.field_of_view_m.y() - top;
+          if (inside > 0.0)
+            e << " (the stage's top stands " << std::fixed << std::setprecision(2) << inside * 1e3
+              << " mm inside the volume's depth range, as the scanner's place is now estimated: the scanner sits low "
+                 "for this workcell)";
+        }
         throw std::runtime_error(e.str());
       }
       move(q, "the centre view");
