@@ -401,17 +401,36 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
   // the tip once deformed (0.55 mm, in a porcine-skin stitch whose real
   // crossings came within 6 µm of the tip). That is a jump of the map, not
   // a crossing: the tip keeps its side.
+  // A jump is transient (the rest-mapped tip is back on its side within
+  // milliseconds: 12 ms in that stitch); a crossing persists. Where the
+  // tissue is compressed hard (a narrow wound's wall pressed by the
+  // needle), the rest-mapped tip moves 0.13 mm in an update and the
+  // boundary lies 0.1 mm from the tip although the crossing is real: a
+  // change of side that persists for kSideChangeUpdates updates is a
+  // crossing, at the boundary point where it began.
   constexpr double kCrossingAtTip_m = 50e-6;
-  auto at_tip = [&](const Eigen::Vector3d& Xs) {
-    return !params_.deformable || (Xs + DisplacementAt(Xs) - tip).norm() <= kCrossingAtTip_m;
+  constexpr int kSideChangeUpdates = 10;
+  // true: the change of side at boundary point *Xs counts (*Xs may be moved
+  // back to where a persisting change began)
+  auto crossing_counts = [&](Eigen::Vector3d* Xs) {
+    if (!params_.deformable || (*Xs + DisplacementAt(*Xs) - tip).norm() <= kCrossingAtTip_m) {
+      side_change_updates_ = 0;
+      return true;
+    }
+    if (side_change_updates_ == 0) side_change_rest_ = *Xs;
+    if (++side_change_updates_ < kSideChangeUpdates) return false;
+    *Xs = side_change_rest_;
+    side_change_updates_ = 0;
+    return true;
   };
 
   switch (state_) {
     case Tip::kOutside: {
       const Eigen::Vector3d X = RestPointAt(tip);
+      if (!InsideRest(X)) side_change_updates_ = 0;  // back on its side: it was a jump
       if (InsideRest(X)) {
-        const Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
-        if (have_prev_ && !at_tip(Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point outside)
+        Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
+        if (have_prev_ && !crossing_counts(&Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point outside)
         if (NearOwnHole(Xs, false)) {
           // the rim of the hole the tip has just come out of: the tip is in
           // the hole's neighbourhood, not at new tissue; prev_tip_rest_ stays
@@ -507,10 +526,11 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
     }
     case Tip::kInside: {
       const Eigen::Vector3d X = RestPointAt(tip);
+      if (InsideRest(X)) side_change_updates_ = 0;  // back on its side: it was a jump
       if (!InsideRest(X)) {
-        const Eigen::Vector3d Xs = BoundaryBetween(prev_tip_rest_, X);
+        Eigen::Vector3d Xs = BoundaryBetween(prev_tip_rest_, X);
         if (NearOwnHole(Xs, true)) break;  // still at the rim of its bite (prev_tip_rest_ stays inside)
-        if (!at_tip(Xs)) break;            // the map jumped (prev_tip_rest_ stays the last point inside)
+        if (!crossing_counts(&Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point inside)
         crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
         suture_rest_.push_back(Xs);  // the suture leaves by the exit's hole
         state_ = Tip::kOutside;

@@ -134,6 +134,10 @@ class NeedleTissue {
   Tip state_ = Tip::kOutside;
   bool have_prev_ = false;
   Eigen::Vector3d prev_tip_rest_;   // the tip's rest-mapped position at the last update
+  // a change of side the guard against map jumps refused: for how many
+  // updates it has persisted, and its boundary point when it began
+  int side_change_updates_ = 0;
+  Eigen::Vector3d side_change_rest_ = Eigen::Vector3d::Zero();
   std::vector<Point> track_;        // with the indenting contact as its last point while indenting
   std::vector<Crossing> crossings_;
   Eigen::Vector3d force_T_ = Eigen::Vector3d::Zero();
