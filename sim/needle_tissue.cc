@@ -427,8 +427,9 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
   switch (state_) {
     case Tip::kOutside: {
       const Eigen::Vector3d X = RestPointAt(tip);
-      if (!InsideRest(X)) side_change_updates_ = 0;  // back on its side: it was a jump
-      if (InsideRest(X)) {
+      const bool inside = InsideRest(X);
+      if (!inside) side_change_updates_ = 0;  // back on its side: it was a jump
+      if (inside) {
         Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
         if (have_prev_ && !crossing_counts(&Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point outside)
         if (NearOwnHole(Xs, false)) {
@@ -526,8 +527,9 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
     }
     case Tip::kInside: {
       const Eigen::Vector3d X = RestPointAt(tip);
-      if (InsideRest(X)) side_change_updates_ = 0;  // back on its side: it was a jump
-      if (!InsideRest(X)) {
+      const bool inside = InsideRest(X);
+      if (inside) side_change_updates_ = 0;  // back on its side: it was a jump
+      if (!inside) {
         Eigen::Vector3d Xs = BoundaryBetween(prev_tip_rest_, X);
         if (NearOwnHole(Xs, true)) break;  // still at the rim of its bite (prev_tip_rest_ stays inside)
         if (!crossing_counts(&Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point inside)

@@ -129,7 +129,8 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
   const int i_start = std::max(0, index_of(w.start.p_L.x()) - past), i_end = std::min(n - 1, index_of(w.end.p_L.x()) + past);
   // P_d: the middle of the floor, the samples next to the deepest that lie
   // within floor_tolerance_m of its depth (three samples above it end the floor)
-  int i_deep = index_of(w.deepest.p_L.x());
+  const int i_deepest = index_of(w.deepest.p_L.x());
+  int i_deep = i_deepest;
   {
     const double below = w.deepest.p_L.y() + o.floor_tolerance_m;
     auto floor_end = [&](int dir) {
@@ -143,7 +144,7 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
     const int lo = floor_end(-1), hi = floor_end(+1);
     if (hi - lo >= 2) i_deep = (lo + hi) / 2;
   }
-  p.deepest_L = i_deep == index_of(w.deepest.p_L.x()) ? w.deepest.p_L
+  p.deepest_L = i_deep == i_deepest ? w.deepest.p_L
                                                        : Eigen::Vector2d(w.x0_m + i_deep * w.step_m, w.height_m[i_deep]);
   p.wound_depth_m = w.depth_m;
   p.depth_fraction = fraction;
