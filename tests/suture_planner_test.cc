@@ -3,11 +3,13 @@
 // above the tissue, all four points on the needle's circle) and the refusals.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <functional>
 #include <string>
 #include <vector>
 
+#include "octsuture/procedure/suture_path.h"
 #include "octsuture/procedure/suture_planner.h"
 
 namespace octsuture {
@@ -197,8 +199,10 @@ TEST(SuturePlanner, TakesTheCallersCheckIntoTheOneFallbackLoop) {
     *shallower_may = true;
     return false;
   };
+  SuturePlanOptions flat_only;  // the depth loop alone (the plane's tilt: the next test)
+  flat_only.plane_tilt_rad = 0.0;
   std::vector<std::string> attempts;
-  const SuturePlan p = PlanSuture(w, NeedleGeometry{}, SuturePlanOptions{}, deeper_than_70, &attempts);
+  const SuturePlan p = PlanSuture(w, NeedleGeometry{}, flat_only, deeper_than_70, &attempts);
   ASSERT_TRUE(p.ok) << p.message;
   EXPECT_NEAR(p.depth_fraction, 0.7, 1e-9);
   ASSERT_EQ(asked.size(), 3u);
@@ -213,10 +217,80 @@ TEST(SuturePlanner, TakesTheCallersCheckIntoTheOneFallbackLoop) {
     return false;
   };
   std::vector<std::string> once;
-  const SuturePlan q = PlanSuture(w, NeedleGeometry{}, SuturePlanOptions{}, never, &once);
+  const SuturePlan q = PlanSuture(w, NeedleGeometry{}, flat_only, never, &once);
   EXPECT_FALSE(q.ok);
   EXPECT_EQ(q.message, "check: the arm cannot reach");
   EXPECT_EQ(once.size(), 1u);
+}
+
+TEST(SuturePlanner, TurnsThePlaneAboutTheOuterHolesWhereTheCheckRefusesItFlat) {
+  const WoundAnalysis w = VWound(-1.75e-3, 1.75e-3, 0.0, 2.0e-3);
+  const NeedleGeometry g;
+  const SuturePlanOptions o;
+  const double tilt = o.plane_tilt_rad;
+  ASSERT_GT(tilt, 0.0);
+  std::vector<double> asked;
+  const PlanCheck turned_up = [&](const SuturePlan& p, std::string* why, bool* shallower_may) {
+    asked.push_back(p.plane_tilt_rad);
+    if (p.plane_tilt_rad > 0.0) return true;
+    *why = "check: the driver meets the stage";
+    *shallower_may = true;
+    return false;
+  };
+  std::vector<std::string> attempts;
+  const SuturePlan p = PlanSuture(w, g, o, turned_up, &attempts);
+  ASSERT_TRUE(p.ok) << p.message;
+  // the depth is kept: the turned plane is tried before a shallower one
+  EXPECT_NEAR(p.depth_fraction, 0.8, 1e-9);
+  ASSERT_EQ(asked.size(), 2u);
+  EXPECT_EQ(asked[0], 0.0);
+  EXPECT_EQ(asked[1], tilt);
+  ASSERT_EQ(attempts.size(), 2u);
+  EXPECT_EQ(attempts[0], "check: the driver meets the stage");
+  EXPECT_EQ(attempts[1], "at 80 % depth: planned (the plane turned +5.0° about the outer holes)");
+  // against the plan in the B-scan's plane: the outer holes stay, the wall
+  // points move along the wound (z_O) by their depth below the holes' line
+  // times the tilt's sine, both the same way, and rise by 1 − cos of it
+  const SuturePlan flat = PlanSuture(w, g, o);
+  ASSERT_TRUE(flat.ok) << flat.message;
+  EXPECT_EQ(flat.plane_tilt_rad, 0.0);
+  constexpr double kTol = 1e-12;  // m: one rotation of mm-sized vectors in double precision
+  for (int i : {kRightBite, kLeftExit}) EXPECT_LT((p.points_O[i] - flat.points_O[i]).norm(), kTol) << i;
+  const double hinge_y = flat.points_O[kRightBite].y();
+  ASSERT_NEAR(flat.points_O[kLeftExit].y(), hinge_y, kTol);  // a level surface: the holes' line along x_O
+  double dz_sign = 0.0;
+  for (int i : {kRightExit, kLeftBite}) {
+    const double depth = flat.points_O[i].y() - hinge_y;  // y_O points down
+    ASSERT_GT(depth, 1e-3);
+    const Eigen::Vector3d d = p.points_O[i] - flat.points_O[i];
+    EXPECT_NEAR(d.x(), 0.0, kTol) << i;
+    EXPECT_NEAR(std::abs(d.z()), depth * std::sin(tilt), kTol) << i;
+    EXPECT_NEAR(-d.y(), depth * (1.0 - std::cos(tilt)), kTol) << i;
+    if (dz_sign == 0.0) dz_sign = d.z();
+    EXPECT_GT(d.z() * dz_sign, 0.0) << "both wall points move the same way";
+  }
+  // the circle is moved whole: its axis turned by the tilt, every tip point
+  // at the radius from the centre and in the turned plane
+  EXPECT_NEAR(std::acos(std::clamp(p.axis_O.dot(flat.axis_O), -1.0, 1.0)), tilt, 1e-9);
+  ASSERT_FALSE(p.tip_O.empty());
+  for (const auto& q : p.tip_O) {
+    EXPECT_NEAR((q - p.centre_O).norm(), p.radius_m, kTol);
+    EXPECT_NEAR((q - p.centre_O).dot(p.axis_O), 0.0, kTol);
+  }
+  // every milestone of the needle's path lies in the turned plane too
+  const std::vector<NeedleMilestone> ms = NeedleMilestones(p, w, g, SuturePathOptions{});
+  ASSERT_FALSE(ms.empty());
+  for (const auto& m : ms) EXPECT_NEAR((m.tip_O - p.centre_O).dot(p.axis_O), 0.0, 1e-9);
+  // a check that refuses every tilt tries three planes per depth
+  const PlanCheck never = [](const SuturePlan&, std::string* why, bool* shallower_may) {
+    *why = "check: the arm cannot reach";
+    *shallower_may = false;
+    return false;
+  };
+  std::vector<std::string> three;
+  EXPECT_FALSE(PlanSuture(w, g, o, never, &three).ok);
+  ASSERT_EQ(three.size(), 3u);
+  EXPECT_EQ(three[2], "check: the arm cannot reach (the plane turned -5.0° about the outer holes)");
 }
 
 TEST(SuturePlanner, RefusesAFailedWoundAnalysis) {

@@ -84,7 +84,7 @@ json EstimatesJson(const ProcedureRecord& r) {
   const SuturePlan& p = r.plan;
   j["plan"] = {{"ok", p.ok}, {"message", p.message}, {"attempts", r.plan_attempts}, {"radius_m", p.radius_m},
                {"suture_depth_m", p.suture_depth_m}, {"depth_fraction", p.depth_fraction},
-               {"extrapolated", p.extrapolated}, {"rho_m", p.rho_m}, {"deepest_L", Vec2(p.deepest_L)},
+               {"extrapolated", p.extrapolated}, {"rho_m", p.rho_m}, {"plane_tilt_rad", p.plane_tilt_rad}, {"deepest_L", Vec2(p.deepest_L)},
                {"centre_O", Vec(p.centre_O)},
                {"centre_L", Vec2(p.centre_L)}, {"rejected_centre_L", Vec2(p.rejected_centre_L)}};
   for (int i = 0; i < 4; ++i) {

@@ -246,6 +246,7 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Real("planning.plan.cavity_clearance_m", p.cavity_clearance_m, kNonNegative, "the tip's circle at least this above the wound's floor (m)");
     vis.Real("planning.plan.rim_margin_widths", p.rim_margin_widths, Between(0.0, 100.0), "the right bite and the left exit at least this many needle widths outside their rims");
     vis.Real("planning.plan.floor_tolerance_m", p.floor_tolerance_m, Between(0.0, 1e-3), "the wound's floor: the layer within this of its deepest point; the wall points are equidistant from its middle");
+    vis.Real("planning.plan.plane_tilt_rad", p.plane_tilt_rad, Between(0.0, 0.35), "where the joint path refuses the plan in the B-scan's plane, the plane turned this far either way about the outer holes (rad; 0: never)");
     f.Int("planning.plan.arc_samples", p.arc_samples, 2, 100000, "points per planned arc");
     SuturePathOptions& q = s.planning.path;
     vis.Real("planning.path.step_rad", q.step_rad, Between(1e-4, 0.2), "between the stitch's milestones (rad)");

@@ -126,9 +126,17 @@ ScanPattern GradingPattern(const SuturePlan& plan, const WoundAnalysis& wound, c
   x1 += 1.0e-3;
   const double step = oct.field_of_view_m.x() / oct.samples.x();
   const int ascans = std::max(8, static_cast<int>(std::lround((x1 - x0) / step)));
-  const double z = plan.points_O[0].z();
-  const int bscans = std::max(3, static_cast<int>(std::lround(2.0 * o.region_half_width_m / o.bscan_step_m)));
-  return ScanPattern::Region(x0, x0 + ascans * step, z - o.region_half_width_m, z + o.region_half_width_m, ascans, bscans);
+  // ± the half width about the plan's plane, over the C-scan places its
+  // points and tip arc take (one place where the plane is the B-scan's; a
+  // range where it is turned about the outer holes)
+  double z0 = plan.points_O[0].z(), z1 = z0;
+  for (const auto& p : plan.points_O) z0 = std::min(z0, p.z()), z1 = std::max(z1, p.z());
+  for (const auto& p : plan.tip_O)
+    if (p.x() >= x0 && p.x() <= x1) z0 = std::min(z0, p.z()), z1 = std::max(z1, p.z());
+  z0 -= o.region_half_width_m;
+  z1 += o.region_half_width_m;
+  const int bscans = std::max(3, static_cast<int>(std::lround((z1 - z0) / o.bscan_step_m)));
+  return ScanPattern::Region(x0, x0 + ascans * step, z0, z1, ascans, bscans);
 }
 
 std::array<Eigen::Vector3d, 4> PointErrors(const std::array<Eigen::Vector3d, 4>& found, const SuturePlan& plan) {

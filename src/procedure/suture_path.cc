@@ -34,7 +34,7 @@ std::vector<NeedleMilestone> NeedleMilestones(const SuturePlan& plan, const Woun
     // the needle turns clockwise in L: a point ahead by polar angle φ sits at tip_angle − (φ − φ_tip)
     auto place = [&](const std::pair<double, double>& pol) {
       const double a = m.tip_angle_rad + (tip.first - pol.first);
-      return wound.LtoO(plan.centre_L + pol.second * Eigen::Vector2d(std::cos(a), std::sin(a)));
+      return plan.LtoO(wound, plan.centre_L + pol.second * Eigen::Vector2d(std::cos(a), std::sin(a)));
     };
     m.tip_O = place(tip);
     m.body_O = place(body);

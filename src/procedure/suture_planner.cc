@@ -111,6 +111,8 @@ bool OneTrack(const WoundAnalysis& w, const SuturePlanOptions& o, SuturePlan* p)
 
 namespace {
 
+void PlaceInO(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o, SuturePlan* p);
+
 SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o, double fraction) {
   SuturePlan p;
   // the path is the tip's: the taper point's apex turns on a circle a little
@@ -247,22 +249,51 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
     return p;
   }
   if (!OneTrack(w, o, &p)) return p;
-  for (int i = 0; i < 4; ++i) p.points_O[i] = w.LtoO(p.points_L[i]);
-  p.centre_O = w.LtoO(C);
-  const Eigen::Vector3d o0 = w.LtoO(Eigen::Vector2d::Zero());
-  const Eigen::Vector3d ex = w.LtoO(Eigen::Vector2d::UnitX()) - o0, ey = w.LtoO(Eigen::Vector2d::UnitY()) - o0;
+  PlaceInO(w, g, o, &p);
+  p.ok = true;
+  return p;
+}
+
+std::string Turned(double tilt) {
+  std::ostringstream m;
+  m << std::showpos << std::fixed << std::setprecision(1) << tilt * 180.0 / M_PI;
+  return " (the plane turned " + m.str() + "° about the outer holes)";
+}
+
+// the plan's points, axis and arcs in O, through its tilt
+void PlaceInO(const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o, SuturePlan* pp) {
+  SuturePlan& p = *pp;
+  const Eigen::Vector2d C = p.centre_L;
+  const double r = p.radius_m;
+  for (int i = 0; i < 4; ++i) p.points_O[i] = p.LtoO(w, p.points_L[i]);
+  p.centre_O = p.LtoO(w, C);
+  const Eigen::Vector3d o0 = p.LtoO(w, Eigen::Vector2d::Zero());
+  const Eigen::Vector3d ex = p.LtoO(w, Eigen::Vector2d::UnitX()) - o0, ey = p.LtoO(w, Eigen::Vector2d::UnitY()) - o0;
   p.axis_O = -ex.cross(ey).normalized();  // clockwise in L
   const int m = std::max(2, o.arc_samples);
   const double a0 = p.bite_angle_rad + 0.25, a1 = p.exit_angle_rad - 0.25;
   const double r_body = g.radius_m();
+  p.inside_O.clear(), p.outside_O.clear(), p.tip_O.clear();
   for (int k = 0; k < m; ++k) {
     const double a = a0 + (a1 - a0) * k / (m - 1);
     const Eigen::Vector2d u(std::cos(a), std::sin(a));
-    p.inside_O.push_back(w.LtoO(C + (r_body - 0.5 * g.width_m) * u));
-    p.outside_O.push_back(w.LtoO(C + (r_body + 0.5 * g.width_m) * u));
-    p.tip_O.push_back(w.LtoO(C + r * u));
+    p.inside_O.push_back(p.LtoO(w, C + (r_body - 0.5 * g.width_m) * u));
+    p.outside_O.push_back(p.LtoO(w, C + (r_body + 0.5 * g.width_m) * u));
+    p.tip_O.push_back(p.LtoO(w, C + r * u));
   }
-  p.ok = true;
+}
+
+// the plan (made in the B-scan's plane) with its plane turned by `tilt`
+// about the line from the right bite to the left exit
+SuturePlan Tilted(const SuturePlan& flat, const WoundAnalysis& w, const NeedleGeometry& g, const SuturePlanOptions& o,
+                  double tilt) {
+  SuturePlan p = flat;
+  const Eigen::Vector3d a = w.LtoO(p.points_L[kRightBite]), b = w.LtoO(p.points_L[kLeftExit]);
+  p.plane_tilt_rad = tilt;
+  p.tilt_O = Eigen::Isometry3d::Identity();
+  p.tilt_O.linear() = Eigen::AngleAxisd(tilt, (b - a).normalized()).toRotationMatrix();
+  p.tilt_O.translation() = a - p.tilt_O.linear() * a;
+  PlaceInO(w, g, o, &p);
   return p;
 }
 
@@ -285,15 +316,29 @@ SuturePlan PlanSuture(const WoundAnalysis& w, const NeedleGeometry& g, const Sut
       if (p.ShallowerMayPlan()) continue;
       break;
     }
-    std::string why;
-    bool shallower_may = false;
-    if (!check || check(p, &why, &shallower_may)) {
+    if (!check) {
       note(at + "planned");
       return p;
     }
-    note(why);
-    p.ok = false;
-    p.message = why;
+    // in the B-scan's plane, then turned either way about the outer holes
+    std::vector<double> tilts = {0.0};
+    if (o.plane_tilt_rad > 0.0) tilts.insert(tilts.end(), {o.plane_tilt_rad, -o.plane_tilt_rad});
+    const SuturePlan flat = p;
+    bool shallower_may = false;
+    for (double tilt : tilts) {
+      p = tilt == 0.0 ? flat : Tilted(flat, w, g, o, tilt);
+      std::string why;
+      bool may = false;
+      const std::string turned = tilt == 0.0 ? "" : Turned(tilt);
+      if (check(p, &why, &may)) {
+        note(at + "planned" + turned);
+        return p;
+      }
+      note(why + turned);
+      p.ok = false;
+      p.message = why + turned;
+      shallower_may = shallower_may || may;
+    }
     if (!shallower_may) break;
   }
   return p;

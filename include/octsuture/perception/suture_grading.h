@@ -73,7 +73,9 @@ namespace octsuture {
 
 
 // The region volume to acquire: B-scans along the plan's B-scan direction,
-// the plan's whole width plus margin, ± region_half_width_m about its plane.
+// the plan's whole width plus margin, ± region_half_width_m about its plane
+// (about the C-scan places its points and tip arc span, where the plane is
+// turned about the outer holes).
 ScanPattern GradingPattern(const SuturePlan& plan, const WoundAnalysis& wound, const Scenario::Oct& oct,
                            const SutureGradingOptions& options = {});
 

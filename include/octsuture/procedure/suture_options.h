@@ -33,6 +33,13 @@ struct SuturePlanOptions {
   // wound's floor: the layer's samples, next to its deepest, within this of
   // its depth (a flat floor's deepest sample lies anywhere on it, by noise)
   double floor_tolerance_m = 25e-6;
+  // where the caller's check (the joint path) refuses a plan in the B-scan's
+  // plane, the plane turned this far about the line through the outer holes,
+  // each way, before a shallower depth (0: never). 5° keeps the wall points
+  // within 0.2 % of their depth and lifts the driver's far end by 9 % of its
+  // length from the grasp (wide, deep wounds on tilted tissue otherwise meet
+  // the stage with the driver's shank before the tip is out)
+  double plane_tilt_rad = 5.0 * M_PI / 180.0;
   int arc_samples = 181;                  // points per planned arc
 };
 

@@ -30,6 +30,14 @@
 // When the arc is too long for the needle at 80 %, or would cut the wound
 // again, the plan is made shallower in steps of 5 % down to 50 % (more than
 // half the wound's depth, the standard the paper cites), and says so.
+// Where the caller's check (the joint path) refuses a plan in the B-scan's
+// plane, the same plan is tried with the stitch plane turned by
+// plane_tilt_rad either way about the line through the right bite and the
+// left exit (the outer holes stay where they are; the wall points move along
+// the wound by their depth times the tilt's sine, both the same way, and
+// stand a fraction 1 − cos of their depth higher), before going shallower:
+// the driver, which lies along the circle's axis, then slopes up or down by
+// the tilt along its length.
 // The planner refuses, with the reason, when the chord is longer than the
 // needle's diameter (the wound is too wide for the needle), when the circle's
 // centre lies below the surface so that the path never leaves the tissue (too
@@ -43,6 +51,7 @@
 #include <vector>
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "octsuture/kinematics/needle.h"
 #include "octsuture/perception/wound_analysis.h"
@@ -70,6 +79,13 @@ struct SuturePlan {
   Eigen::Vector2d centre_L = Eigen::Vector2d::Zero();
   Eigen::Vector2d rejected_centre_L = Eigen::Vector2d::Zero();  // the in-tissue solution
   std::array<Eigen::Vector2d, 4> points_L{Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero(), Eigen::Vector2d::Zero()};  // right bite, right exit, left bite, left exit
+  // the stitch plane turned by plane_tilt_rad about the line from the right
+  // bite to the left exit (tilt_O: that rotation in O; identity in the
+  // B-scan's plane); every *_O here is after it
+  double plane_tilt_rad = 0.0;
+  Eigen::Isometry3d tilt_O = Eigen::Isometry3d::Identity();
+  // a point of the plan's plane given in L, in O (after the tilt)
+  Eigen::Vector3d LtoO(const WoundAnalysis& wound, const Eigen::Vector2d& p_L) const { return tilt_O * wound.LtoO(p_L); }
   std::array<Eigen::Vector3d, 4> points_O{Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero()};
   Eigen::Vector3d centre_O = Eigen::Vector3d::Zero();
   // the needle's rotation about the centre, in O: the plane's normal, the
@@ -92,7 +108,9 @@ using PlanCheck = std::function<bool(const SuturePlan& plan, std::string* why, b
 // The plan at depth_fraction, and shallower in depth_step down to
 // min_depth_fraction while the geometry refuses it for a reason a shallower
 // depth may not have (ShallowerMayPlan) or `check` refuses it saying so: the
-// one fallback loop.  Each depth tried is recorded in *attempts ("plan at
+// one fallback loop; at each depth where `check` refuses the plan in the
+// B-scan's plane, the plane turned by ±plane_tilt_rad (in that order) before
+// the next depth.  Each depth and tilt tried is recorded in *attempts ("plan at
 // 80 % depth: …", "check at 75 % depth: …" as `check` words it, "at 70 %
 // depth: planned").  A plan `check` refused is returned with ok false and
 // its reason as the message.
