@@ -235,7 +235,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     f.Int("grading.min_local_points", g.min_local_points, 3, 100000, "the refinement needs at least this many thread points");
     vis.Real("grading.refine_min_offset_m", g.refine_min_offset_m, um, "and refines only where their median offset from the circle exceeds this (m)");
     vis.Real("grading.own_wall_slack_rad", g.own_wall_slack_rad, Between(0.0, 1.0), "a wall point (right exit, left bite) may lie where the surface falls back against its wall's rise by up to this (rad): a tilted floor's corner");
-    vis.Flag("grading.gap_line", g.gap_line, "the wall crossings from the thread seen across the gap, where it meets the wall more steeply than the arc");
+    vis.Flag("grading.gap_line", g.gap_line, "the wall crossings from the thread seen across the gap, where it meets the wall steeply enough (grading.gap_line_min_sin_ratio)");
+    vis.Real("grading.gap_line_min_sin_ratio", g.gap_line_min_sin_ratio, Between(0.0, 10.0), "the gap's line gives a wall point where the sine of its angle with the wall is at least this times the side's arc's");
   }
   {
     SuturePlanOptions& p = s.planning.plan;

@@ -693,7 +693,8 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         if (surface_crossing(cl, 0.0, 1.0, &at)) best = at;
       }
       // 7. a wall point: the gap's thread line meets the wall where it meets
-      // it more steeply than the arc does (nearest the arc's crossing,
+      // it steeply enough against the arc (gap_line_min_sin_ratio: the
+      // thread in air is seen directly; nearest the arc's crossing,
       // within local_reach_m + local_fit_m of it, and beyond where the
       // thread was seen in air: the wall lies outside that stretch, the
       // right exit at its +x end, the left bite at its −x end)
@@ -715,7 +716,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
           if ((s == 0 ? q.x() < gap_x_hi - step : q.x() > gap_x_lo + step) || !on_own_wall(q, s)) continue;
           if ((q - arc_best).norm() < ad) ad = (q - arc_best).norm(), at = q;
         }
-        if (at.allFinite() && sin_against_surface(Eigen::Vector2d(1.0, gap_c[1]), at) > sin_arc) {
+        if (at.allFinite() && sin_against_surface(Eigen::Vector2d(1.0, gap_c[1]), at) > o.gap_line_min_sin_ratio * sin_arc) {
           best = at;
           g.from_gap_line[s] = true;
         }

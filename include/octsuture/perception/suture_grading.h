@@ -52,8 +52,11 @@
 //    underside clear of the surface) within search_band_m of the planned
 //    segment, the axis r / cos(slope) below, a robust line;
 // 7. each wall point (right exit, left bite) is where that line meets the
-//    wall, where it meets it more steeply than the side's arc (whose
-//    crossing is then better conditioned along the wall).
+//    wall, where the sine of its angle with the wall is at least
+//    gap_line_min_sin_ratio (0.5) times the side's arc's: the thread in air
+//    is seen directly, while the arc, fitted to thread under the surface,
+//    meets the wall up from the entry where the relaxed track runs along
+//    the wall just inside it.
 // Errors against the plan are along X (the B-scan direction), Y (depth) and Z
 // (the C-scan direction) of O, and in 3-D.
 #pragma once

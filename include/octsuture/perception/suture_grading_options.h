@@ -27,7 +27,13 @@ struct SutureGradingOptions {
   int min_local_points = 10;               //   and only with at least this many thread points there
   double refine_min_offset_m = 15e-6;      //   and only where their median offset from the circle exceeds this
   double own_wall_slack_rad = 0.3;         // a wall point may lie where the surface falls back against its wall by up to this
-  bool gap_line = true;                    // the wall points from the thread across the gap where it meets the wall more steeply
+  bool gap_line = true;                    // the wall points from the thread across the gap where it meets the wall steeply enough:
+  // at least this fraction of the sine of the side's arc's angle with the
+  // wall.  The thread in air is seen directly, the arc is fitted to thread
+  // seen under the surface: where the relaxed track runs along the wall
+  // just inside it, the arc's crossing lies up the wall from the entry,
+  // while the gap's line still meets the wall where the thread goes in
+  double gap_line_min_sin_ratio = 0.5;
   WoundAnalysisOptions layer;              // the top layer's graph search
 };
 

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=porcine_skin --out /work/main/results/studies/grading_rigid_random_porcine_skin
-# From commit: 3bc70b82a80b3f13e7325dd14e3ebb62d0435b9f
-# At: 2026-12-22 11:00:33 UTC
+# From commit: 71a673adc7d4f2f885b70b2558eb8298fc2552f6-dirty
+# At: 2026-12-22 12:37:38 UTC
 
 name: default
 seed: 1
@@ -146,6 +146,7 @@ grading:
   refine_min_offset_m: 1.5e-05
   own_wall_slack_rad: 0.3
   gap_line: true
+  gap_line_min_sin_ratio: 0.5
 planning:
   plan:
     depth_fraction: 0.8
@@ -155,6 +156,7 @@ planning:
     cavity_clearance_m: 1e-04
     rim_margin_widths: 0.6
     floor_tolerance_m: 2.5e-05
+    plane_tilt_rad: 0.08726646259971647
     arc_samples: 181
   path:
     step_rad: 0.008726646259971648
