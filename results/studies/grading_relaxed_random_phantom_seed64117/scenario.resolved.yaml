@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --random-wounds --trials 20 --seed 64117 --set tissue.material=phantom --out /work/main/results/studies/grading_relaxed_random_phantom_seed64117
-# From commit: 56ed9263fc3aad0e6637248ab799b2b2b7dcf916
-# At: 2026-12-17 13:37:21 UTC
+# From commit: 71a673adc7d4f2f885b70b2558eb8298fc2552f6-dirty
+# At: 2026-12-22 12:41:25 UTC
 
 name: default
 seed: 64117
@@ -144,7 +144,28 @@ grading:
   local_reach_m: 3e-04
   min_local_points: 10
   refine_min_offset_m: 1.5e-05
+  own_wall_slack_rad: 0.3
   gap_line: true
+  gap_line_min_sin_ratio: 0.5
+planning:
+  plan:
+    depth_fraction: 0.8
+    depth_step: 0.05
+    min_depth_fraction: 0.5
+    exit_margin_m: 0.001
+    cavity_clearance_m: 1e-04
+    rim_margin_widths: 0.6
+    floor_tolerance_m: 2.5e-05
+    plane_tilt_rad: 0.08726646259971647
+    arc_samples: 181
+  path:
+    step_rad: 0.008726646259971648
+    lead_in_rad: 0.2
+    overturn_rad: 0.2
+    min_past_exit_rad: 0.15
+    past_exit_backoff_rad: 0.05
+    end_clearance_m: 3e-04
+    angular_speed_rad_s: 0.35
 wound_analysis:
   search: amal
   amal_exponent: 1.02
