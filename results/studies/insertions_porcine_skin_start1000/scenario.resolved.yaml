@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture insertions /work/main/scenarios/default.yaml --random-wounds --trials 100 --start 1000 --set tissue.material=porcine_skin --out /work/main/results/studies/insertions_porcine_skin_start1000
-# From commit: 3bc70b82a80b3f13e7325dd14e3ebb62d0435b9f
-# At: 2026-12-22 10:03:58 UTC
+# From commit: 5b5d095ce92054b2dc5ddd57ed2292e7ad18bebe
+# At: 2026-12-22 14:43:55 UTC
 
 name: default
 seed: 1
@@ -146,6 +146,7 @@ grading:
   refine_min_offset_m: 1.5e-05
   own_wall_slack_rad: 0.3
   gap_line: true
+  gap_line_min_sin_ratio: 0.5
 planning:
   plan:
     depth_fraction: 0.8
@@ -155,6 +156,7 @@ planning:
     cavity_clearance_m: 1e-04
     rim_margin_widths: 0.6
     floor_tolerance_m: 2.5e-05
+    plane_tilt_rad: 0.08726646259971647
     arc_samples: 181
   path:
     step_rad: 0.008726646259971648
