@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture run scenarios/default.yaml --trials 7 --random-wounds --no-pictures --set tissue.material=porcine_skin --out /tmp/ref_porcine_skin
-# From commit: d95d4e0ed40b7e842c64a5bb63c2cbcb22022d1b
-# At: 2026-12-22 05:31:12 UTC
+# Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=porcine_skin --out /work/main/results/studies/trials_porcine_skin_seed1
+# From commit: 5b5d095ce92054b2dc5ddd57ed2292e7ad18bebe
+# At: 2026-12-22 15:49:03 UTC
 
 name: default
 seed: 1
@@ -144,7 +144,9 @@ grading:
   local_reach_m: 3e-04
   min_local_points: 10
   refine_min_offset_m: 1.5e-05
+  own_wall_slack_rad: 0.3
   gap_line: true
+  gap_line_min_sin_ratio: 0.5
 planning:
   plan:
     depth_fraction: 0.8
@@ -152,7 +154,9 @@ planning:
     min_depth_fraction: 0.5
     exit_margin_m: 0.001
     cavity_clearance_m: 1e-04
-    rim_margin_widths: 1.0
+    rim_margin_widths: 0.6
+    floor_tolerance_m: 2.5e-05
+    plane_tilt_rad: 0.08726646259971647
     arc_samples: 181
   path:
     step_rad: 0.008726646259971648
