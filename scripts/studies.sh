@@ -39,6 +39,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed35963]="run $sc --random-wounds --trials 50 --seed 35963 --no-pictures --volumes --set tissue.material=$m"
   # the stitch plane turned about the outer holes where the joint path refuses it flat (fresh seed)
   study[trials_${m}_seed44021]="run $sc --random-wounds --trials 50 --seed 44021 --no-pictures --volumes --set tissue.material=$m"
+  # graded again from their saved volumes with the side's plane started from the planned one (run trials_${m}_seed44021 first)
+  study[trials_${m}_seed44021_regraded]="regrade $sc --from $out/trials_${m}_seed44021"
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"
   # the wounds of the first trial study (the default seed, seven per material)
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"

@@ -438,13 +438,36 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
     }
     return out;
   };
-  // per side, the thread's plane z = c0 + c1 x + c2 y, by trimmed least squares
+  // per side, the thread's plane z = c0 + c1 x + c2 y, by trimmed least
+  // squares, starting from the points near the planned plane (that through
+  // the four planned points): within three robust standard deviations of it
+  // (at least trim_floor). A side's points lie along an arc, so x and y
+  // nearly determine each other, and a stretch of thread seen far off in z
+  // (in a B-scan near the region's edge) levers a first plane fitted to all
+  // of them far enough that the trimming keeps it.
   std::array<Eigen::Vector3d, 2> plane{};
   std::array<bool, 2> plane_ok{};
   std::array<double, 2> plane_z_lo{}, plane_z_hi{};  // the z range of the points the plane kept
+  Eigen::Vector3d planned_plane(plan.points_O[0].z(), 0.0, 0.0);
+  {
+    Eigen::Matrix<double, 4, 3> M;
+    Eigen::Vector4d r;
+    for (int i = 0; i < 4; ++i) {
+      M.row(i) << 1.0, plan.points_O[i].x(), plan.points_O[i].y();
+      r[i] = plan.points_O[i].z();
+    }
+    const Eigen::Vector3d c = M.colPivHouseholderQr().solve(r);
+    if (c.allFinite()) planned_plane = c;
+  }
   for (int s = 0; s < 2; ++s) {
     const auto& pts = side_xyz[s];
     std::vector<char> keep(pts.size(), 1);
+    if (!pts.empty()) {
+      std::vector<double> res;
+      for (const auto& q : pts) res.push_back(std::abs(q.z() - planned_plane.dot(Eigen::Vector3d(1.0, q.x(), q.y()))));
+      const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * Median(res));
+      for (size_t i = 0; i < pts.size(); ++i) keep[i] = res[i] <= cut;
+    }
     for (int pass = 0; pass < 4; ++pass) {
       const int m = static_cast<int>(std::count(keep.begin(), keep.end(), 1));
       if (m < o.min_local_points) {

@@ -42,8 +42,9 @@
 //    on the thread within local_fit_m of the crossing where it leaves the
 //    circle (median offset above refine_min_offset_m).  The point's C-scan
 //    place is on the side's plane of the thread (z as a plane in x and y by
-//    trimmed least squares: the needle's path is planar, and its plane may
-//    be tilted against the B-scans), at the crossing.  Each thread point's z
+//    trimmed least squares, starting from the points near the planned
+//    plane: the needle's path is planar, and its plane may be tilted
+//    against the B-scans), at the crossing.  Each thread point's z
 //    is where the beam, entering at the B-scans' brightness-weighted mean z,
 //    has carried it after refraction (a surface sloped along z bends the
 //    beam along z too).
