@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture regrade /work/main/scenarios/default.yaml --from /work/main/results/studies/trials_porcine_skin_seed44021 --out /work/main/results/studies/trials_porcine_skin_seed44021_regraded
-# From commit: 3bdb980c6bc0239cb7c172059b4249504fee9abd-dirty
-# At: 2026-12-22 16:35:41 UTC
+# From commit: db4c3a257e25f3cd2d1f362a9aa6ce58b97f7cd8
+# At: 2026-12-22 16:42:03 UTC
 
 name: default
 seed: 1
