@@ -461,14 +461,15 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
   }
   for (int s = 0; s < 2; ++s) {
     const auto& pts = side_xyz[s];
-    std::vector<char> keep(pts.size(), 1);
-    if (!pts.empty()) {
-      std::vector<double> res;
-      for (const auto& q : pts) res.push_back(std::abs(q.z() - planned_plane.dot(Eigen::Vector3d(1.0, q.x(), q.y()))));
+    if (pts.size() < static_cast<size_t>(o.min_local_points)) continue;  // plane_ok stays false
+    // each pass: the points near the last plane (the planned one first), then the plane through them
+    plane[s] = planned_plane;
+    std::vector<char> keep(pts.size());
+    std::vector<double> res(pts.size());
+    for (int pass = 0; pass < 4; ++pass) {
+      for (size_t i = 0; i < pts.size(); ++i) res[i] = std::abs(pts[i].z() - plane[s].dot(Eigen::Vector3d(1.0, pts[i].x(), pts[i].y())));
       const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * Median(res));
       for (size_t i = 0; i < pts.size(); ++i) keep[i] = res[i] <= cut;
-    }
-    for (int pass = 0; pass < 4; ++pass) {
       const int m = static_cast<int>(std::count(keep.begin(), keep.end(), 1));
       if (m < o.min_local_points) {
         plane_ok[s] = false;
@@ -476,21 +477,15 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       }
       Eigen::MatrixXd M(m, 3);
       Eigen::VectorXd r(m);
+      plane_z_lo[s] = INFINITY, plane_z_hi[s] = -INFINITY;
       for (size_t i = 0, j = 0; i < pts.size(); ++i) {
         if (!keep[i]) continue;
         M.row(j) << 1.0, pts[i].x(), pts[i].y();
         r[j++] = pts[i].z();
+        plane_z_lo[s] = std::min(plane_z_lo[s], pts[i].z()), plane_z_hi[s] = std::max(plane_z_hi[s], pts[i].z());
       }
       plane[s] = M.colPivHouseholderQr().solve(r);
       plane_ok[s] = plane[s].allFinite();
-      std::vector<double> res;
-      for (const auto& q : pts) res.push_back(std::abs(q.z() - plane[s].dot(Eigen::Vector3d(1.0, q.x(), q.y()))));
-      const double cut = std::max(o.trim_floor_m, 3.0 * 1.4826 * Median(res));
-      plane_z_lo[s] = INFINITY, plane_z_hi[s] = -INFINITY;
-      for (size_t i = 0; i < pts.size(); ++i) {
-        if (keep[i]) plane_z_lo[s] = std::min(plane_z_lo[s], pts[i].z()), plane_z_hi[s] = std::max(plane_z_hi[s], pts[i].z());
-        keep[i] = res[i] <= cut;
-      }
     }
   }
   // 6. the thread across the wound's gap, in air: a straight line between
