@@ -226,6 +226,7 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     f.Int("grading.min_contrast", g.min_contrast, 0, 255, "and this much above the tissue around it");
     vis.Real("grading.region_half_width_m", g.region_half_width_m, kPositive, "the grading region volume: ± this about the plan's plane (m)");
     vis.Real("grading.bscan_step_m", g.bscan_step_m, kPositive, "its B-scans this far apart (m)");
+    vis.Real("grading.exposed_above_guide_m", g.exposed_above_guide_m, um, "a thread top standing out of the surface is read only where the guide circle stands at most this far out of the surface (m)");
     vis.Real("grading.min_sin_beam_thread", g.min_sin_beam_thread, Between(0.0, 1.0), "thread points where sin(beam, thread) is below this are left out");
     vis.Real("grading.end_clearance_m", g.end_clearance_m, um, "thread points this close to the surface are left out of the fits (m)");
     vis.Real("grading.trim_floor_m", g.trim_floor_m, kPositive, "the thread's fits drop points farther off than max(this, 3 × spread) (m)");

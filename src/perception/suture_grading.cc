@@ -242,7 +242,13 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
           // then under the surface.
           // Its top is the first bright return from above: where the thread
           // leaves the tissue steeply, the layer found may pass under it.
-          if (std::abs(y_arc - y_s) <= o.search_band_m) {
+          // Not where the guide circle stands more than exposed_above_guide_m
+          // out of the surface: the thread is out of its hole there, and what
+          // stands over the surface is the thread in air, or, where it rises
+          // past the zero delay, its mirror image folded back down (at a
+          // steep exit the standing limit r / sin θ is large enough to take
+          // either for a thread under the surface).
+          if (std::abs(y_arc - y_s) <= o.search_band_m && y_arc >= y_s - o.exposed_above_guide_m) {
             const std::uint8_t* col = v.voxels.data() + (static_cast<size_t>(b) * A + a) * D;
             const int l = static_cast<int>(std::lround(layer[b][a]));
             const int d_first = std::max(1, l - static_cast<int>(std::lround((o.search_band_m + 2.0 * o.suture_radius_m) / dz)));

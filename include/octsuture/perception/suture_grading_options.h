@@ -18,6 +18,7 @@ struct SutureGradingOptions {
   int min_contrast = 70;                   //   and this much above the tissue around it
   double region_half_width_m = 0.3e-3;     // the region volume: ± this about the plan's plane
   double bscan_step_m = 25e-6;             //   B-scans this far apart
+  double exposed_above_guide_m = 100e-6;   // a thread top standing out of the surface is read only where the guide circle is at most this far out of it
   double min_sin_beam_thread = 0.3;        // points where the beam meets the thread at θ < 17.5° are left out
   double end_clearance_m = 60e-6;          // thread points this close to the surface are left out of the fits
   double trim_floor_m = 25e-6;             // the thread's fits drop points farther off than max(this, 3 × spread)

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture grading /work/main/scenarios/default.yaml --random-wounds --trials 20 --seed 64117 --set tissue.material=porcine_skin --out /work/main/results/studies/grading_relaxed_random_porcine_skin_seed64117
-# From commit: 71a673adc7d4f2f885b70b2558eb8298fc2552f6-dirty
-# At: 2026-12-22 12:56:39 UTC
+# From commit: 73cab883e563359b5e09d12418be20ae6c339053-dirty
+# At: 2026-12-23 04:02:32 UTC
 
 name: default
 seed: 64117
@@ -136,6 +136,7 @@ grading:
   min_contrast: 70
   region_half_width_m: 3e-04
   bscan_step_m: 2.5e-05
+  exposed_above_guide_m: 1e-04
   min_sin_beam_thread: 0.3
   end_clearance_m: 6e-05
   trim_floor_m: 2.5e-05
