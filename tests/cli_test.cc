@@ -41,6 +41,27 @@ TEST(Cli, HelpListsTheSubcommands) {
   }
 }
 
+TEST(Cli, CommandLineErrorsExitWithStatus1) {
+  // an unknown option, a missing scenario, a value out of its range
+  for (const std::string args : {"check-scenario " + kDefault + " --bogus", std::string("check-scenario"),
+                                 "run " + kDefault + " --trials 0", std::string("no-such-subcommand")}) {
+    const Result r = RunCli(args);
+    EXPECT_EQ(r.status, 1) << args << "\n" << r.output;
+    EXPECT_FALSE(r.output.empty()) << args;
+  }
+}
+
+TEST(Cli, ANegativeSeedIsRefusedNamingTheSeedOption) {
+  for (const char* seed : {"-1", "9223372036854775808", "12x"}) {
+    const Result r = RunCli("check-scenario " + kDefault + " --seed " + seed);
+    EXPECT_EQ(r.status, 1) << seed << "\n" << r.output;
+    EXPECT_NE(r.output.find("--seed"), std::string::npos) << r.output;
+    EXPECT_EQ(r.output.find("--set"), std::string::npos) << r.output;  // not blamed on an option never typed
+  }
+  const Result ok = RunCli("check-scenario " + kDefault + " --seed 9223372036854775807");
+  EXPECT_EQ(ok.status, 0) << ok.output;
+}
+
 TEST(Cli, ChecksTheDefaultScenario) {
   const Result r = RunCli("check-scenario " + kDefault);
   EXPECT_EQ(r.status, 0) << r.output;

@@ -70,7 +70,7 @@ const Register reg{{"check-scenario", "Validate a scenario (keys, types, ranges,
                       args->common.scenario_path = "";
                       sub->add_option("scenario", args->common.scenario_path, "scenario YAML file");
                       sub->add_option("--out", args->common.out_dir, "also write the resolved scenario into this folder");
-                      sub->add_option("--seed", args->common.seed, "random seed, overriding the scenario's");
+                      AddSeedOption(sub, &args->common.seed);
                       sub->add_option("--set", args->common.sets, "override a scenario key (repeatable)");
                       sub->add_flag("--print", args->print, "print the fully resolved scenario");
                       sub->add_flag("--list-keys", args->list_keys, "list every scenario key with its meaning");

@@ -24,6 +24,8 @@ struct CommonArgs {
 
 // The command line as typed (set by main), for provenance.
 std::string& CommandLine();
+// --seed N: 0 to 2^63 - 1, refused as typed otherwise (a negative seed would wrap)
+void AddSeedOption(CLI::App* sub, std::optional<std::uint64_t>* seed);
 // Adds the shared positional and options to a subcommand.
 void AddCommonOptions(CLI::App* sub, CommonArgs* args);
 // The subcommands that work on a `run --volumes` folder: --from DIR (required)

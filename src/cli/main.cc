@@ -25,10 +25,24 @@ std::vector<Subcommand>& Registry() {
   return r;
 }
 
+void AddSeedOption(CLI::App* sub, std::optional<std::uint64_t>* seed) {
+  sub->add_option("--seed", *seed, "random seed, overriding the scenario's (0 to 2^63 - 1)")
+      ->check(CLI::Validator(
+          [](std::string& text) -> std::string {
+            // digits only: CLI11 would wrap "-1" into 2^64 - 1
+            const bool digits = !text.empty() && text.size() <= 19 &&
+                                text.find_first_not_of("0123456789") == std::string::npos;
+            if (!digits || std::stoull(text) > 9223372036854775807ULL)
+              return "expected an integer in [0, 9223372036854775807], got '" + text.substr(0, 40) + "'";
+            return "";
+          },
+          "UINT63"));
+}
+
 void AddCommonOptions(CLI::App* sub, CommonArgs* a) {
   sub->add_option("scenario", a->scenario_path, "scenario YAML file (scenarios/default.yaml to start)")->required();
   sub->add_option("--out", a->out_dir, "output folder (default: results/<subcommand>/<name>-seed<seed>)");
-  sub->add_option("--seed", a->seed, "random seed, overriding the scenario's");
+  AddSeedOption(sub, &a->seed);
   sub->add_option("--set", a->sets, "override a scenario key, e.g. --set robot.repeatability_m=2e-5 (repeatable)");
 }
 
@@ -128,7 +142,8 @@ int main(int argc, char** argv) {
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
-    return app.exit(e);
+    // --help and --version succeed; every command-line error exits 1
+    return app.exit(e) == 0 ? 0 : 1;
   } catch (const std::exception& e) {
     std::cerr << "octsuture: error: " << e.what() << "\n";
     return 1;
