@@ -3,6 +3,7 @@
 #include <filesystem>
 #include <fstream>
 
+#include <sys/stat.h>
 #include <unistd.h>
 
 #include <gtest/gtest.h>
@@ -96,6 +97,30 @@ TEST_F(ScenarioFiles, UnknownKey) {
   ExpectError(p, {}, {"unknown.yaml:3", "unknown key 'robot.repeatability'", "did you mean 'robot.repeatability_m'"});
   const std::string top = Write("top.yaml", "sed: 1\n");
   ExpectError(top, {}, {"top.yaml:1", "unknown key 'sed'"});
+}
+
+TEST_F(ScenarioFiles, DottedAndDuplicateKeysAreRefused) {
+  // a dotted key passed as the leaf's path and was never applied
+  const std::string dotted = Write("dotted.yaml", "seed: 1\noct.sweep.k_samples: .nan\n");
+  ExpectError(dotted, {}, {"dotted.yaml:2", "oct.sweep.k_samples", "may not contain '.'"});
+  const std::string nested = Write("nested.yaml", "oct:\n  sweep.k_samples: 4096\n");
+  ExpectError(nested, {}, {"nested.yaml:2", "sweep.k_samples", "may not contain '.'"});
+  // the first of two was read
+  const std::string twice = Write("twice.yaml", "seed: 1\nrobot:\n  repeatability_m: 1e-5\n  repeatability_m: 2e-5\n");
+  ExpectError(twice, {}, {"twice.yaml:4", "robot.repeatability_m", "appears twice", "line 3"});
+  const std::string top = Write("top_twice.yaml", "seed: 1\nseed: 2\n");
+  ExpectError(top, {}, {"top_twice.yaml:2", "'seed' appears twice"});
+}
+
+TEST_F(ScenarioFiles, OneDocumentFromARegularFile) {
+  // the second document was ignored
+  const std::string two = Write("two.yaml", "seed: 1\n---\nseed: 2\n");
+  ExpectError(two, {}, {"two.yaml", "2 YAML documents", "one document"});
+  // a FIFO blocked the load
+  const std::string fifo = (dir / "fifo.yaml").string();
+  ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
+  ExpectError(fifo, {}, {"fifo.yaml", "not a regular file"});
+  ExpectError(dir.string(), {}, {"not a regular file"});
 }
 
 TEST_F(ScenarioFiles, OverridesApplyAndAreChecked) {

@@ -526,9 +526,23 @@ void CheckKeys(const YAML::Node& node, const std::string& prefix, const std::set
                              (prefix.empty() ? std::string("the scenario must be a map of keys")
                                              : "key '" + prefix + "': expected a map of keys, got " + Shown(node)));
   }
+  std::map<std::string, YAML::Mark> seen;  // this map's keys, where each first stood
   for (const auto& kv : node) {
+    if (!kv.first.IsScalar())
+      throw std::runtime_error(Where(file, kv.first.Mark()) + ": a key must be a plain name, got " + Shown(kv.first));
     const std::string name = kv.first.as<std::string>();
     const std::string key = prefix.empty() ? name : prefix + "." + name;
+    // a dotted name would pass as a leaf's path but never be applied (the
+    // values are read through the nested maps; --set nests its path)
+    if (name.find('.') != std::string::npos)
+      throw std::runtime_error(Where(file, kv.first.Mark()) + ": key '" + name.substr(0, 80) +
+                               "': a key in a file may not contain '.'; nest it (a: {b: value}), or use --set " +
+                               name.substr(0, 80) + "=value");
+    // yaml-cpp keeps both and reads the first
+    const auto [first, fresh] = seen.emplace(name, kv.first.Mark());
+    if (!fresh)
+      throw std::runtime_error(Where(file, kv.first.Mark()) + ": key '" + key.substr(0, 120) +
+                               "' appears twice (first at line " + std::to_string(first->second.line + 1) + ")");
     if (leaves.count(key)) continue;
     if (branches.count(key)) {
       CheckKeys(kv.second, key, leaves, branches, file, override_origin);
@@ -608,8 +622,15 @@ Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
   YAML::Node root(YAML::NodeType::Map);
   if (!path.empty()) {
     if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": scenario file not found");
+    // a FIFO or a device would block or never end
+    if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path + ": not a regular file");
     try {
-      root = YAML::LoadFile(path);
+      // a second document would be ignored: refused
+      const std::vector<YAML::Node> docs = YAML::LoadAllFromFile(path);
+      if (docs.size() > 1)
+        throw std::runtime_error(path + ": " + std::to_string(docs.size()) +
+                                 " YAML documents ('---'); a scenario is one document");
+      root = docs.empty() ? YAML::Node() : docs.front();
     } catch (const YAML::ParserException& e) {
       throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
     } catch (const YAML::BadFile&) {
