@@ -5,9 +5,13 @@
 #include <cmath>
 #include <cstdio>
 #include <filesystem>
+#include <tuple>
+#include <functional>
+#include <fstream>
 #include <numeric>
 
 #include <gtest/gtest.h>
+#include <nlohmann/json.hpp>
 
 #include "sim/oct_sim.h"
 #include "octsuture/oct/oct.h"
@@ -227,13 +231,128 @@ TEST(OctRaw, FileRoundTripsAndRejectsBadInput) {
     RawReplayScanner(path).Acquire(p, [](int, const std::uint16_t*, int) {});
     ADD_FAILURE() << "truncated file accepted";
   } catch (const std::runtime_error& e) {
-    EXPECT_NE(std::string(e.what()).find("truncated at B-scan 1"), std::string::npos) << e.what();
+    // refused when opened: the file's length against the header's sizes
+    EXPECT_NE(std::string(e.what()).find("truncated"), std::string::npos) << e.what();
   }
   const std::string junk = (dir / "junk.octraw").string();
   std::FILE* f = std::fopen(junk.c_str(), "wb");
   std::fputs("NRRD0004\n", f);
   std::fclose(f);
   EXPECT_THROW(RawReplayScanner{junk}, std::runtime_error);
+}
+
+// A raw spectra file taken apart (magic, header length, JSON header, B-scans)
+// and put together again with a changed header or data
+struct RawParts {
+  std::string magic, header, data;
+  static RawParts Read(const std::string& path) {
+    std::ifstream in(path, std::ios::binary);
+    std::string all((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+    const std::uint32_t len = static_cast<unsigned char>(all[8]) | static_cast<unsigned char>(all[9]) << 8 |
+                              static_cast<unsigned char>(all[10]) << 16 | static_cast<std::uint32_t>(static_cast<unsigned char>(all[11])) << 24;
+    return {all.substr(0, 8), all.substr(12, len), all.substr(12 + len)};
+  }
+  void Write(const std::string& path) const {
+    std::ofstream o(path, std::ios::binary | std::ios::trunc);
+    const std::uint32_t n = static_cast<std::uint32_t>(header.size());
+    const char len[4] = {static_cast<char>(n), static_cast<char>(n >> 8), static_cast<char>(n >> 16), static_cast<char>(n >> 24)};
+    o << magic;
+    o.write(len, 4);
+    o << header << data;
+  }
+};
+
+std::string ErrorOf(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const std::runtime_error& e) {
+    return e.what();
+  }
+  return "(no error)";
+}
+
+TEST(OctRaw, HeadersAreCheckedBeforeAnythingIsAllocated) {
+  Chain c;
+  const auto dir = std::filesystem::temp_directory_path() / "octsuture_oct_raw_headers";
+  std::filesystem::create_directories(dir);
+  const std::string good = (dir / "good.octraw").string(), bad = (dir / "bad.octraw").string();
+  const ScanPattern p = ScanPattern::Region(1e-3, 2e-3, 1e-3, 2e-3, 3, 2);
+  std::vector<std::uint16_t> spectra(3 * c.sweep.k_samples, 100);
+  {
+    RawWriter w(good, c.sweep, p);
+    w.Write(0, spectra.data(), 3);
+    w.Write(1, spectra.data(), 3);
+    w.Close();
+  }
+  const RawParts parts = RawParts::Read(good);
+  ASSERT_NO_THROW(RawReplayScanner{good});
+  // each: a header value changed, and what the error must name
+  const std::vector<std::tuple<const char*, nlohmann::json, std::vector<std::string>>> cases = {
+      {"/sweep/k_samples", 1048576, {"sweep.k_samples", "65536", "1048576"}},  // was: 3.4 GB resident
+      {"/sweep/k_samples", 2689, {"sweep.k_samples", "prime factor"}},         // was: 52 s planning
+      {"/pattern/ascans", true, {"pattern.ascans", "integer", "true"}},        // was: read as 1
+      {"/pattern/ascans", 2.5, {"pattern.ascans", "integer"}},
+      {"/sweep/depth_pixel_m", -1, {"sweep.depth_pixel_m", "-1"}},
+      {"/sweep/depth_pixel_m", 2e-6, {"sweep.depth_pixel_m", "does not follow"}},
+      {"/sweep/adc_bits", 100, {"sweep.adc_bits", "[8, 16]", "100"}},
+      {"/sweep/adc_bits", 0, {"sweep.adc_bits"}},
+      {"/pattern/x0_m", nullptr, {"pattern.x0_m", "finite"}},
+      {"/pattern/kind", "spiral", {"pattern.kind", "spiral"}},
+      {"/pattern/bscans", 3, {"truncated", "3 B-scans"}},  // claims more than the file holds
+  };
+  for (const auto& [pointer, value, parts_named] : cases) {
+    RawParts m = parts;
+    nlohmann::json h = nlohmann::json::parse(m.header);
+    h[nlohmann::json::json_pointer(pointer)] = value;
+    m.header = h.dump();
+    m.Write(bad);
+    const std::string e = ErrorOf([&] { RawReplayScanner r(bad); });
+    EXPECT_NE(e.find("bad.octraw"), std::string::npos) << pointer << ": " << e;
+    for (const auto& part : parts_named) EXPECT_NE(e.find(part), std::string::npos) << pointer << " = " << value << ": " << e;
+  }
+  // trailing data
+  RawParts longer = parts;
+  longer.data += "xx";
+  longer.Write(bad);
+  EXPECT_NE(ErrorOf([&] { RawReplayScanner r(bad); }).find("trailing data"), std::string::npos);
+  // every B-scan indexed 0: the other's data was never written (an uninitialised buffer downstream)
+  RawParts twice = parts;
+  const size_t record = 4 + 2 * 3 * static_cast<size_t>(c.sweep.k_samples);
+  twice.data[record] = 0;  // the second B-scan's index, little-endian
+  twice.Write(bad);
+  const std::string e = ErrorOf([&] { RawReplayScanner(bad).Acquire(p, [](int, const std::uint16_t*, int) {}); });
+  EXPECT_NE(e.find("B-scan index 0"), std::string::npos) << e;
+  EXPECT_NE(e.find("again"), std::string::npos) << e;
+}
+
+TEST(OctNrrd, SizesAndValuesAreCheckedBeforeTheVolumeIsAllocated) {
+  const auto dir = std::filesystem::temp_directory_path() / "octsuture_oct_nrrd_headers";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / "v.nrrd").string();
+  Volume8 v;
+  v.depth = 4, v.ascans = 3, v.bscans = 2;
+  v.depth_pixel_m = 5e-6;
+  v.pattern = ScanPattern::Region(1e-3, 2e-3, 1e-3, 2e-3, 3, 2);
+  v.voxels.assign(4 * 3 * 2, 7);
+  WriteNrrd(path, v);
+  ASSERT_NO_THROW(ReadNrrd(path));
+  std::ifstream in(path, std::ios::binary);
+  const std::string text((std::istreambuf_iterator<char>(in)), std::istreambuf_iterator<char>());
+  auto mutant = [&](const std::string& from, const std::string& to) {
+    std::string t = text;
+    const size_t at = t.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    t.replace(at, from.size(), to);
+    const std::string p = (dir / "bad.nrrd").string();
+    std::ofstream(p, std::ios::binary | std::ios::trunc) << t;
+    return ErrorOf([&] { ReadNrrd(p); });
+  };
+  EXPECT_NE(mutant("sizes: 4 3 2", "sizes: 400000 3000 2000").find("bad sizes"), std::string::npos);
+  EXPECT_NE(mutant("sizes: 4 3 2", "sizes: 4 3 200").find("truncated"), std::string::npos);
+  EXPECT_NE(mutant("sizes: 4 3 2", "sizes: 4 3 1").find("trailing data"), std::string::npos);
+  EXPECT_NE(mutant("octsuture_depth_pixel_m:=5e-06", "octsuture_depth_pixel_m:=nan").find("octsuture_depth_pixel_m"),
+            std::string::npos);
+  EXPECT_NE(mutant("\"ascans\":3", "\"ascans\":true").find("pattern.ascans"), std::string::npos);
 }
 
 TEST(OctPattern, RejectsEmptyOrInvertedPatterns) {

@@ -126,7 +126,7 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("grasp.error.twist_rad", s.grasp.error.twist_rad, Between(0.0, 0.5), "half-width of the uniform twist error (rad)");
 
   f.PoseP("oct.X_LO", s.oct.X_LO, "OCT volume frame O on the bench L");
-  f.Vec3("oct.field_of_view_m", s.oct.field_of_view_m, kPositive, "volume extent along x (B-scan), y (depth), z (C-scan) (m)");
+  f.Vec3("oct.field_of_view_m", s.oct.field_of_view_m, Between(1e-4, 0.1), "volume extent along x (B-scan), y (depth), z (C-scan) (m, 0.1 mm to 10 cm)");
   f.Vec3i("oct.samples", s.oct.samples, 2, 100000, "A-scans per B-scan, depth samples, B-scans");
   vis.Real("oct.placement_error.position_m", s.oct.placement_error.position_m, Between(0.0, 0.02),
            "half-width of the uniform scanner position error (m)");

@@ -1,6 +1,7 @@
 #include <cmath>
 #include <cstdio>
 #include <cstring>
+#include <filesystem>
 #include <fstream>
 #include <iomanip>
 #include <sstream>
@@ -108,20 +109,71 @@ nlohmann::json PatternJson(const ScanPattern& p) {
           {"angle_rad", p.angle_rad}, {"length_m", p.length_m}};
 }
 
+// What a file's header may claim, checked before anything is allocated
+constexpr int kMaxKSamples = 1 << 16;  // as the scenario's oct.sweep.k_samples
+constexpr int kMaxAscans = 100000;     // as the scenario's oct.samples
+constexpr int kMaxBscans = 100000;
+constexpr int kMaxDepth = 100000;
+constexpr double kMaxLateral_m = 1.0;  // a pattern's |x|, |z| and length
+
+std::string Shown(const nlohmann::json& v) {
+  const std::string t = v.dump();
+  return t.size() > 40 ? t.substr(0, 40) + "…" : t;
+}
+
+const nlohmann::json& Member(const nlohmann::json& j, const std::string& prefix, const char* key) {
+  if (!j.is_object()) throw std::runtime_error("'" + prefix + "' must be an object, got " + Shown(j));
+  const auto it = j.find(key);
+  if (it == j.end()) throw std::runtime_error("no key '" + prefix + key + "'");
+  return *it;
+}
+
+// an integer (not a boolean, not a fraction) in [lo, hi]
+int JsonInt(const nlohmann::json& j, const std::string& prefix, const char* key, long long lo, long long hi) {
+  const nlohmann::json& v = Member(j, prefix, key);
+  if (!v.is_number_integer() || v.get<long long>() < lo || v.get<long long>() > hi)
+    throw std::runtime_error("key '" + prefix + key + "': expected an integer in [" + std::to_string(lo) + ", " +
+                             std::to_string(hi) + "], got " + Shown(v));
+  return static_cast<int>(v.get<long long>());
+}
+
+// a finite number in [lo, hi]; above lo where open_lo
+double JsonReal(const nlohmann::json& j, const std::string& prefix, const char* key, double lo, double hi,
+                bool open_lo = false) {
+  const nlohmann::json& v = Member(j, prefix, key);
+  const double x = v.is_number() ? v.get<double>() : std::nan("");
+  if (!std::isfinite(x) || x < lo || x > hi || (open_lo && x == lo)) {
+    std::ostringstream range;
+    range << (open_lo ? "(" : "[") << lo << ", " << hi << "]";
+    throw std::runtime_error("key '" + prefix + key + "': expected a finite number in " + range.str() + ", got " +
+                             Shown(v));
+  }
+  return x;
+}
+
 ScanPattern PatternFromJson(const nlohmann::json& j) {
   ScanPattern p;
-  const std::string k = j.at("kind").get<std::string>();
+  const nlohmann::json& kind = Member(j, "pattern.", "kind");
+  const std::string k = kind.is_string() ? kind.get<std::string>() : Shown(kind);
+  if (k != "volume" && k != "bscan" && k != "region")
+    throw std::runtime_error("key 'pattern.kind': expected volume, bscan or region, got '" + k.substr(0, 40) + "'");
   p.kind = k == "volume" ? ScanPattern::Kind::kVolume : k == "bscan" ? ScanPattern::Kind::kBscan : ScanPattern::Kind::kRegion;
-  if (k != "volume" && k != "bscan" && k != "region") throw std::runtime_error("unknown pattern kind '" + k + "'");
-  p.ascans = j.at("ascans").get<int>();
-  p.bscans = j.at("bscans").get<int>();
-  p.x0_m = j.at("x0_m").get<double>();
-  p.x1_m = j.at("x1_m").get<double>();
-  p.z0_m = j.at("z0_m").get<double>();
-  p.z1_m = j.at("z1_m").get<double>();
-  p.angle_rad = j.at("angle_rad").get<double>();
-  p.length_m = j.at("length_m").get<double>();
+  p.ascans = JsonInt(j, "pattern.", "ascans", 1, kMaxAscans);
+  p.bscans = JsonInt(j, "pattern.", "bscans", 1, kMaxBscans);
+  p.x0_m = JsonReal(j, "pattern.", "x0_m", -kMaxLateral_m, kMaxLateral_m);
+  p.x1_m = JsonReal(j, "pattern.", "x1_m", -kMaxLateral_m, kMaxLateral_m);
+  p.z0_m = JsonReal(j, "pattern.", "z0_m", -kMaxLateral_m, kMaxLateral_m);
+  p.z1_m = JsonReal(j, "pattern.", "z1_m", -kMaxLateral_m, kMaxLateral_m);
+  p.angle_rad = JsonReal(j, "pattern.", "angle_rad", -8.0, 8.0);
+  p.length_m = JsonReal(j, "pattern.", "length_m", 0.0, kMaxLateral_m);
   return p;
+}
+
+// FFTW plans a length with a large prime factor slowly (minutes at 2^24)
+bool FftFriendly(int n) {
+  for (int f : {2, 3, 5, 7})
+    while (n > 1 && n % f == 0) n /= f;
+  return n == 1;
 }
 
 bool SamePattern(const ScanPattern& a, const ScanPattern& b) {
@@ -222,22 +274,39 @@ RawReplayScanner::RawReplayScanner(const std::string& path) : path_(path) {
   if (!in.read(text.data(), len)) throw std::runtime_error(path + ": header truncated (" + std::to_string(len) + " bytes expected at byte 12)");
   try {
     const nlohmann::json h = nlohmann::json::parse(text);
-    const auto& s = h.at("sweep");
-    sweep_.k_samples = s.at("k_samples").get<int>();
-    sweep_.depth_pixel_m = s.at("depth_pixel_m").get<double>();
-    sweep_.k_centre_rad_m = s.at("k_centre_rad_m").get<double>();
-    sweep_.k_step_rad_m = s.at("k_step_rad_m").get<double>();
-    sweep_.nonlinearity = s.at("nonlinearity").get<double>();
-    sweep_.source_fwhm_k_rad_m = s.at("source_fwhm_k_rad_m").get<double>();
-    sweep_.adc_bits = s.at("adc_bits").get<int>();
-    pattern_ = PatternFromJson(h.at("pattern"));
+    const nlohmann::json& s = Member(h, "", "sweep");
+    sweep_.k_samples = JsonInt(s, "sweep.", "k_samples", 16, kMaxKSamples);
+    if (!FftFriendly(sweep_.k_samples))
+      throw std::runtime_error("key 'sweep.k_samples': " + std::to_string(sweep_.k_samples) +
+                               " has a prime factor above 7 (its FFT would be planned for minutes)");
+    sweep_.k_centre_rad_m = JsonReal(s, "sweep.", "k_centre_rad_m", 0.0, 1e9, true);
+    sweep_.k_step_rad_m = JsonReal(s, "sweep.", "k_step_rad_m", 0.0, 1e9, true);
+    sweep_.depth_pixel_m = JsonReal(s, "sweep.", "depth_pixel_m", 0.0, 1e-3, true);
+    // the depth pixel follows from the sweep: π / (k_step · k_samples)
+    const double expected = M_PI / (sweep_.k_step_rad_m * sweep_.k_samples);
+    if (std::abs(sweep_.depth_pixel_m - expected) > 1e-6 * expected)
+      throw std::runtime_error("key 'sweep.depth_pixel_m': " + Shown(s.at("depth_pixel_m")) +
+                               " does not follow from the sweep (pi / (k_step_rad_m * k_samples) = " +
+                               Shown(nlohmann::json(expected)) + ")");
+    sweep_.nonlinearity = JsonReal(s, "sweep.", "nonlinearity", -0.2, 0.2);
+    sweep_.source_fwhm_k_rad_m = JsonReal(s, "sweep.", "source_fwhm_k_rad_m", 0.0, 1e9, true);
+    sweep_.adc_bits = JsonInt(s, "sweep.", "adc_bits", 8, 16);
+    pattern_ = PatternFromJson(Member(h, "", "pattern"));
   } catch (const std::exception& e) {
     throw std::runtime_error(path + ": header: " + e.what());
   }
-  if (sweep_.k_samples < 16 || pattern_.ascans < 1 || pattern_.bscans < 1)
-    throw std::runtime_error(path + ": header: implausible sizes (k_samples " + std::to_string(sweep_.k_samples) + ", ascans " +
-                             std::to_string(pattern_.ascans) + ", bscans " + std::to_string(pattern_.bscans) + ")");
   data_offset_ = 12 + len;
+  // the file's length against what the header claims, before any buffer is sized from it
+  const std::uint64_t record = 4 + 2ull * pattern_.ascans * sweep_.k_samples;
+  const std::uint64_t want = data_offset_ + record * pattern_.bscans;
+  std::error_code ec;
+  const std::uint64_t have = std::filesystem::file_size(path, ec);
+  if (ec) throw std::runtime_error(path + ": cannot read its size: " + ec.message());
+  if (have != want)
+    throw std::runtime_error(path + ": " + std::to_string(have) + " bytes, " +
+                             (have < want ? "truncated: " : "trailing data: ") + "the header's " +
+                             std::to_string(pattern_.bscans) + " B-scans of " + std::to_string(pattern_.ascans) + " × " +
+                             std::to_string(sweep_.k_samples) + " samples make " + std::to_string(want));
 }
 
 RawReplayScanner::~RawReplayScanner() = default;
@@ -250,6 +319,7 @@ void RawReplayScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) 
   const size_t n = static_cast<size_t>(pattern_.ascans) * sweep_.k_samples;
   std::vector<unsigned char> buf(2 * n);
   std::vector<std::uint16_t> spectra(n);
+  std::vector<std::streamoff> first_at(pattern_.bscans, -1);  // each B-scan once
   for (int b = 0; b < pattern_.bscans; ++b) {
     std::uint32_t index = 0;
     const std::streamoff at = in.tellg();
@@ -257,6 +327,10 @@ void RawReplayScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) 
       throw std::runtime_error(path_ + ": truncated at B-scan " + std::to_string(b) + " (byte " + std::to_string(at) + ")");
     if (index >= static_cast<std::uint32_t>(pattern_.bscans))
       throw std::runtime_error(path_ + ": B-scan index " + std::to_string(index) + " out of range at byte " + std::to_string(at));
+    if (first_at[index] >= 0)
+      throw std::runtime_error(path_ + ": B-scan index " + std::to_string(index) + " at byte " + std::to_string(at) +
+                               " again (first at byte " + std::to_string(first_at[index]) + "); each B-scan once");
+    first_at[index] = at;
     for (size_t i = 0; i < n; ++i) spectra[i] = static_cast<std::uint16_t>(buf[2 * i] | (buf[2 * i + 1] << 8));
     sink(static_cast<int>(index), spectra.data(), pattern_.ascans);
   }
@@ -318,14 +392,31 @@ Volume8 ReadNrrd(const std::string& path) {
       throw std::runtime_error(path + ":" + std::to_string(lineno) + ": type '" + s + "' (only uint8 volumes are read)");
     if ((s = value("encoding: ")) != "\x01" && s != "raw")
       throw std::runtime_error(path + ":" + std::to_string(lineno) + ": encoding '" + s + "' (only raw is read)");
+    const std::string at = path + ":" + std::to_string(lineno) + ": ";
     if ((s = value("sizes: ")) != "\x01") {
       std::istringstream is(s);
-      if (!(is >> v.depth >> v.ascans >> v.bscans) || v.depth < 1 || v.ascans < 1 || v.bscans < 1)
-        throw std::runtime_error(path + ":" + std::to_string(lineno) + ": bad sizes '" + s + "'");
+      std::string rest;
+      if (!(is >> v.depth >> v.ascans >> v.bscans) || (is >> rest) || v.depth < 1 || v.ascans < 1 || v.bscans < 1 ||
+          v.depth > kMaxDepth || v.ascans > kMaxAscans || v.bscans > kMaxBscans)
+        throw std::runtime_error(at + "bad sizes '" + s.substr(0, 60) + "' (three counts, depth ≤ " +
+                                 std::to_string(kMaxDepth) + ", A-scans ≤ " + std::to_string(kMaxAscans) +
+                                 ", B-scans ≤ " + std::to_string(kMaxBscans) + ")");
       sizes = true;
     }
-    if ((s = value("octsuture_depth_pixel_m:=")) != "\x01") v.depth_pixel_m = std::stod(s);
-    if ((s = value("octsuture_pattern:=")) != "\x01") v.pattern = PatternFromJson(nlohmann::json::parse(s));
+    if ((s = value("octsuture_depth_pixel_m:=")) != "\x01") {
+      char* end = nullptr;
+      v.depth_pixel_m = std::strtod(s.c_str(), &end);
+      if (end == s.c_str() || *end != '\0' || !std::isfinite(v.depth_pixel_m) || v.depth_pixel_m <= 0.0 ||
+          v.depth_pixel_m > 1e-3)
+        throw std::runtime_error(at + "octsuture_depth_pixel_m '" + s.substr(0, 40) + "' (a number in (0, 1e-3] m)");
+    }
+    if ((s = value("octsuture_pattern:=")) != "\x01") {
+      try {
+        v.pattern = PatternFromJson(nlohmann::json::parse(s));
+      } catch (const std::exception& e) {
+        throw std::runtime_error(at + "octsuture_pattern: " + e.what());
+      }
+    }
     if ((s = value("octsuture_X_WO:=")) != "\x01") {
       std::istringstream is(s);
       Eigen::Matrix<double, 3, 4> M;
@@ -337,7 +428,19 @@ Volume8 ReadNrrd(const std::string& path) {
     }
   }
   if (!sizes) throw std::runtime_error(path + ": no 'sizes' field in the header");
-  v.voxels.resize(static_cast<size_t>(v.depth) * v.ascans * v.bscans);
+  // the data's length against the sizes, before the volume is allocated
+  const std::uint64_t want = static_cast<std::uint64_t>(v.depth) * v.ascans * v.bscans;
+  const std::streamoff header_end = in.tellg();
+  std::error_code ec;
+  const std::uint64_t size = std::filesystem::file_size(path, ec);
+  if (ec || header_end < 0) throw std::runtime_error(path + ": cannot read its size");
+  const std::uint64_t have = size - static_cast<std::uint64_t>(header_end);
+  if (have != want)
+    throw std::runtime_error(path + ": " + std::to_string(have) + " data bytes after the header, sizes " +
+                             std::to_string(v.depth) + " × " + std::to_string(v.ascans) + " × " +
+                             std::to_string(v.bscans) + " make " + std::to_string(want) +
+                             (have < want ? " (truncated)" : " (trailing data)"));
+  v.voxels.resize(static_cast<size_t>(want));
   if (!in.read(reinterpret_cast<char*>(v.voxels.data()), static_cast<std::streamsize>(v.voxels.size())))
     throw std::runtime_error(path + ": data truncated (" + std::to_string(v.voxels.size()) + " bytes expected)");
   return v;
