@@ -75,6 +75,12 @@ TEST_F(ScenarioFiles, OutOfRange) {
   ExpectError(p, {}, {"range.yaml:2", "needle.width_m", "out of range"});
   const std::string i = Write("int.yaml", "ik:\n  max_iterations: 0\n");
   ExpectError(i, {}, {"int.yaml:2", "ik.max_iterations", "out of range"});
+  // a field of view of 5e-324 m gave a depth pixel of 0
+  const std::string fov = Write("fov.yaml", "oct:\n  field_of_view_m: [0.01, 5e-324, 0.01]\n");
+  ExpectError(fov, {}, {"fov.yaml:2", "oct.field_of_view_m", "out of range"});
+  // a prime sweep length is planned for minutes
+  const std::string k = Write("k.yaml", "oct:\n  sweep:\n    k_samples: 2689\n");
+  ExpectError(k, {}, {"oct.sweep.k_samples", "prime factor"});
   const std::string c = Write("choice.yaml", "backend: real\n");
   ExpectError(c, {}, {"choice.yaml:1", "backend", "sim, hil"});
   // cross-key: the grasp must lie on the needle's body

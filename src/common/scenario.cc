@@ -13,6 +13,8 @@
 
 #include <yaml-cpp/yaml.h>
 
+#include "octsuture/oct/oct.h"
+
 #ifndef OCTSUTURE_SOURCE_DIR
 #define OCTSUTURE_SOURCE_DIR "."
 #endif
@@ -610,6 +612,8 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
     fail("tissue.mesh.fine_spacing_m", "must not exceed tissue.mesh.coarse_spacing_m");
   if (!(s.oct.sweep.k_samples >= 2 * (s.oct.samples.y() + s.oct.processing.crop_start)))
     fail("oct.sweep.k_samples", "must be at least twice oct.samples[1] + oct.processing.crop_start (the positive depth bins)");
+  if (!FftFriendlyLength(s.oct.sweep.k_samples))
+    fail("oct.sweep.k_samples", "must have no prime factor above 7 (2^a 3^b 5^c 7^d; others are planned for minutes)");
   if (!(s.oct.processing.db_max > s.oct.processing.db_min))
     fail("oct.processing.db_max", "must exceed oct.processing.db_min");
   if (s.tissue.material == "porcine_skin" &&

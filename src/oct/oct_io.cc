@@ -169,12 +169,6 @@ ScanPattern PatternFromJson(const nlohmann::json& j) {
   return p;
 }
 
-// FFTW plans a length with a large prime factor slowly (minutes at 2^24)
-bool FftFriendly(int n) {
-  for (int f : {2, 3, 5, 7})
-    while (n > 1 && n % f == 0) n /= f;
-  return n == 1;
-}
 
 bool SamePattern(const ScanPattern& a, const ScanPattern& b) {
   return a.kind == b.kind && a.ascans == b.ascans && a.bscans == b.bscans && a.x0_m == b.x0_m && a.x1_m == b.x1_m &&
@@ -276,7 +270,7 @@ RawReplayScanner::RawReplayScanner(const std::string& path) : path_(path) {
     const nlohmann::json h = nlohmann::json::parse(text);
     const nlohmann::json& s = Member(h, "", "sweep");
     sweep_.k_samples = JsonInt(s, "sweep.", "k_samples", 16, kMaxKSamples);
-    if (!FftFriendly(sweep_.k_samples))
+    if (!FftFriendlyLength(sweep_.k_samples))
       throw std::runtime_error("key 'sweep.k_samples': " + std::to_string(sweep_.k_samples) +
                                " has a prime factor above 7 (its FFT would be planned for minutes)");
     sweep_.k_centre_rad_m = JsonReal(s, "sweep.", "k_centre_rad_m", 0.0, 1e9, true);

@@ -19,6 +19,13 @@
 
 namespace octsuture {
 
+bool FftFriendlyLength(int n) {
+  if (n < 1) return false;
+  for (int f : {2, 3, 5, 7})
+    while (n % f == 0) n /= f;
+  return n == 1;
+}
+
 SweepModel SweepModel::FromScenario(const Scenario::Oct& oct) {
   SweepModel m;
   m.k_samples = oct.sweep.k_samples;

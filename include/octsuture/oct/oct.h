@@ -24,6 +24,10 @@
 namespace octsuture {
 
 // The swept source as sampled by the digitizer.
+// A sweep length whose FFT plans and runs fast: no prime factor above 7 (a
+// large prime factor is planned for minutes)
+bool FftFriendlyLength(int n);
+
 struct SweepModel {
   int k_samples = 0;
   double depth_pixel_m = 0.0;     // π / (k_step · k_samples)
