@@ -75,6 +75,11 @@ TEST_F(ScenarioFiles, OutOfRange) {
   ExpectError(p, {}, {"range.yaml:2", "needle.width_m", "out of range"});
   const std::string i = Write("int.yaml", "ik:\n  max_iterations: 0\n");
   ExpectError(i, {}, {"int.yaml:2", "ik.max_iterations", "out of range"});
+  // the name names a folder under results/: it wrote outside it
+  for (const char* name : {"../../../../x", "a/b", ".hidden", "x\\\\y"}) {
+    const std::string n = Write("name.yaml", std::string("name: ") + name + "\n");
+    ExpectError(n, {}, {"name.yaml", "key 'name'", "results/"});
+  }
   // a field of view of 5e-324 m gave a depth pixel of 0
   const std::string fov = Write("fov.yaml", "oct:\n  field_of_view_m: [0.01, 5e-324, 0.01]\n");
   ExpectError(fov, {}, {"fov.yaml:2", "oct.field_of_view_m", "out of range"});

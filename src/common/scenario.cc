@@ -591,6 +591,11 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
   if (s.backend == "hil")
     fail("backend", "'hil' selects the bench (the ABB EGM link and the OCT digitizer), which this build does not "
                     "have yet; only 'sim' runs");
+  // the name is a folder's name under results/: it may not leave it
+  if (s.name.empty() || s.name.size() > 64 || s.name[0] == '.' ||
+      s.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-") != std::string::npos)
+    fail("name", "'" + s.name.substr(0, 64) + "': 1 to 64 letters, digits, '.', '_' or '-', not starting with '.' "
+                 "(it names a folder under results/)");
   std::string why;
   if (!s.needle.IsValid(&why)) fail(why.substr(0, why.find(' ')), why);
   const double body = s.needle.body_length_m();
