@@ -1,6 +1,8 @@
 #include "octsuture/kinematics/robot_model.h"
 
+#include <fstream>
 #include <random>
+#include <sstream>
 
 #include <gtest/gtest.h>
 
@@ -141,6 +143,29 @@ TEST(RobotModelBadInput, NamesTheFileAndTheElement) {
   ExpectThrowsWith(Chain("<limit lower=\"-1\" upper=\"1\" effort=\"1\" velocity=\"0\"/>"), "velocity");
   ExpectThrowsWith(std::string(kHeader) + "</robot>", "expected 6 revolute joints");
   EXPECT_THROW(RobotModel::FromUrdfFile("/nonexistent/robot.urdf"), std::runtime_error);
+}
+
+TEST(RobotModelBadInput, DeepNestingAndUnreadableCollisionsAreRefused) {
+  // 50,000 nested elements overflowed the parser's stack
+  std::string deep = "<robot name='x'>";
+  for (int i = 0; i < 50000; ++i) deep += "<a>";
+  for (int i = 0; i < 50000; ++i) deep += "</a>";
+  deep += "</robot>";
+  ExpectThrowsWith(deep, "nested 50001 deep");
+  // a NaN in link_2's collision origin: urdfdom dropped that collision body,
+  // and with it link_2 from the collision checker
+  std::ifstream in(ProjectPath("models/irb120/irb120_suturing.urdf"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string urdf = ss.str();
+  ASSERT_NO_THROW(RobotModel::FromUrdfString(urdf, "bad.urdf"));
+  const size_t link2 = urdf.find("<link name=\"link_2\"");
+  ASSERT_NE(link2, std::string::npos);
+  const size_t origin = urdf.find("<origin xyz=\"", urdf.find("<collision", link2));
+  ASSERT_NE(origin, std::string::npos);
+  std::string nan = urdf;
+  nan.replace(origin, std::string("<origin xyz=\"").size() + 1, "<origin xyz=\"nan");
+  ExpectThrowsWith(nan, "link 'link_2'");
 }
 
 }  // namespace

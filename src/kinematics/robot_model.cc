@@ -1,9 +1,13 @@
 #include "octsuture/kinematics/robot_model.h"
 
+
 #include <algorithm>
+#include <cctype>
+#include <cmath>
 #include <cstdlib>
 #include <fstream>
 #include <map>
+#include <regex>
 #include <sstream>
 #include <stdexcept>
 
@@ -38,7 +42,8 @@ Shape ToShape(const std::string& source, const std::string& link, const urdf::Co
       const auto& b = static_cast<const urdf::Box&>(*c.geometry);
       s.kind = Shape::Kind::kBox;
       s.box_size_m = Eigen::Vector3d(b.dim.x, b.dim.y, b.dim.z);
-      if (!(s.box_size_m.minCoeff() > 0.0)) Fail(source, "link '" + link + "': box with a non-positive size");
+      if (!s.box_size_m.allFinite() || !(s.box_size_m.minCoeff() > 0.0))
+        Fail(source, "link '" + link + "': box with a non-positive or non-finite size");
       break;
     }
     case urdf::Geometry::CYLINDER: {
@@ -46,15 +51,16 @@ Shape ToShape(const std::string& source, const std::string& link, const urdf::Co
       s.kind = Shape::Kind::kCapsule;  // see the collision convention in the URDF
       s.radius_m = cy.radius;
       s.half_length_m = 0.5 * cy.length;
-      if (!(cy.radius > 0.0) || !(cy.length >= 0.0))
-        Fail(source, "link '" + link + "': cylinder with a non-positive radius or negative length");
+      if (!(cy.radius > 0.0) || !(cy.length >= 0.0) || !std::isfinite(cy.radius) || !std::isfinite(cy.length))
+        Fail(source, "link '" + link + "': cylinder with a non-positive radius, a negative length or a non-finite one");
       break;
     }
     case urdf::Geometry::SPHERE: {
       const auto& sp = static_cast<const urdf::Sphere&>(*c.geometry);
       s.kind = Shape::Kind::kSphere;
       s.radius_m = sp.radius;
-      if (!(sp.radius > 0.0)) Fail(source, "link '" + link + "': sphere with a non-positive radius");
+      if (!(sp.radius > 0.0) || !std::isfinite(sp.radius))
+        Fail(source, "link '" + link + "': sphere with a non-positive or non-finite radius");
       break;
     }
     default:
@@ -73,7 +79,71 @@ RobotModel RobotModel::FromUrdfFile(const std::string& path) {
   return FromUrdfString(ss.str(), path);
 }
 
+namespace {
+
+// What a URDF may be before its parser sees it: the parser recurses per
+// nesting level (50,000 levels overflowed the stack)
+constexpr int kMaxUrdfDepth = 64;
+constexpr size_t kMaxUrdfBytes = 16u << 20;
+
+// the deepest element nesting of an XML text (comments, declarations and
+// processing instructions skipped; a rough scan, enough to bound it)
+int XmlDepth(const std::string& xml) {
+  int depth = 0, deepest = 0;
+  for (size_t i = xml.find('<'); i != std::string::npos && i + 1 < xml.size(); i = xml.find('<', i + 1)) {
+    const char c = xml[i + 1];
+    if (xml.compare(i, 4, "<!--") == 0) {
+      const size_t end = xml.find("-->", i + 4);
+      if (end == std::string::npos) break;
+      i = end;
+      continue;
+    }
+    if (c == '?' || c == '!') continue;
+    const size_t close = xml.find('>', i);
+    if (close == std::string::npos) break;
+    if (c == '/') {
+      --depth;
+    } else if (xml[close - 1] != '/') {
+      deepest = std::max(deepest, ++depth);
+    }
+    i = close;
+  }
+  return deepest;
+}
+
+// per <link name="…">, the <collision> elements written in the file (urdfdom
+// drops one whose origin or geometry it cannot read, a NaN among them)
+std::map<std::string, int> CollisionsWritten(const std::string& xml) {
+  std::map<std::string, int> out;
+  static const std::regex open("<link\\s[^>]*name\\s*=\\s*[\"']([^\"']*)[\"'][^>]*>");
+  for (auto it = std::sregex_iterator(xml.begin(), xml.end(), open); it != std::sregex_iterator(); ++it) {
+    const std::smatch& m = *it;
+    if (m.str(0).back() == '/' || m.str(0).ends_with("/>")) continue;  // <link …/>: none
+    const size_t from = static_cast<size_t>(m.position(0) + m.length(0));
+    const size_t to = xml.find("</link>", from);
+    int n = 0;
+    for (size_t at = xml.find("<collision", from); at != std::string::npos && at < to; at = xml.find("<collision", at + 1))
+      if (at + 10 < xml.size() && (std::isspace(static_cast<unsigned char>(xml[at + 10])) || xml[at + 10] == '>' || xml[at + 10] == '/'))
+        ++n;
+    out[m.str(1)] += n;
+  }
+  return out;
+}
+
+bool Finite(const urdf::Pose& p) {
+  double qx, qy, qz, qw;
+  p.rotation.getQuaternion(qx, qy, qz, qw);
+  return std::isfinite(p.position.x) && std::isfinite(p.position.y) && std::isfinite(p.position.z) &&
+         std::isfinite(qx) && std::isfinite(qy) && std::isfinite(qz) && std::isfinite(qw);
+}
+
+}  // namespace
+
 RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string& source) {
+  if (xml.size() > kMaxUrdfBytes)
+    Fail(source, "URDF of " + std::to_string(xml.size()) + " bytes (at most " + std::to_string(kMaxUrdfBytes) + ")");
+  if (const int depth = XmlDepth(xml); depth > kMaxUrdfDepth)
+    Fail(source, "URDF elements nested " + std::to_string(depth) + " deep (at most " + std::to_string(kMaxUrdfDepth) + ")");
   urdf::ModelInterfaceSharedPtr urdf;
   try {
     urdf = urdf::parseURDF(xml);
@@ -83,6 +153,14 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
   if (!urdf) Fail(source, "URDF could not be parsed (the parser's message is printed above)");
   urdf::LinkConstSharedPtr root = urdf->getRoot();
   if (!root) Fail(source, "URDF has no root link");
+
+  for (const auto& [name, written] : CollisionsWritten(xml)) {
+    const urdf::LinkConstSharedPtr l = urdf->getLink(name);
+    const size_t read = l ? l->collision_array.size() : 0;
+    if (l && read < static_cast<size_t>(written))
+      Fail(source, "link '" + name + "': " + std::to_string(written) + " <collision> elements, " + std::to_string(read) +
+                       " could be read (a malformed or non-finite <origin> or <geometry>)");
+  }
 
   RobotModel m;
   m.source_ = source;
@@ -97,6 +175,7 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
       const auto& j = *ul->parent_joint;
       l.parent = index.at(j.parent_link_name);
       l.joint_name = j.name;
+      if (!Finite(j.parent_to_joint_origin_transform)) Fail(source, "joint '" + j.name + "': non-finite <origin>");
       l.X_PJ = ToPose(j.parent_to_joint_origin_transform);
       if (j.type == urdf::Joint::REVOLUTE) {
         if (!j.limits) Fail(source, "joint '" + j.name + "': revolute joint without <limit>");
@@ -120,8 +199,11 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
         Fail(source, "joint '" + j.name + "': only revolute and fixed joints are supported");
       }
     }
-    for (const auto& c : ul->collision_array)
-      if (c) l.shapes.push_back(ToShape(source, l.name, *c));
+    for (const auto& c : ul->collision_array) {
+      if (!c) continue;
+      if (!Finite(c->origin)) Fail(source, "link '" + l.name + "': <collision> with a non-finite <origin>");
+      l.shapes.push_back(ToShape(source, l.name, *c));
+    }
     if (ul->inertial) {
       const auto& in = *ul->inertial;
       const Pose X_LI = ToPose(in.origin);
