@@ -62,6 +62,21 @@ TEST(Cli, ANegativeSeedIsRefusedNamingTheSeedOption) {
   EXPECT_EQ(ok.status, 0) << ok.output;
 }
 
+TEST(Cli, AReplayNeverOverwritesItsRecording) {
+  const std::string dir = testing::TempDir() + "/replay_into_itself";
+  const Result rec = RunCli("scan " + kDefault + " --pattern bscan --ascans 40 --raw --out " + dir);
+  ASSERT_EQ(rec.status, 0) << rec.output;
+  const std::string raw = dir + "/spectra.octraw";
+  const auto size = std::filesystem::file_size(raw);
+  // --raw into the folder it replays from truncated the recording before reading it
+  const Result again = RunCli("scan " + kDefault + " --replay " + raw + " --raw --out " + dir);
+  EXPECT_EQ(again.status, 1) << again.output;
+  EXPECT_NE(again.output.find("--replay"), std::string::npos) << again.output;
+  EXPECT_EQ(std::filesystem::file_size(raw), size);
+  const Result replay = RunCli("scan " + kDefault + " --replay " + raw + " --out " + dir + "/replayed");
+  EXPECT_EQ(replay.status, 0) << replay.output;
+}
+
 TEST(Cli, ChecksTheDefaultScenario) {
   const Result r = RunCli("check-scenario " + kDefault);
   EXPECT_EQ(r.status, 0) << r.output;

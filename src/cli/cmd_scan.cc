@@ -76,7 +76,15 @@ void Run(const Args& a) {
   }
   OctScanner& input = world ? static_cast<OctScanner&>(world->scanner()) : *scanner;
   std::unique_ptr<RawWriter> raw;
-  if (a.raw) raw = std::make_unique<RawWriter>(dir + "/spectra.octraw", input.sweep(), pattern);
+  if (a.raw) {
+    // an input is never opened for writing: recording into the replayed file
+    // truncated it before it was read
+    const std::string target = dir + "/spectra.octraw";
+    std::error_code ec;
+    if (!a.replay.empty() && std::filesystem::equivalent(a.replay, target, ec))
+      throw std::runtime_error("--raw would write " + target + ", the recording --replay reads; choose another --out");
+    raw = std::make_unique<RawWriter>(target, input.sweep(), pattern);
+  }
   // record the raw spectra on the way through, if asked
   RecordingScanner source(&input, raw.get());
   Progress progress("scan", pattern.bscans);
