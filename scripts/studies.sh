@@ -41,10 +41,18 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed44021]="run $sc --random-wounds --trials 50 --seed 44021 --no-pictures --volumes --set tissue.material=$m"
   # graded again from their saved volumes with the side's plane started from the planned one (run trials_${m}_seed44021 first)
   study[trials_${m}_seed44021_regraded]="regrade $sc --from $out/trials_${m}_seed44021"
+  # the grader's exposed tops read only near the guide circle's hole (fresh seed)
+  study[trials_${m}_seed73457]="run $sc --random-wounds --trials 50 --seed 73457 --no-pictures --volumes --set tissue.material=$m"
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"
   # the wounds of the first trial study (the default seed, seven per material)
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"
   study[grading_relaxed_random_${m}_seed64117]="grading $sc --random-wounds --trials 20 --seed 64117 --set tissue.material=$m"
+done
+# seed 44021's wounds with the code before the procedure moved into the core
+# (e0e674b, built in a worktree; the committed records stopped at trials 41 / 39
+# and were continued from trial 14 / 13 into *_from14 / *_from13 folders)
+for m in phantom porcine_skin; do
+  study[trials_${m}_seed44021_e0e674b]="@scripts/reference_trials.sh"
 done
 # the rim clearance at which a stitch drags the rim (a script of 60 single stitches)
 study[rim_sweep_seed61603]="@scripts/rim_sweep.sh"
