@@ -7,6 +7,6 @@
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 "$root/scripts/setup.sh"
-"$root/build/octsuture" check-scenario "$root/scenarios/default.yaml" --out "$root/results/check-scenario/default-seed1"
-OPENBLAS_NUM_THREADS=1 "$root/build/octsuture" run "$root/scenarios/default.yaml"
-"$root/build/octsuture" ik "$root/scenarios/default.yaml" --random 10000 --check-collision
+"$root/build/octsuture" check-scenario "$root/scenarios/default.yaml" --out "$root/results/check-scenario/default-seed1" --force
+OPENBLAS_NUM_THREADS=1 "$root/build/octsuture" run "$root/scenarios/default.yaml" --force
+"$root/build/octsuture" ik "$root/scenarios/default.yaml" --random 10000 --check-collision --force

@@ -26,7 +26,7 @@ run() {  # material shape depth_m fraction step
   w=$(awk -v c="$c" 'BEGIN { printf "%.6g", (5.386 - 2 * c) * 1e-3 }')
   name="${m}_${shape}_d${d}_f${f}_c${c}"
   local cmd=("$cli" insertions "$sc" --seed 61603 --trials 1 --depth-fraction "$f" --set "tissue.material=$m"
-             --set "wound.shape=$shape" --set "wound.width_m=$w" --set "wound.depth_m=$d" --out "$out/runs/$name")
+             --set "wound.shape=$shape" --set "wound.width_m=$w" --set "wound.depth_m=$d" --out "$out/runs/$name" --force)
   echo "${cmd[*]}" >> "$out/commands.txt"
   echo "== $name"
   "${cmd[@]}" > "$out/runs/$name.log" 2>&1 || { echo "rim_sweep.sh: $name failed (see $out/runs/$name.log)" >&2; exit 1; }

@@ -78,7 +78,7 @@ for n in "${names[@]}"; do
     OCTSUTURE_CLI="$cli" "$root/${study[$n]:1}" "$out/$n"
     continue
   fi
-  echo "== $n: octsuture ${study[$n]} --out $out/$n"
+  echo "== $n: octsuture ${study[$n]} --out $out/$n --force"
   # shellcheck disable=SC2086
-  "$cli" ${study[$n]} --out "$out/$n"
+  "$cli" ${study[$n]} --out "$out/$n" --force
 done

@@ -64,17 +64,47 @@ TEST(Cli, ANegativeSeedIsRefusedNamingTheSeedOption) {
 
 TEST(Cli, AReplayNeverOverwritesItsRecording) {
   const std::string dir = testing::TempDir() + "/replay_into_itself";
+  std::filesystem::remove_all(dir);
   const Result rec = RunCli("scan " + kDefault + " --pattern bscan --ascans 40 --raw --out " + dir);
   ASSERT_EQ(rec.status, 0) << rec.output;
   const std::string raw = dir + "/spectra.octraw";
   const auto size = std::filesystem::file_size(raw);
-  // --raw into the folder it replays from truncated the recording before reading it
+  // --raw into the folder it replays from truncated the recording before
+  // reading it: the folder holds results, and with --force it holds the input
   const Result again = RunCli("scan " + kDefault + " --replay " + raw + " --raw --out " + dir);
   EXPECT_EQ(again.status, 1) << again.output;
-  EXPECT_NE(again.output.find("--replay"), std::string::npos) << again.output;
+  EXPECT_NE(again.output.find("holds earlier results"), std::string::npos) << again.output;
+  const Result forced = RunCli("scan " + kDefault + " --replay " + raw + " --raw --out " + dir + " --force");
+  EXPECT_EQ(forced.status, 1) << forced.output;
+  EXPECT_NE(forced.output.find(raw + ", which this command reads"), std::string::npos) << forced.output;
   EXPECT_EQ(std::filesystem::file_size(raw), size);
   const Result replay = RunCli("scan " + kDefault + " --replay " + raw + " --out " + dir + "/replayed");
   EXPECT_EQ(replay.status, 0) << replay.output;
+}
+
+TEST(Cli, AnEarlierRunsResultsAreClearedOnlyWithForce) {
+  const std::string dir = testing::TempDir() + "/earlier_results";
+  std::filesystem::remove_all(dir);
+  const std::string check = "check-scenario " + kDefault + " --out " + dir;
+  ASSERT_EQ(RunCli(check).status, 0);
+  std::ofstream(dir + "/from_the_first_run.csv") << "x\n";
+  // a second run beside the first's files left them mixed
+  const Result again = RunCli(check);
+  EXPECT_EQ(again.status, 1) << again.output;
+  EXPECT_NE(again.output.find("--force"), std::string::npos) << again.output;
+  EXPECT_TRUE(std::filesystem::exists(dir + "/from_the_first_run.csv"));
+  const Result forced = RunCli(check + " --force");
+  EXPECT_EQ(forced.status, 0) << forced.output;
+  EXPECT_FALSE(std::filesystem::exists(dir + "/from_the_first_run.csv"));
+  EXPECT_TRUE(std::filesystem::exists(dir + "/scenario.resolved.yaml"));
+  // a folder that is not an octsuture output is never cleared
+  const std::string other = testing::TempDir() + "/not_an_output";
+  std::filesystem::remove_all(other);
+  std::filesystem::create_directories(other);
+  std::ofstream(other + "/notes.txt") << "keep\n";
+  const Result refused = RunCli("check-scenario " + kDefault + " --out " + other + " --force");
+  EXPECT_EQ(refused.status, 1) << refused.output;
+  EXPECT_TRUE(std::filesystem::exists(other + "/notes.txt"));
 }
 
 TEST(Cli, ChecksTheDefaultScenario) {
@@ -163,7 +193,7 @@ TEST(Cli, ReplanPlansASavedWoundAndNamesWhatIsMissing) {
   const Result scan = RunCli("scan " + kDefault + " --pattern bscan --pose home --out " + dir + "/scan");
   ASSERT_EQ(scan.status, 0) << scan.output;
   std::filesystem::copy_file(dir + "/scan/volume.nrrd", dir + "/volumes/wound_0.nrrd");
-  const Result r = RunCli("replan " + kDefault + " --from " + dir + out + " --profiles");
+  const Result r = RunCli("replan " + kDefault + " --from " + dir + out + " --profiles --force");
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("trial 0 (phantom): was not planned; now planned at 80 %"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("1 of 1 planned now (0 were)"), std::string::npos) << r.output;

@@ -71,6 +71,7 @@ const Register reg{{"check-scenario", "Validate a scenario (keys, types, ranges,
                       sub->add_option("scenario", args->common.scenario_path, "scenario YAML file");
                       sub->add_option("--out", args->common.out_dir, "also write the resolved scenario into this folder");
                       AddSeedOption(sub, &args->common.seed);
+                      AddForceOption(sub, &args->common.force);
                       sub->add_option("--set", args->common.sets, "override a scenario key (repeatable)");
                       sub->add_flag("--print", args->print, "print the fully resolved scenario");
                       sub->add_flag("--list-keys", args->list_keys, "list every scenario key with its meaning");

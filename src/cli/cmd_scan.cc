@@ -37,7 +37,9 @@ struct Args {
 void Run(const Args& a) {
   Scenario s = LoadFromArgs(a.common);
   ApplyReduced(a.reduced, &s);
-  const std::string dir = PrepareOutDir(a.common, "scan", s);
+  CommonArgs out = a.common;  // what it reads is never cleared by --force
+  if (!a.replay.empty()) out.inputs.push_back(a.replay);
+  const std::string dir = PrepareOutDir(out, "scan", s);
   const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
   ScanPattern pattern = ScanPattern::Volume(s.oct);

@@ -20,10 +20,14 @@ struct CommonArgs {
   std::string out_dir;                 // empty: results/<subcommand>/<name>-seed<seed>
   std::optional<std::uint64_t> seed;   // overrides the scenario's seed
   std::vector<std::string> sets;       // key=value
+  bool force = false;                  // --force: clear the output folder's earlier results first
+  std::vector<std::string> inputs;     // what the subcommand reads besides the scenario (never cleared)
 };
 
 // The command line as typed (set by main), for provenance.
 std::string& CommandLine();
+// --force (see PrepareOutDir)
+void AddForceOption(CLI::App* sub, bool* force);
 // --seed N: 0 to 2^63 - 1, refused as typed otherwise (a negative seed would wrap)
 void AddSeedOption(CLI::App* sub, std::optional<std::uint64_t>* seed);
 // Adds the shared positional and options to a subcommand.
@@ -40,6 +44,10 @@ void AddRunFolderOptions(CLI::App* sub, RunFolderArgs* args);
 Scenario LoadFromArgs(const CommonArgs& args);
 // Creates the output folder and saves the resolved scenario in it
 // (scenario.resolved.yaml); returns the folder.
+// The output folder (made if missing), with the resolved scenario written
+// into it. A folder that holds anything is refused unless --force; --force
+// clears it first, but only an octsuture output folder (one holding a
+// scenario.resolved.yaml) that holds none of the inputs.
 std::string PrepareOutDir(const CommonArgs& args, const std::string& subcommand, const Scenario& s);
 
 // The study options every study subcommand shares, with one meaning each:

@@ -39,10 +39,17 @@ void AddSeedOption(CLI::App* sub, std::optional<std::uint64_t>* seed) {
           "UINT63"));
 }
 
+void AddForceOption(CLI::App* sub, bool* force) {
+  sub->add_flag("--force", *force,
+                "clear the output folder's earlier results first (only an octsuture output folder, never one "
+                "holding an input); without it a folder that holds anything is refused");
+}
+
 void AddCommonOptions(CLI::App* sub, CommonArgs* a) {
   sub->add_option("scenario", a->scenario_path, "scenario YAML file (scenarios/default.yaml to start)")->required();
   sub->add_option("--out", a->out_dir, "output folder (default: results/<subcommand>/<name>-seed<seed>)");
   AddSeedOption(sub, &a->seed);
+  AddForceOption(sub, &a->force);
   sub->add_option("--set", a->sets, "override a scenario key, e.g. --set robot.repeatability_m=2e-5 (repeatable)");
 }
 
@@ -104,7 +111,36 @@ std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, co
   const std::string dir = !a.out_dir.empty()
                               ? a.out_dir
                               : ProjectPath("results/" + subcommand + "/" + s.name + "-seed" + std::to_string(s.seed));
-  std::filesystem::create_directories(dir);
+  namespace fs = std::filesystem;
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw std::runtime_error(dir + ": --out names a file, not a folder");
+  if (fs::is_directory(dir, ec) && !fs::is_empty(dir, ec)) {
+    std::string example;
+    for (const auto& e : fs::directory_iterator(dir)) {
+      example = e.path().filename().string();
+      break;
+    }
+    if (!a.force)
+      throw std::runtime_error(dir + ": holds earlier results ('" + example +
+                               "' among them); --force clears them first, or choose another --out");
+    if (!fs::exists(fs::path(dir) / "scenario.resolved.yaml"))
+      throw std::runtime_error(dir + ": --force clears only an octsuture output folder (one holding "
+                               "scenario.resolved.yaml); this one holds '" + example + "' and is left as it is");
+    // never an input: the scenario, a recording, a run folder read from
+    const fs::path root = fs::weakly_canonical(dir, ec);
+    std::vector<std::string> inputs = a.inputs;
+    if (!a.scenario_path.empty()) inputs.push_back(a.scenario_path);
+    for (const std::string& in : inputs) {
+      const fs::path p = fs::weakly_canonical(in, ec);
+      // the input in the folder, or the folder itself (a folder below an input
+      // folder, as --from D --out D/out, is cleared: the input is not in it)
+      const auto r = std::mismatch(root.begin(), root.end(), p.begin(), p.end()).first;
+      if (r == root.end())
+        throw std::runtime_error(dir + ": --force would clear " + in + ", which this command reads; choose another --out");
+    }
+    for (const auto& e : fs::directory_iterator(dir)) fs::remove_all(e.path());
+  }
+  fs::create_directories(dir);
   const std::string cmd = CommandLine().empty() ? "octsuture " + subcommand + " " + a.scenario_path : CommandLine();
   const std::time_t now = std::time(nullptr);
   char when[64];
