@@ -51,6 +51,13 @@ TEST(Cli, CommandLineErrorsExitWithStatus1) {
   }
 }
 
+TEST(Cli, AnOutputFolderThatCannotBeMadeIsNamed) {
+  // "filesystem error: … File name too long" named neither the option nor what was asked
+  const Result r = RunCli("check-scenario " + kDefault + " --out " + testing::TempDir() + "/" + std::string(300, 'x'));
+  EXPECT_EQ(r.status, 1) << r.output;
+  EXPECT_NE(r.output.find("cannot make the output folder (--out)"), std::string::npos) << r.output;
+}
+
 TEST(Cli, ANegativeSeedIsRefusedNamingTheSeedOption) {
   for (const char* seed : {"-1", "9223372036854775808", "12x"}) {
     const Result r = RunCli("check-scenario " + kDefault + " --seed " + seed);

@@ -140,7 +140,8 @@ std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, co
     }
     for (const auto& e : fs::directory_iterator(dir)) fs::remove_all(e.path());
   }
-  fs::create_directories(dir);
+  fs::create_directories(dir, ec);
+  if (ec) throw std::runtime_error(dir + ": cannot make the output folder (--out): " + ec.message());
   const std::string cmd = CommandLine().empty() ? "octsuture " + subcommand + " " + a.scenario_path : CommandLine();
   const std::time_t now = std::time(nullptr);
   char when[64];
