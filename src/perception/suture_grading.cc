@@ -589,6 +589,39 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
     const double slack = std::sin(o.own_wall_slack_rad);
     return side == 0 ? t.y() < slack : t.y() > -slack;
   };
+  // a crossing's C-scan place: on the side's plane of the thread (the
+  // needle's path is planar; that plane may be tilted against the B-scans),
+  // at the crossing; near the surface fewer B-scans show the thread, so the
+  // columns there alone say little. Within the z range of the thread points
+  // it was fitted to: the points of a short arc, as in a narrow notch, leave
+  // the plane's tilt ill-determined, and its extrapolation can leave the
+  // image. Without a plane, the z of the thread near it (us, zs), else its column's.
+  auto place_z = [&](int side, const Eigen::Vector2d& q, const std::vector<double>& us, const std::vector<double>& zs) {
+    double z = z_at_column(std::clamp(static_cast<int>(std::lround((q.x() - v.PointO(0, 0, 0).x()) / v.pattern.LateralStep_m())), 0, A - 1));
+    Eigen::VectorXd cz;
+    if (plane_ok[side])
+      z = std::clamp(plane[side].dot(Eigen::Vector3d(1.0, q.x(), q.y())), plane_z_lo[side], plane_z_hi[side]);
+    else if (us.size() >= 3 && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz))
+      z = cz[0];
+    return z;
+  };
+  // the gap's thread line where it meets side s's own wall, nearest `near`
+  // within `reach`, beyond where the thread was seen in air (the right exit
+  // at that stretch's +x end, the left bite at its −x end); NaN if none
+  auto gap_crossing = [&](int side, const Eigen::Vector2d& near, double reach) {
+    Eigen::Vector2d at(kNaN, kNaN);
+    double ad = reach;
+    for (size_t i = 1; i < surf.size(); ++i) {
+      const double f0 = surf[i - 1].y() - (gap_c[0] + gap_c[1] * surf[i - 1].x());
+      const double f1 = surf[i].y() - (gap_c[0] + gap_c[1] * surf[i].x());
+      if (!std::isfinite(f0) || !std::isfinite(f1) || (f0 > 0.0) == (f1 > 0.0)) continue;
+      const Eigen::Vector2d q = surf[i - 1] + f0 / (f0 - f1) * (surf[i] - surf[i - 1]);
+      const double step = 2.0 * v.pattern.LateralStep_m();
+      if ((side == 0 ? q.x() < gap_x_hi - step : q.x() > gap_x_lo + step) || !on_own_wall(q, side)) continue;
+      if ((q - near).norm() < ad) ad = (q - near).norm(), at = q;
+    }
+    return at;
+  };
   for (int s = 0; s < 2; ++s) {
     const std::vector<Eigen::Vector2d> x = crossings(g.circle[s]);
     // the crossings nearest the plan's two points on this side
@@ -600,9 +633,19 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
       for (const auto& q : x)
         if ((q - target).norm() < bd && (which != wall || on_own_wall(q, s))) bd = (q - target).norm(), best = q;
       if (!std::isfinite(best.x()) || bd > 1.0e-3) {
-        g.message = std::string("the suture's ") + (s == 0 ? "right" : "left") + " arc does not meet the surface near the planned " +
-                    SuturePointName(which);
-        return g;
+        // a wall point whose side's circle does not meet its own wall near
+        // the plan (a relaxed track that leaves the circle, meeting a wall
+        // at a shallow angle, as in a wide U): the thread across the gap,
+        // seen in air, ends at its hole
+        const Eigen::Vector2d at = which == wall && gap_ok ? gap_crossing(s, target, 1.0e-3) : Eigen::Vector2d(kNaN, kNaN);
+        if (!at.allFinite()) {
+          g.message = std::string("the suture's ") + (s == 0 ? "right" : "left") +
+                      " arc does not meet the surface near the planned " + SuturePointName(which);
+          return g;
+        }
+        g.from_gap_line[s] = true;
+        g.points_O[which] = Eigen::Vector3d(at.x(), at.y(), place_z(s, at, {}, {}));
+        continue;
       }
       // refined on the thread within local_fit_m of it: in the frame of the
       // circle's tangent (u) and outward normal (v) there, the thread's
@@ -649,7 +692,7 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         vs.push_back(d.dot(nv) + d.dot(tu) * d.dot(tu) / (2.0 * R));
         zs.push_back(q.z());
       }
-      Eigen::VectorXd cl, cz;
+      Eigen::VectorXd cl;
       // only where the thread measurably leaves the circle there: on a
       // thread that follows it the line's extrapolation to a surface it meets
       // at a shallow angle only adds error
@@ -729,34 +772,13 @@ SutureGrade GradeSuture(const Volume8& v, const SuturePlan& plan, const SutureGr
         const Eigen::Vector2d tangent_arc =
             Eigen::Vector2d(-(arc_best.y() - g.circle[s].y()), arc_best.x() - g.circle[s].x()).normalized();
         const double sin_arc = sin_against_surface(tangent_arc, arc_best);
-        Eigen::Vector2d at(kNaN, kNaN);
-        double ad = o.local_reach_m + o.local_fit_m;
-        for (size_t i = 1; i < surf.size(); ++i) {
-          const double f0 = surf[i - 1].y() - (gap_c[0] + gap_c[1] * surf[i - 1].x());
-          const double f1 = surf[i].y() - (gap_c[0] + gap_c[1] * surf[i].x());
-          if (!std::isfinite(f0) || !std::isfinite(f1) || (f0 > 0.0) == (f1 > 0.0)) continue;
-          const Eigen::Vector2d q = surf[i - 1] + f0 / (f0 - f1) * (surf[i] - surf[i - 1]);
-          const double step = 2.0 * v.pattern.LateralStep_m();
-          if ((s == 0 ? q.x() < gap_x_hi - step : q.x() > gap_x_lo + step) || !on_own_wall(q, s)) continue;
-          if ((q - arc_best).norm() < ad) ad = (q - arc_best).norm(), at = q;
-        }
+        const Eigen::Vector2d at = gap_crossing(s, arc_best, o.local_reach_m + o.local_fit_m);
         if (at.allFinite() && sin_against_surface(Eigen::Vector2d(1.0, gap_c[1]), at) > o.gap_line_min_sin_ratio * sin_arc) {
           best = at;
           g.from_gap_line[s] = true;
         }
       }
-      // its C-scan place: on the side's plane of the thread (the needle's
-      // path is planar; that plane may be tilted against the B-scans), at the
-      // crossing; near the surface fewer B-scans show the thread, so the
-      // columns there alone say little
-      double z = z_at_column(std::clamp(static_cast<int>(std::lround((best.x() - v.PointO(0, 0, 0).x()) / v.pattern.LateralStep_m())), 0, A - 1));
-      // (within the z range of the thread points it was fitted to: the
-      // points of a short arc, as in a narrow notch, leave the plane's
-      // tilt ill-determined, and its extrapolation can leave the image)
-      if (plane_ok[s])
-        z = std::clamp(plane[s].dot(Eigen::Vector3d(1.0, best.x(), best.y())), plane_z_lo[s], plane_z_hi[s]);
-      else if (us.size() >= 3 && FitPolynomial(us, zs, 0, o.trim_floor_m, &cz)) z = cz[0];
-      g.points_O[which] = Eigen::Vector3d(best.x(), best.y(), z);
+      g.points_O[which] = Eigen::Vector3d(best.x(), best.y(), place_z(s, best, us, zs));
     }
   }
   g.error_O = PointErrors(g.points_O, plan);
