@@ -43,6 +43,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed44021_regraded]="regrade $sc --from $out/trials_${m}_seed44021"
   # the grader's exposed tops read only near the guide circle's hole (fresh seed)
   study[trials_${m}_seed73457]="run $sc --random-wounds --trials 50 --seed 73457 --no-pictures --volumes --set tissue.material=$m"
+  # phantom trial 22 of seed 73457 again, with the gap line's wall point (it failed at grading in the study)
+  [ "$m" = phantom ] && study[trials_phantom_seed73457_trial22]="run $sc --random-wounds --start 22 --trials 1 --seed 73457 --no-pictures --set tissue.material=phantom"
   # graded again from their saved volumes with the gap line's wall point where a side's circle misses its wall (run trials_${m}_seed73457 first)
   study[trials_${m}_seed73457_regraded]="regrade $sc --from $out/trials_${m}_seed73457"
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"
