@@ -41,9 +41,7 @@ void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const std::string record = a.run.from + "/trials.json";
   const json trials = ReadTrialRecords(a.run.from);
-  CommonArgs out = a.common;  // what it reads is never cleared by --force
-  if (!a.run.from.empty()) out.inputs.push_back(a.run.from);
-  const std::string dir = PrepareOutDir(out, "regrade", base);
+  const std::string dir = PrepareOutDir(a.common, "regrade", base, {a.run.from});
   std::ofstream csv(dir + "/regrade.csv");
   csv << "trial,material,ok,message";
   for (int k = 0; k < 4; ++k) csv << ',' << SuturePointName(k) << "_vs_truth_m";

@@ -36,9 +36,7 @@ struct Args {
 void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const json trials = ReadTrialRecords(a.run.from);
-  CommonArgs out = a.common;  // what it reads is never cleared by --force
-  if (!a.run.from.empty()) out.inputs.push_back(a.run.from);
-  const std::string dir = PrepareOutDir(out, "replan", base);
+  const std::string dir = PrepareOutDir(a.common, "replan", base, {a.run.from});
   std::ofstream csv(dir + "/replan.csv");
   csv << "trial,material,was_outcome,was_stage,was_depth_fraction,ok,depth_fraction,p_d_x_L_m,"
          "right_rim_clearance_m,left_rim_clearance_m,message\n"

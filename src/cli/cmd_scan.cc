@@ -37,9 +37,7 @@ struct Args {
 void Run(const Args& a) {
   Scenario s = LoadFromArgs(a.common);
   ApplyReduced(a.reduced, &s);
-  CommonArgs out = a.common;  // what it reads is never cleared by --force
-  if (!a.replay.empty()) out.inputs.push_back(a.replay);
-  const std::string dir = PrepareOutDir(out, "scan", s);
+  const std::string dir = PrepareOutDir(a.common, "scan", s, {a.replay});
   const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
   ScanPattern pattern = ScanPattern::Volume(s.oct);
@@ -78,15 +76,8 @@ void Run(const Args& a) {
   }
   OctScanner& input = world ? static_cast<OctScanner&>(world->scanner()) : *scanner;
   std::unique_ptr<RawWriter> raw;
-  if (a.raw) {
-    // an input is never opened for writing: recording into the replayed file
-    // truncated it before it was read
-    const std::string target = dir + "/spectra.octraw";
-    std::error_code ec;
-    if (!a.replay.empty() && std::filesystem::equivalent(a.replay, target, ec))
-      throw std::runtime_error("--raw would write " + target + ", the recording --replay reads; choose another --out");
-    raw = std::make_unique<RawWriter>(target, input.sweep(), pattern);
-  }
+  // (never over the recording replayed: PrepareOutDir refuses a folder holding it)
+  if (a.raw) raw = std::make_unique<RawWriter>(dir + "/spectra.octraw", input.sweep(), pattern);
   // record the raw spectra on the way through, if asked
   RecordingScanner source(&input, raw.get());
   Progress progress("scan", pattern.bscans);

@@ -21,7 +21,6 @@ struct CommonArgs {
   std::optional<std::uint64_t> seed;   // overrides the scenario's seed
   std::vector<std::string> sets;       // key=value
   bool force = false;                  // --force: clear the output folder's earlier results first
-  std::vector<std::string> inputs;     // what the subcommand reads besides the scenario (never cleared)
 };
 
 // The command line as typed (set by main), for provenance.
@@ -43,12 +42,13 @@ void AddRunFolderOptions(CLI::App* sub, RunFolderArgs* args);
 // Loads the scenario with --seed and --set applied.
 Scenario LoadFromArgs(const CommonArgs& args);
 // Creates the output folder and saves the resolved scenario in it
-// (scenario.resolved.yaml); returns the folder.
-// The output folder (made if missing), with the resolved scenario written
-// into it. A folder that holds anything is refused unless --force; --force
-// clears it first, but only an octsuture output folder (one holding a
-// scenario.resolved.yaml) that holds none of the inputs.
-std::string PrepareOutDir(const CommonArgs& args, const std::string& subcommand, const Scenario& s);
+// (scenario.resolved.yaml); returns the folder. A folder that holds anything
+// is refused unless --force; --force clears it first, but only an octsuture
+// output folder (one holding a scenario.resolved.yaml) that holds neither the
+// scenario nor any of `inputs` (what the subcommand reads besides it; empty
+// ones are skipped).
+std::string PrepareOutDir(const CommonArgs& args, const std::string& subcommand, const Scenario& s,
+                          const std::vector<std::string>& inputs = {});
 
 // The study options every study subcommand shares, with one meaning each:
 // --trials N, --start I (trial i's seed is seed·1000003 + i, whatever the

@@ -107,7 +107,8 @@ std::string CsvField(const std::string& text) {
   return q + "\"";
 }
 
-std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, const Scenario& s) {
+std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, const Scenario& s,
+                          const std::vector<std::string>& inputs) {
   const std::string dir = !a.out_dir.empty()
                               ? a.out_dir
                               : ProjectPath("results/" + subcommand + "/" + s.name + "-seed" + std::to_string(s.seed));
@@ -128,9 +129,10 @@ std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, co
                                "scenario.resolved.yaml); this one holds '" + example + "' and is left as it is");
     // never an input: the scenario, a recording, a run folder read from
     const fs::path root = fs::weakly_canonical(dir, ec);
-    std::vector<std::string> inputs = a.inputs;
-    if (!a.scenario_path.empty()) inputs.push_back(a.scenario_path);
-    for (const std::string& in : inputs) {
+    std::vector<std::string> read = inputs;
+    read.push_back(a.scenario_path);
+    for (const std::string& in : read) {
+      if (in.empty()) continue;
       const fs::path p = fs::weakly_canonical(in, ec);
       // the input in the folder, or the folder itself (a folder below an input
       // folder, as --from D --out D/out, is cleared: the input is not in it)

@@ -1,6 +1,5 @@
 #include "octsuture/kinematics/robot_model.h"
 
-
 #include <algorithm>
 #include <cctype>
 #include <cmath>
@@ -118,7 +117,7 @@ std::map<std::string, int> CollisionsWritten(const std::string& xml) {
   static const std::regex open("<link\\s[^>]*name\\s*=\\s*[\"']([^\"']*)[\"'][^>]*>");
   for (auto it = std::sregex_iterator(xml.begin(), xml.end(), open); it != std::sregex_iterator(); ++it) {
     const std::smatch& m = *it;
-    if (m.str(0).back() == '/' || m.str(0).ends_with("/>")) continue;  // <link …/>: none
+    if (m.str(0).ends_with("/>")) continue;  // <link …/>: none
     const size_t from = static_cast<size_t>(m.position(0) + m.length(0));
     const size_t to = xml.find("</link>", from);
     int n = 0;

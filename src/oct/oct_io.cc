@@ -169,7 +169,6 @@ ScanPattern PatternFromJson(const nlohmann::json& j) {
   return p;
 }
 
-
 bool SamePattern(const ScanPattern& a, const ScanPattern& b) {
   return a.kind == b.kind && a.ascans == b.ascans && a.bscans == b.bscans && a.x0_m == b.x0_m && a.x1_m == b.x1_m &&
          a.z0_m == b.z0_m && a.z1_m == b.z1_m && a.angle_rad == b.angle_rad && a.length_m == b.length_m;
