@@ -15,7 +15,7 @@ import math
 import statistics
 import sys
 
-POINTS = ['right_bite', 'right_exit', 'left_bite', 'left_exit']
+from trial_tables import POINTS, rms
 
 
 def load(spec):
@@ -45,7 +45,7 @@ def main():
     for p in POINTS:
         va = [float(a[t][p + '_truth_3d_m']) * 1e3 for t in both]
         vb = [float(b[t][p + '_truth_3d_m']) * 1e3 for t in both]
-        ra, rb = (math.sqrt(sum(x * x for x in v) / len(v)) for v in (va, vb))
+        ra, rb = rms(va), rms(vb)
         tot['A'] += ra * ra / 4
         tot['B'] += rb * rb / 4
         print(f'{p:12s} {ra:8.3f} {rb:8.3f} {statistics.median(va):9.3f} {statistics.median(vb):9.3f}')
