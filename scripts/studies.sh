@@ -47,6 +47,9 @@ for m in phantom porcine_skin; do
   [ "$m" = phantom ] && study[trials_phantom_seed73457_trial22]="run $sc --random-wounds --start 22 --trials 1 --seed 73457 --no-pictures --set tissue.material=phantom"
   # graded again from their saved volumes with the gap line's wall point where a side's circle misses its wall (run trials_${m}_seed73457 first)
   study[trials_${m}_seed73457_regraded]="regrade $sc --from $out/trials_${m}_seed73457"
+  # the procedure in the core at 29557f3: completion, one track, accuracy and the grader (fresh seed)
+  study[trials_${m}_seed91573]="run $sc --random-wounds --trials 50 --seed 91573 --no-pictures --volumes --set tissue.material=$m"
+  study[trials_${m}_seed91573_regraded]="regrade $sc --from $out/trials_${m}_seed91573"
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"
   # the wounds of the first trial study (the default seed, seven per material)
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"
