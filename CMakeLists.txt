@@ -44,6 +44,7 @@ add_library(octsuture_core
   src/kinematics/workcell.cc
   src/common/scenario.cc
   src/common/progress.cc
+  src/common/output_file.cc
   src/oct/oct_processor.cc
   src/oct/oct_io.cc
   src/oct/picture.cc

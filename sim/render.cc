@@ -1,5 +1,7 @@
 #include "sim/render.h"
 
+#include "octsuture/oct/oct.h"
+
 #include <GL/osmesa.h>
 #include <png.h>
 
@@ -11,26 +13,7 @@
 
 namespace octsuture::sim {
 
-void WritePng(const Image& img, const std::string& path) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
-  png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png ? png_create_info_struct(png) : nullptr;
-  if (!png || !info || setjmp(png_jmpbuf(png))) {
-    png_destroy_write_struct(&png, &info);
-    std::fclose(f);
-    throw std::runtime_error(path + ": PNG encoding failed");
-  }
-  png_init_io(png, f);
-  png_set_IHDR(png, info, static_cast<png_uint_32>(img.width), static_cast<png_uint_32>(img.height), 8,
-               PNG_COLOR_TYPE_RGB, PNG_INTERLACE_NONE, PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
-  png_write_info(png, info);
-  for (int r = 0; r < img.height; ++r)
-    png_write_row(png, const_cast<png_bytep>(img.rgb.data() + static_cast<size_t>(r) * img.width * 3));
-  png_write_end(png, nullptr);
-  png_destroy_write_struct(&png, &info);
-  if (std::fclose(f) != 0) throw std::runtime_error(path + ": write failed");
-}
+void WritePng(const Image& img, const std::string& path) { WritePngRgb(path, img.rgb.data(), img.height, img.width); }
 
 struct OffscreenRenderer::Impl {
   OSMesaContext ctx = nullptr;

@@ -5,6 +5,8 @@
 #include <fstream>
 #include <string>
 
+#include <sys/wait.h>
+
 #include <gtest/gtest.h>
 
 namespace {
@@ -221,6 +223,31 @@ TEST(Cli, GradingMeasuresTheGraderOnAKnownTrack) {
   EXPECT_NE(r.output.find("0 above 30.0 um"), std::string::npos) << r.output;
   EXPECT_TRUE(std::filesystem::exists(out + "/grading.csv"));
   EXPECT_TRUE(std::filesystem::exists(out + "/grading.json"));
+}
+
+TEST(Cli, AWriteThatFailsIsAnErrorNamingTheFileAndLeavesNoTruncatedResult) {
+  // a file-size limit of 64 KiB (dash counts 512-byte blocks) with SIGXFSZ
+  // ignored: a write past it fails with EFBIG, as on a full disk
+  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_full";
+  std::filesystem::remove_all(out);
+  const std::string cmd = "sh -c 'ulimit -f 128; trap \"\" XFSZ; exec " + std::string(OCTSUTURE_CLI) + " ik " + kDefault +
+                          " --out " + out + " --seed 3 --random 2000' 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string output;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
+  const int st = pclose(p);
+  ASSERT_TRUE(WIFEXITED(st)) << output;
+  EXPECT_EQ(WEXITSTATUS(st), 1) << output;
+  EXPECT_NE(output.find("cannot write " + out + "/ik_random.csv"), std::string::npos) << output;
+  EXPECT_EQ(output.find("wrote"), std::string::npos) << output;
+  // the scenario (small) was written; the CSV is neither there nor left half-written
+  EXPECT_TRUE(std::filesystem::exists(out + "/scenario.resolved.yaml"));
+  EXPECT_FALSE(std::filesystem::exists(out + "/ik_random.csv"));
+  for (const auto& e : std::filesystem::directory_iterator(out))
+    EXPECT_EQ(e.path().string().find(".partial"), std::string::npos) << e.path();
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {

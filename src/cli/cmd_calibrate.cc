@@ -15,6 +15,7 @@
 
 #include "sim/world.h"
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "json_records.h"
 #include "octsuture/calibration/calibration_procedure.h"
 #include "octsuture/kinematics/ik.h"
@@ -81,7 +82,8 @@ void Run(const Args& a) {
   Scenario base = LoadFromArgs(a.common);
   ApplyReduced(a.study.reduced, &base);
   const std::string dir = PrepareOutDir(a.common, "calibrate", base);
-  std::ofstream csv(dir + "/calibration_trials.csv");
+  OutputFile csv_file(dir + "/calibration_trials.csv");
+  std::ostream& csv = csv_file.stream();
   // the metric columns
   std::vector<std::string> keys = {"residual_translation_rmse_m", "residual_rotation_rmse_rad", "X_EN_translation_error_m",
                                    "X_EN_rotation_error_rad", "X_WO_translation_error_m", "X_WO_rotation_error_rad",
@@ -216,7 +218,8 @@ void Run(const Args& a) {
       csv << ',' << v;
       if (std::isfinite(v)) col[k].push_back(v);
     }
-    csv << ',' << run.wall_s << '\n' << std::flush;
+    csv << ',' << run.wall_s << '\n';
+    csv_file.Flush();
     if (a.study.trials == 1) {
       std::cout << (run.ok ? "calibrated" : "calibration failed: " + run.message) << "\n";
       for (const auto& [k, v] : m) std::cout << "  " << k << " = " << v << "\n";
@@ -228,8 +231,9 @@ void Run(const Args& a) {
     const auto [lo, hi] = std::minmax_element(v.begin(), v.end());
     summary[k] = {{"rms", Rms(v)}, {"min", *lo}, {"max", *hi}, {"n", v.size()}};
   }
-  std::ofstream(dir + "/calibration_summary.json") << summary.dump(2) << "\n";
-  std::ofstream(dir + "/calibration_trials.json") << trials.dump(1) << "\n";
+  csv_file.Commit();
+  WriteFileAtomically(dir + "/calibration_summary.json", summary.dump(2) + "\n");
+  WriteFileAtomically(dir + "/calibration_trials.json", trials.dump(1) + "\n");
   std::cout << ok_count << " of " << a.study.trials << " calibrations succeeded\n";
   for (const auto& [k, v] : col)
     std::cout << "  " << std::left << std::setw(30) << k << " rms " << Rms(v) << "  [" << *std::min_element(v.begin(), v.end())

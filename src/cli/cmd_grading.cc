@@ -12,6 +12,7 @@
 #include <optional>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "grading_picture.h"
 #include "sim/insertion.h"
 #include "octsuture/progress.h"
@@ -33,7 +34,8 @@ void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const std::string dir = PrepareOutDir(a.common, "grading", base);
   const Eigen::Vector3d offset(a.plan_offset_um[0] * 1e-6, a.plan_offset_um[1] * 1e-6, a.plan_offset_um[2] * 1e-6);
-  std::ofstream csv(dir + "/grading.csv");
+  OutputFile csv_file(dir + "/grading.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "i,seed,material,shape,width_m,depth_m,roll_rad,pitch_rad,ok,message,thread_points_right,thread_points_left";
   for (int k = 0; k < 4; ++k) {
     const std::string n = SuturePointName(k);
@@ -58,7 +60,8 @@ void Run(const Args& a) {
       if (r.ok) errors[k].push_back(e.norm());
       csv << ',' << e.norm() << ',' << e.x() << ',' << e.y() << ',' << e.z();
     }
-    csv << "\n" << std::flush;
+    csv << "\n";
+    csv_file.Flush();
     if (i - a.study.start < a.pictures && r.volume.ascans > 0)
       GradingPicture(r.volume, r.grade, r.plan.points_O, r.stitch.ok ? &r.stitch.account.p_O_relaxed : nullptr,
                      dir + "/grading_" + std::to_string(i) + ".png");
@@ -78,7 +81,8 @@ void Run(const Args& a) {
                       {"random_wounds", a.study.random_wounds}, {"rigid", a.rigid}, {"plan_offset_um", a.plan_offset_um},
                       {"tolerance_m", a.tolerance_m}, {"local_reach_m", base.grading.options.local_reach_m}, {"all_points", stats(all)}};
   for (int k = 0; k < 4; ++k) j["points"][SuturePointName(k)] = stats(errors[k]);
-  std::ofstream(dir + "/grading.json") << j.dump(2) << "\n";
+  csv_file.Commit();
+  WriteFileAtomically(dir + "/grading.json", j.dump(2) + "\n");
   const auto sa = stats(all);
   std::cout << a.study.trials << " graded stitches (" << base.tissue.material << (a.rigid ? ", rigid tissue" : "") << "): " << ok
             << " graded\n";

@@ -13,6 +13,7 @@
 #include <numbers>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "octsuture/kinematics/ik.h"
 #include "octsuture/progress.h"
 #include "octsuture/kinematics/workcell.h"
@@ -63,7 +64,7 @@ void RunOne(const Args& a, const Scenario& s, const Workcell& w) {
                       {"collision", c.collision}};
   if (!a.common.out_dir.empty()) {
     const std::string dir = PrepareOutDir(a.common, "ik", s);
-    std::ofstream(dir + "/ik.json") << j.dump(2) << "\n";
+    WriteFileAtomically(dir + "/ik.json", j.dump(2) + "\n");
     std::cout << "wrote " << dir << "/ik.json\n";
   }
   if (!r.converged) throw CLI::RuntimeError(1);
@@ -72,7 +73,8 @@ void RunOne(const Args& a, const Scenario& s, const Workcell& w) {
 void RunRandom(const Args& a, const Scenario& s, const Workcell& w) {
   const auto poses = SampleWorkspaceX_ON(s, a.random, a.cube_m, a.max_angle_deg * std::numbers::pi / 180.0, s.seed);
   const std::string dir = PrepareOutDir(a.common, "ik", s);
-  std::ofstream csv(dir + "/ik_random.csv");
+  OutputFile csv_file(dir + "/ik_random.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "i,converged,iterations,restarts,position_residual_m,rotation_residual_rad,time_s,collision,q1,q2,q3,q4,q5,q6\n";
   csv << std::setprecision(12);
   const CollisionChecker checker = w.MakeChecker(w.X_EN_nominal);
@@ -123,7 +125,8 @@ void RunRandom(const Args& a, const Scenario& s, const Workcell& w) {
     j["colliding"] = colliding;
     j["contacts"] = pairs;
   }
-  std::ofstream(dir + "/ik_random.json") << j.dump(2) << "\n";
+  csv_file.Commit();
+  WriteFileAtomically(dir + "/ik_random.json", j.dump(2) + "\n");
   std::cout << std::setprecision(6) << "IK on " << poses.size() << " random needle poses (" << a.cube_m * 1e3
             << " mm cube, within " << a.max_angle_deg << " deg): " << ok << " converged (" << 100.0 * rate
             << " %), worst residual " << worst_p << " m / " << worst_r << " rad, median "

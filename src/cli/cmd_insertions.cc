@@ -14,6 +14,7 @@
 #include <random>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "sim/insertion.h"
 #include "octsuture/progress.h"
 #include "octsuture/kinematics/workcell.h"
@@ -30,7 +31,8 @@ struct Args {
 void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const std::string dir = PrepareOutDir(a.common, "insertions", base);
-  std::ofstream csv(dir + "/insertions.csv");
+  OutputFile csv_file(dir + "/insertions.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,rim_clearance_m,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m,untracked_sigma_m,untracked_time_s,untracked_tip";
   const char* names[] = {"right_bite", "right_exit", "left_bite", "left_exit"};
   for (const char* n : names) csv << ",moved_" << n << "_m,vs_rigid_" << n << "_m";
@@ -76,7 +78,8 @@ void Run(const Args& a) {
       if (have) moved[k].push_back(mv), vs_rigid[k].push_back(vr);
       csv << ',' << mv << ',' << vr;
     }
-    csv << "\n" << std::flush;
+    csv << "\n";
+    csv_file.Flush();
     progress.Update(i - a.study.start + 1);
   }
   progress.Finish();
@@ -94,7 +97,8 @@ void Run(const Args& a) {
     j["moved_by_the_needle"][names[k]] = stats(moved[k]);
     j["relaxed_vs_rigid"][names[k]] = stats(vs_rigid[k]);
   }
-  std::ofstream(dir + "/insertions.json") << j.dump(2) << "\n";
+  csv_file.Commit();
+  WriteFileAtomically(dir + "/insertions.json", j.dump(2) + "\n");
   std::cout << a.study.trials << " insertions (" << base.tissue.material << "): " << ok << " one track, " << finite
             << " free of NaN/inf; crossings per stitch:";
   for (const auto& [n, c] : by_crossings) std::cout << ' ' << n << " × " << c;

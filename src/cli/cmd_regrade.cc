@@ -15,6 +15,7 @@
 #include <stdexcept>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "json_records.h"
 #include "grading_picture.h"
 #include "octsuture/oct/oct.h"
@@ -42,7 +43,8 @@ void Run(const Args& a) {
   const std::string record = a.run.from + "/trials.json";
   const json trials = ReadTrialRecords(a.run.from);
   const std::string dir = PrepareOutDir(a.common, "regrade", base, {a.run.from});
-  std::ofstream csv(dir + "/regrade.csv");
+  OutputFile csv_file(dir + "/regrade.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "trial,material,ok,message";
   for (int k = 0; k < 4; ++k) csv << ',' << SuturePointName(k) << "_vs_truth_m";
   for (int k = 0; k < 4; ++k) csv << ',' << SuturePointName(k) << "_was_vs_truth_m";
@@ -103,6 +105,7 @@ void Run(const Args& a) {
   for (int k = 0; k < 4; ++k)
     std::cout << "  " << SuturePointName(k) << ' ' << std::fixed << std::setprecision(1) << Rms(now[k]) * 1e6 << " ["
               << Rms(was[k]) * 1e6 << "]";
+  csv_file.Commit();
   std::cout << "\nwrote " << dir << "/regrade.csv\n";
 }
 

@@ -16,6 +16,7 @@
 #include <stdexcept>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "json_records.h"
 #include "octsuture/oct/oct.h"
 #include "octsuture/perception/wound_analysis.h"
@@ -37,7 +38,8 @@ void Run(const Args& a) {
   const Scenario base = LoadFromArgs(a.common);
   const json trials = ReadTrialRecords(a.run.from);
   const std::string dir = PrepareOutDir(a.common, "replan", base, {a.run.from});
-  std::ofstream csv(dir + "/replan.csv");
+  OutputFile csv_file(dir + "/replan.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "trial,material,was_outcome,was_stage,was_depth_fraction,ok,depth_fraction,p_d_x_L_m,"
          "right_rim_clearance_m,left_rim_clearance_m,message\n"
       << std::setprecision(9);
@@ -73,7 +75,8 @@ void Run(const Args& a) {
       std::cout << std::setprecision(3) << " (rims cleared by " << rr * 1e3 << " / " << rl * 1e3 << " mm)";
     std::cout << "\n";
     if (a.profiles && w.ok) {
-      std::ofstream prof(dir + "/profile_" + std::to_string(i) + ".csv");
+      OutputFile prof_file(dir + "/profile_" + std::to_string(i) + ".csv");
+      std::ostream& prof = prof_file.stream();
       prof << "x_L_m,height_m\n" << std::setprecision(9);
       for (std::size_t k = 0; k < w.height_m.size(); ++k) prof << w.x0_m + static_cast<double>(k) * w.step_m << ',' << w.height_m[k] << "\n";
       prof << "# start " << w.start.p_L.transpose() << " end " << w.end.p_L.transpose() << " deepest "
@@ -83,9 +86,11 @@ void Run(const Args& a) {
         for (int k = 0; k < 4; ++k) prof << ' ' << SuturePointName(k) << ' ' << p.points_L[k].transpose();
         prof << "\n";
       }
+      prof_file.Commit();
     }
   }
   if (planned == 0) throw std::runtime_error(a.run.from + ": no trial with a wound volume (volumes/wound_<trial>.nrrd; run with --volumes)");
+  csv_file.Commit();
   std::cout << ok << " of " << planned << " planned now (" << was_ok << " were)\nwrote " << dir << "/replan.csv\n";
 }
 

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "grading_picture.h"
 #include "json_records.h"
 #include "octsuture/oct/oct.h"
@@ -162,7 +163,8 @@ void Run(const Args& a) {
   std::array<std::array<std::vector<double>, 4>, 4> found, truth;
   int ok = 0;
   std::map<std::string, int> outcomes;
-  std::ofstream csv(dir + "/trials.csv");
+  OutputFile csv_file(dir + "/trials.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "trial,seed,material,shape,width_m,depth_m,outcome,stage,message,crossings,wall_s";
   for (int i = 0; i < 4; ++i)
     for (const char* k : {"x", "y", "z", "3d"}) csv << ',' << SuturePointName(i) << "_oct_" << k << "_m";
@@ -205,7 +207,8 @@ void Run(const Args& a) {
     for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_crossings ? ev.stitch.track_angle_rad[i] : NAN);
     for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_grader_error ? ev.grader_off_thread_m[i] : NAN);
     for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_crossings ? ev.stitch.shallow_length_m[i] : NAN);
-    csv << "\n" << std::flush;
+    csv << "\n";
+    csv_file.Flush();
     if (a.pictures) {
       if (!est.wound_bscan.voxels.empty()) WoundPicture(est, dir + "/wound_" + std::to_string(t) + ".png");
       if (!est.grading_volume.voxels.empty()) PostPicture(est, dir + "/post_suture_" + std::to_string(t) + ".png");
@@ -235,8 +238,9 @@ void Run(const Args& a) {
     }
     std::cout << "\n";
   }
-  std::ofstream(dir + "/trials.json") << trials.dump(1) << "\n";
-  std::ofstream(dir + "/summary.json") << summary.dump(2) << "\n";
+  csv_file.Commit();
+  WriteFileAtomically(dir + "/trials.json", trials.dump(1) + "\n");
+  WriteFileAtomically(dir + "/summary.json", summary.dump(2) + "\n");
   std::cout << "wrote " << dir << "/trials.{csv,json}, summary.json" << (a.pictures ? ", wound_*.png, post_suture_*.png" : "") << "\n";
 }
 

@@ -12,6 +12,7 @@
 #include <map>
 
 #include "common.h"
+#include "octsuture/output_file.h"
 #include "octsuture/kinematics/workcell.h"
 #include "octsuture/oct/picture.h"
 #include "octsuture/perception/wound_analysis.h"
@@ -88,7 +89,8 @@ void Run(const Args& a) {
   std::vector<std::string> materials;
   if (a.materials == "both") materials = {"phantom", "porcine_skin"};
   else materials = {a.materials};
-  std::ofstream csv(dir + "/wound_analysis.csv");
+  OutputFile csv_file(dir + "/wound_analysis.csv");
+  std::ostream& csv = csv_file.stream();
   csv << "wound,bscan,seed,material,shape,width_m,depth_m,roll_rad,pitch_rad,z_T_m,true_depth_m";
   const LayerSearch searches[2] = {LayerSearch::kAmal, LayerSearch::kShortestPath};
   for (LayerSearch m : searches) {
@@ -179,7 +181,8 @@ void Run(const Args& a) {
           if (g.ok) T.start.push_back(g.start_m), T.end.push_back(g.end_m), T.deepest.push_back(g.deepest_m);
         }
       }
-      csv << "\n" << std::flush;
+      csv << "\n";
+    csv_file.Flush();
       const bool failed = !grades[0].success || !grades[1].success;
       if (pictures < a.pictures || (failed && failure_pictures < 30)) {
         const std::vector<std::uint8_t> img = BscanImage(v, 0);
@@ -219,7 +222,8 @@ void Run(const Args& a) {
                          {"paper_threshold_points_success", T.paper},
                          {"start_rms_m", Rms(T.start)}, {"end_rms_m", Rms(T.end)}, {"deepest_rms_m", Rms(T.deepest)},
                          {"start_max_m", worst(T.start)}, {"end_max_m", worst(T.end)}, {"deepest_max_m", worst(T.deepest)}};
-  std::ofstream(dir + "/wound_analysis.json") << j.dump(2) << "\n";
+  csv_file.Commit();
+  WriteFileAtomically(dir + "/wound_analysis.json", j.dump(2) + "\n");
   std::cout << std::fixed << std::setprecision(1);
   for (LayerSearch m : searches) {
     const Tally& T = tally[LayerSearchName(m)];

@@ -1,4 +1,5 @@
 #include "octsuture/scenario.h"
+#include "octsuture/output_file.h"
 
 #include <charconv>
 #include <cmath>
@@ -741,10 +742,10 @@ std::string ScenarioToYaml(const Scenario& s_in, const std::string& header) {
 }
 
 void WriteScenario(const Scenario& s, const std::string& path, const std::string& header) {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  OutputFile file(path);
+  std::ostream& f = file.stream();
   f << ScenarioToYaml(s, header);
-  if (!f) throw std::runtime_error(path + ": write failed");
+  file.Commit();
 }
 
 std::vector<std::pair<std::string, std::string>> ScenarioKeys() {

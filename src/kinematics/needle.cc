@@ -1,4 +1,5 @@
 #include "octsuture/kinematics/needle.h"
+#include "octsuture/output_file.h"
 
 #include <cmath>
 #include <fstream>
@@ -123,8 +124,8 @@ std::vector<NeedleSurfacePoint> SampleNeedleSurface(const NeedleGeometry& g, dou
 }
 
 void WriteNeedlePly(const std::vector<NeedleSurfacePoint>& cloud, const std::string& path) {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  OutputFile file(path);
+  std::ostream& f = file.stream();
   f << "ply\nformat ascii 1.0\ncomment octsuture needle model, frame N, millimetres\n"
     << "element vertex " << cloud.size() << "\n"
     << "property float x\nproperty float y\nproperty float z\n"
@@ -132,7 +133,7 @@ void WriteNeedlePly(const std::vector<NeedleSurfacePoint>& cloud, const std::str
   for (const auto& p : cloud)
     f << p.p_N.x() * 1e3 << ' ' << p.p_N.y() * 1e3 << ' ' << p.p_N.z() * 1e3 << ' ' << p.n_N.x() << ' ' << p.n_N.y()
       << ' ' << p.n_N.z() << ' ' << (p.tip ? 1 : 0) << '\n';
-  if (!f) throw std::runtime_error(path + ": write failed");
+  file.Commit();
 }
 
 std::vector<NeedleCapsule> NeedleCollisionCapsules(const NeedleGeometry& g, int body_segments) {

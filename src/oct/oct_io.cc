@@ -11,6 +11,7 @@
 #include <nlohmann/json.hpp>
 
 #include "octsuture/oct/oct.h"
+#include "octsuture/output_file.h"
 
 namespace octsuture {
 
@@ -194,7 +195,8 @@ bool GetU32(std::istream& in, std::uint32_t* v) {
 // ---- raw spectra
 
 struct RawWriter::Impl {
-  std::ofstream out;
+  std::unique_ptr<OutputFile> file;  // under a temporary name until Close
+  std::ostream* out = nullptr;
   std::string path;
   int k_samples = 0, ascans = 0, bscans = 0;
   std::vector<unsigned char> buf;
@@ -203,8 +205,8 @@ struct RawWriter::Impl {
 RawWriter::RawWriter(const std::string& path, const SweepModel& sweep, const ScanPattern& pattern)
     : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
-  impl_->out.open(path, std::ios::binary | std::ios::trunc);
-  if (!impl_->out) throw std::runtime_error(path + ": cannot open for writing");
+  impl_->file = std::make_unique<OutputFile>(path, true);
+  impl_->out = &impl_->file->stream();
   impl_->k_samples = sweep.k_samples;
   impl_->ascans = pattern.ascans;
   impl_->bscans = pattern.bscans;
@@ -220,32 +222,29 @@ RawWriter::RawWriter(const std::string& path, const SweepModel& sweep, const Sca
                               {"adc_bits", sweep.adc_bits}}},
                             {"pattern", PatternJson(pattern)}};
   const std::string text = h.dump(1);
-  impl_->out.write(kRawMagic, 8);
-  PutU32(impl_->out, static_cast<std::uint32_t>(text.size()));
-  impl_->out.write(text.data(), static_cast<std::streamsize>(text.size()));
+  impl_->out->write(kRawMagic, 8);
+  PutU32(*impl_->out, static_cast<std::uint32_t>(text.size()));
+  impl_->out->write(text.data(), static_cast<std::streamsize>(text.size()));
 }
 
-RawWriter::~RawWriter() {
-  if (impl_ && impl_->out.is_open()) impl_->out.close();
-}
+RawWriter::~RawWriter() = default;  // not closed: the partial recording is removed
 
 void RawWriter::Write(int bscan, const std::uint16_t* spectra, int ascans) {
   Impl& I = *impl_;
   if (ascans != I.ascans) throw std::runtime_error(I.path + ": B-scan with " + std::to_string(ascans) + " A-scans, pattern has " + std::to_string(I.ascans));
-  PutU32(I.out, static_cast<std::uint32_t>(bscan));
+  PutU32(*I.out, static_cast<std::uint32_t>(bscan));
   const size_t n = static_cast<size_t>(ascans) * I.k_samples;
   I.buf.resize(2 * n);
   for (size_t i = 0; i < n; ++i) {
     I.buf[2 * i] = static_cast<unsigned char>(spectra[i]);
     I.buf[2 * i + 1] = static_cast<unsigned char>(spectra[i] >> 8);
   }
-  I.out.write(reinterpret_cast<const char*>(I.buf.data()), static_cast<std::streamsize>(I.buf.size()));
-  if (!I.out) throw std::runtime_error(I.path + ": write failed (disk full?)");
+  I.out->write(reinterpret_cast<const char*>(I.buf.data()), static_cast<std::streamsize>(I.buf.size()));
+  I.file->Flush();
 }
 
 void RawWriter::Close() {
-  impl_->out.close();
-  if (!impl_->out) throw std::runtime_error(impl_->path + ": close failed");
+  impl_->file->Commit();
 }
 
 void RecordingScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
@@ -332,8 +331,8 @@ void RawReplayScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) 
 // ---- NRRD
 
 void WriteNrrd(const std::string& path, const Volume8& v) {
-  std::ofstream o(path, std::ios::binary | std::ios::trunc);
-  if (!o) throw std::runtime_error(path + ": cannot open for writing");
+  OutputFile file(path, true);
+  std::ostream& o = file.stream();
   // axis directions in W, mm per voxel
   const Eigen::Matrix3d R = v.X_WO.linear();
   const Eigen::Vector3d p0 = v.PointO(0, 0, 0);
@@ -361,7 +360,7 @@ void WriteNrrd(const std::string& path, const Volume8& v) {
     for (int c = 0; c < 4; ++c) o << std::setprecision(17) << v.X_WO.matrix()(r, c) << (r == 2 && c == 3 ? "" : " ");
   o << "\n\n";
   o.write(reinterpret_cast<const char*>(v.voxels.data()), static_cast<std::streamsize>(v.voxels.size()));
-  if (!o) throw std::runtime_error(path + ": write failed (disk full?)");
+  file.Commit();
 }
 
 Volume8 ReadNrrd(const std::string& path) {
@@ -443,17 +442,19 @@ Volume8 ReadNrrd(const std::string& path) {
 
 namespace {
 
+void AppendPngBytes(png_structp png, png_bytep data, png_size_t n) {
+  static_cast<std::string*>(png_get_io_ptr(png))->append(reinterpret_cast<const char*>(data), n);
+}
+
 void WritePng(const std::string& path, const std::uint8_t* pixels, int rows, int cols, int channels) {
-  FILE* f = std::fopen(path.c_str(), "wb");
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  std::string bytes;  // encoded in memory, then written through an OutputFile
   png_structp png = png_create_write_struct(PNG_LIBPNG_VER_STRING, nullptr, nullptr, nullptr);
-  png_infop info = png_create_info_struct(png);
-  if (setjmp(png_jmpbuf(png))) {
+  png_infop info = png ? png_create_info_struct(png) : nullptr;
+  if (!png || !info || setjmp(png_jmpbuf(png))) {
     png_destroy_write_struct(&png, &info);
-    std::fclose(f);
     throw std::runtime_error(path + ": PNG encoding failed");
   }
-  png_init_io(png, f);
+  png_set_write_fn(png, &bytes, AppendPngBytes, nullptr);
   png_set_IHDR(png, info, static_cast<png_uint_32>(cols), static_cast<png_uint_32>(rows), 8,
                channels == 3 ? PNG_COLOR_TYPE_RGB : PNG_COLOR_TYPE_GRAY, PNG_INTERLACE_NONE,
                PNG_COMPRESSION_TYPE_DEFAULT, PNG_FILTER_TYPE_DEFAULT);
@@ -462,7 +463,7 @@ void WritePng(const std::string& path, const std::uint8_t* pixels, int rows, int
     png_write_row(png, const_cast<png_bytep>(pixels + static_cast<size_t>(r) * cols * channels));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  std::fclose(f);
+  WriteFileAtomically(path, bytes, true);
 }
 
 }  // namespace

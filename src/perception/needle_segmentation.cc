@@ -16,6 +16,7 @@
 #include <pcl/point_types.h>
 
 #include "octsuture/perception/needle_perception.h"
+#include "octsuture/output_file.h"
 
 namespace octsuture {
 namespace {
@@ -194,12 +195,12 @@ SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& o,
 }
 
 void WriteCloudPly(const std::vector<Eigen::Vector3d>& cloud, const std::string& path) {
-  std::ofstream f(path);
-  if (!f) throw std::runtime_error(path + ": cannot open for writing");
+  OutputFile file(path);
+  std::ostream& f = file.stream();
   f << "ply\nformat ascii 1.0\ncomment octsuture point cloud, mm\nelement vertex " << cloud.size()
     << "\nproperty float x\nproperty float y\nproperty float z\nend_header\n";
   for (const Eigen::Vector3d& p : cloud) f << p.x() * 1e3 << ' ' << p.y() * 1e3 << ' ' << p.z() * 1e3 << '\n';
-  if (!f) throw std::runtime_error(path + ": write failed");
+  file.Commit();
 }
 
 }  // namespace octsuture
