@@ -123,6 +123,16 @@ Eigen::Vector3d NeedleTissue::SurfaceNormal_T(const Eigen::Vector3d& X) const {
   return Eigen::Vector3d(-dx, 1.0, -dz).normalized();
 }
 
+Eigen::Vector3d NeedleTissue::SurfacePointOver(const Eigen::Vector3d& X) const {
+  // along the normal of the surface point straight over X, out past the surface
+  const WoundShape& w = tissue_->wound();
+  const Eigen::Vector3d top(X.x(), w.TopHeight(X.x(), X.z()), X.z());
+  const Eigen::Vector3d n = SurfaceNormal_T(top);
+  double reach = std::max(0.0, (top - X).dot(n)) + 1e-4;
+  for (int i = 0; i < 8 && InsideRest(X + reach * n); ++i) reach *= 2.0;
+  return InsideRest(X) ? BoundaryBetween(X, X + reach * n) : X;
+}
+
 Eigen::Vector3d NeedleTissue::BoundaryBetween(const Eigen::Vector3d& in, const Eigen::Vector3d& out) const {
   Eigen::Vector3d a = in, b = out;
   for (int it = 0; it < 60; ++it) {
@@ -430,7 +440,9 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
       const bool inside = InsideRest(X);
       if (!inside) side_change_updates_ = 0;  // back on its side: it was a jump
       if (inside) {
-        Eigen::Vector3d Xs = have_prev_ ? BoundaryBetween(X, prev_tip_rest_) : X;
+        // where it went in: on the rest surface between its last point
+        // outside and this one (with no such point, over it along the normal)
+        Eigen::Vector3d Xs = have_prev_ && !InsideRest(prev_tip_rest_) ? BoundaryBetween(X, prev_tip_rest_) : SurfacePointOver(X);
         if (have_prev_ && !crossing_counts(&Xs)) break;  // the map jumped (prev_tip_rest_ stays the last point outside)
         if (NearOwnHole(Xs, false)) {
           // the rim of the hole the tip has just come out of: the tip is in
@@ -448,7 +460,8 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
           SolveForces();
         }
       }
-      prev_tip_rest_ = X;
+      // the last point outside (or, once in or indenting, the tip's rest point)
+      if (!inside || state_ != Tip::kOutside) prev_tip_rest_ = X;
       break;
     }
     case Tip::kIndenting: {
@@ -458,12 +471,18 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
       // pulling back: released if the tip is out of the tissue; if it is still
       // in (sliding along a wall it grazes), it has cut in
       const bool pulling = f.dot(SurfaceNormal_T(contact_rest_)) > 0.0;
-      if (pulling && !InsideRest(RestPointAt(tip))) {
+      const Eigen::Vector3d X_tip_held = RestPointAt(tip);
+      if (pulling && !InsideRest(X_tip_held)) {
         DropContact(false);
         suture_rest_.pop_back();
         state_ = Tip::kOutside;
         SolveForces();  // the field without the patch
-        prev_tip_rest_ = RestPointAt(tip);
+        // let go, the tissue springs back and may close over the tip (a tip
+        // that dragged the floor up a wall): the last point outside is then
+        // the one under the patch's field, so that the next contact is made
+        // on the surface between the two, not inside the tissue
+        const Eigen::Vector3d X_tip_free = RestPointAt(tip);
+        prev_tip_rest_ = InsideRest(X_tip_free) ? X_tip_held : X_tip_free;
       } else if (pulling || f.norm() >= params_.puncture_force_n) {
         crossings_.push_back({true, contact_rest_, tip, t});
         DropContact(true);  // the patch's centre becomes the track's first point
