@@ -10,6 +10,7 @@ namespace octsuture::sim {
 namespace {
 
 constexpr double kCrossingTol_m = 5e-6;  // acceptance: analytic crossings within 5 µm
+constexpr double kOnSurfaceTol_m = 1e-6;     // a crossing's rest point on the rest surface
 constexpr double kPenetrationTol_m = 1e-6;  // needle in tissue off its track, beyond one spacing plus its width
 
 Scenario Exact() {
@@ -105,6 +106,11 @@ TEST(Insertion, RandomWoundsTiltsAndGraspsRunStably) {
     // no blow-up: no tissue point is carried as far as the block is thick
     EXPECT_LT(run.st.max_track_displacement_m, s.scene.tissue_block.size_m.z()) << "trial " << i;
     EXPECT_LT(run.st.max_force_n, 1.0) << "trial " << i;
+    // each crossing's material point is a point of the rest surface (a bite
+    // is never recorded inside the tissue, whatever the contact did before)
+    for (const Crossing& c : run.st.crossings)
+      EXPECT_NEAR(c.X_T.y(), run.tissue.wound().TopHeight(c.X_T.x(), c.X_T.z()), kOnSurfaceTol_m)
+          << "trial " << i << ": the crossing at t = " << c.time_s << " s, rest " << c.X_T.transpose();
     // the needle lies in tissue only along its own track (or on the patch it indents)
     EXPECT_LT(run.st.max_untracked_penetration_m, kPenetrationTol_m) << "trial " << i << " at t = " << run.st.untracked_time_s;
   }
