@@ -751,7 +751,7 @@ void SimOctScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
   const int n = sweep_.k_samples;
   std::vector<std::uint16_t> buf(static_cast<size_t>(pattern.ascans) * n);
   const std::uint64_t scan_seed = SplitMix(seed_ + (++scans_));
-  const int threads = std::min(threads_, pattern.ascans);
+  const int threads = std::max(1, std::min(threads_ >= 1 ? threads_ : OctThreads(), pattern.ascans));
   std::vector<std::unique_ptr<SpectrumSynthesizer::Scratch>> scratch;
   for (int t = 0; t < threads; ++t) scratch.push_back(synth_.NewScratch());
   std::vector<BeamEvents> events(threads);  // per thread, reused (their lists keep their storage)

@@ -102,7 +102,7 @@ class SimOctScanner : public OctScanner {
   // when it starts; Refresh does it on demand)
   BeamEvents Trace(const Eigen::Vector2d& lateral_O);
   void Refresh();
-  void set_threads(int n) { threads_ = n < 1 ? 1 : n; }
+  void set_threads(int n) { threads_ = n < 1 ? 0 : n; }  // 0: OctThreads()
   // without the tissue block (a calibration on the bare stage)
   void set_image_tissue(bool on) { image_tissue_ = on; }
 
@@ -116,7 +116,7 @@ class SimOctScanner : public OctScanner {
   SweepModel sweep_;
   SpectrumSynthesizer synth_;
   std::unique_ptr<World> world_;
-  int threads_ = 2;
+  int threads_ = 0;
   std::uint64_t seed_ = 1;
   std::uint64_t scans_ = 0;
   bool fresh_ = false;

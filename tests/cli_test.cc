@@ -1,9 +1,13 @@
 // The command-line tool as a user meets it.
+#include <algorithm>
 #include <array>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
+#include <iterator>
+#include <sstream>
 #include <string>
+#include <vector>
 
 #include <sys/wait.h>
 
@@ -248,6 +252,72 @@ TEST(Cli, AWriteThatFailsIsAnErrorNamingTheFileAndLeavesNoTruncatedResult) {
   EXPECT_FALSE(std::filesystem::exists(out + "/ik_random.csv"));
   for (const auto& e : std::filesystem::directory_iterator(out))
     EXPECT_EQ(e.path().string().find(".partial"), std::string::npos) << e.path();
+}
+
+std::string ReadFile(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  return std::string(std::istreambuf_iterator<char>(f), {});
+}
+
+// a run's record without what measures time: trials.json's "timings_s"
+// entries and "wall_s", and trials.csv's wall_s column
+std::string WithoutTimes(const std::string& text, bool csv) {
+  std::istringstream in(text);
+  std::string line, out;
+  bool in_timings = false;
+  int wall_column = -1;
+  while (std::getline(in, line)) {
+    if (csv) {  // fields split at commas outside quotes
+      std::vector<std::string> fields(1);
+      bool quoted = false;
+      for (char ch : line) {
+        if (ch == '"') quoted = !quoted;
+        if (ch == ',' && !quoted)
+          fields.emplace_back();
+        else
+          fields.back() += ch;
+      }
+      if (wall_column < 0) wall_column = static_cast<int>(std::find(fields.begin(), fields.end(), "wall_s") - fields.begin());
+      for (int k = 0; k < static_cast<int>(fields.size()); ++k)
+        if (k != wall_column) out += fields[static_cast<size_t>(k)] + ",";
+      out += "\n";
+      continue;
+    }
+    if (line.find("\"timings_s\"") != std::string::npos) in_timings = true;
+    if (in_timings || line.find("\"wall_s\"") != std::string::npos) {
+      if (in_timings && line.find('}') != std::string::npos) in_timings = false;
+      continue;
+    }
+    out += line + "\n";
+  }
+  return out;
+}
+
+TEST(Cli, ScanAndRunGiveTheSameBytesOnOneAndTwoThreads) {
+  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_threads";
+  std::filesystem::remove_all(out);
+  for (int n : {1, 2}) {
+    const std::string d = out + "/" + std::to_string(n);
+    const Result scan = RunCli("scan " + kDefault + " --reduced --threads " + std::to_string(n) + " --out " + d + "/scan");
+    ASSERT_EQ(scan.status, 0) << scan.output;
+    const Result run = RunCli("run " + kDefault + " --reduced --trials 1 --no-pictures --threads " + std::to_string(n) +
+                              " --out " + d + "/run");
+    ASSERT_EQ(run.status, 0) << run.output;
+  }
+  for (const char* f : {"scan/volume.nrrd", "scan/mip.png", "scan/bscan.png", "run/summary.json"}) {
+    const std::string a = ReadFile(out + "/1/" + f), b = ReadFile(out + "/2/" + f);
+    EXPECT_FALSE(a.empty()) << f;
+    EXPECT_TRUE(a == b) << f << " differs between 1 and 2 threads";
+  }
+  for (const char* f : {"run/trials.json", "run/trials.csv"}) {
+    const bool csv = std::string(f).ends_with(".csv");
+    const std::string a = WithoutTimes(ReadFile(out + "/1/" + f), csv), b = WithoutTimes(ReadFile(out + "/2/" + f), csv);
+    EXPECT_GT(a.size(), 100u) << f;
+    EXPECT_TRUE(a == b) << f << " differs between 1 and 2 threads (times aside)";
+  }
+  const Result bad = RunCli("scan " + kDefault + " --threads 0 --out " + out + "/0");
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("--threads"), std::string::npos) << bad.output;
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {

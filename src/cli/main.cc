@@ -10,6 +10,7 @@
 #include <iostream>
 
 #include "common.h"
+#include "octsuture/oct/oct.h"
 #include "sim/insertion.h"
 #include "octsuture_version.h"
 
@@ -51,6 +52,9 @@ void AddCommonOptions(CLI::App* sub, CommonArgs* a) {
   AddSeedOption(sub, &a->seed);
   AddForceOption(sub, &a->force);
   sub->add_option("--set", a->sets, "override a scenario key, e.g. --set robot.repeatability_m=2e-5 (repeatable)");
+  sub->add_option_function<int>("--threads", [](int n) { SetOctThreads(n); },
+                                "threads for the OCT's synthesis and processing (default: every core; the results do not depend on it)")
+      ->check(CLI::Range(1, 256));
 }
 
 bool RunFolderArgs::Takes(int trial) const { return only.empty() || std::find(only.begin(), only.end(), trial) != only.end(); }

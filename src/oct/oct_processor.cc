@@ -58,6 +58,17 @@ double SweepModel::AxialResolution_m() const { return 4.0 * std::numbers::ln2 / 
 // roundings differ in the last bit, which can move a pixel by one count)
 unsigned FftwPlannerFlags() { return FFTW_ESTIMATE; }
 
+namespace {
+std::atomic<int> g_oct_threads{0};
+}  // namespace
+
+int OctThreads() {
+  const int n = g_oct_threads.load();
+  return n >= 1 ? n : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+}
+
+void SetOctThreads(int n) { g_oct_threads.store(n < 1 ? 0 : n); }
+
 void RunOnThreads(int threads, const std::function<void(int)>& job) {
   if (threads <= 1) {
     job(0);
@@ -184,7 +195,7 @@ AscanProcessor::AscanProcessor(const SweepModel& sweep, const ProcessorConfig& c
   if (config_.depth_samples <= 0 || config_.crop_start < 0 || config_.crop_start + config_.depth_samples > I.bins + 1)
     throw std::invalid_argument("A-scan processor: crop_start + depth_samples must lie within the " +
                                 std::to_string(I.bins) + " positive depth bins");
-  if (config_.threads < 1) config_.threads = 1;
+  if (config_.threads < 1) config_.threads = OctThreads();
   I.window.assign(I.n, 1.0f);
   if (config_.hann_window)
     for (int i = 0; i < I.n; ++i)

@@ -96,6 +96,13 @@ class RecordingScanner : public OctScanner {
   RawWriter* raw_;
 };
 
+// The threads the OCT's spectral synthesis and A-scan processing use where
+// they are not given one (process-wide; `--threads` on the command line).
+// Default: every core.  The images do not depend on it: each A-scan is
+// computed alone, from its own index.
+int OctThreads();
+void SetOctThreads(int n);  // n < 1: every core
+
 // Runs job(0) … job(threads − 1), job(0) on the calling thread.
 void RunOnThreads(int threads, const std::function<void(int)>& job);
 // Items [0, count) in chunks handed out as threads come free (a thread
@@ -109,7 +116,7 @@ struct ProcessorConfig {
   int crop_start = 0;
   int depth_samples = 0;
   double db_min = 55.0, db_max = 115.0;
-  int threads = 2;
+  int threads = 0;  // 0: OctThreads()
   static ProcessorConfig FromScenario(const Scenario::Oct& oct);
 };
 
