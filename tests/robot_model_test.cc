@@ -168,5 +168,24 @@ TEST(RobotModelBadInput, DeepNestingAndUnreadableCollisionsAreRefused) {
   ExpectThrowsWith(nan, "link 'link_2'");
 }
 
+TEST(RobotModelBadInput, JointsThatAreNotATreeAreRefusedBeforeTheParser) {
+  // urdfdom leaked the model it had built for each of these (found by
+  // fuzz_urdf; the leak shows under AddressSanitizer)
+  std::ifstream in(ProjectPath("models/irb120/irb120_suturing.urdf"));
+  std::stringstream ss;
+  ss << in.rdbuf();
+  const std::string urdf = ss.str();
+  auto replaced = [&](const std::string& from, const std::string& to) {
+    std::string u = urdf;
+    const size_t at = u.find(from);
+    EXPECT_NE(at, std::string::npos) << from;
+    if (at != std::string::npos) u.replace(at, from.size(), to);
+    return u;
+  };
+  ExpectThrowsWith(replaced("<child link=\"link_2\"/>", "<child link=\"link_1\"/>"), "joins link 'link_1' to itself");
+  ExpectThrowsWith(replaced("<child link=\"link_3\"/>", "<child link=\"link_1\"/>"), "link 'link_1' is the child of two joints");
+  ExpectThrowsWith(replaced("<parent link=\"base_link\"/>", "<parent link=\"link_3\"/>"), "cycle");
+}
+
 }  // namespace
 }  // namespace octsuture

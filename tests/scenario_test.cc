@@ -123,10 +123,26 @@ TEST_F(ScenarioFiles, DottedAndDuplicateKeysAreRefused) {
   ExpectError(top, {}, {"top_twice.yaml:2", "'seed' appears twice"});
 }
 
+TEST_F(ScenarioFiles, MalformedTextsTheYamlParserMisreadsAreRefusedAtOnce) {
+  // a leading ',' (found by fuzz_scenario): the parser's own loop over
+  // documents never ended; read alone, the document is nothing and the keys
+  // after it were lost
+  const std::string comma = Write("comma.yaml", ",seed: 3\noct:\n  sweep:\n    k_samples: 1024\n");
+  ExpectError(comma, {}, {"comma.yaml:1", "malformed YAML"});
+  const std::string lone = Write("lone.yaml", ",\n");
+  ExpectError(lone, {}, {"lone.yaml", "malformed YAML"});
+  // comments and document markers alone are an empty scenario: all defaults
+  const std::string empty = Write("empty.yaml", "# nothing here\n---\n...\n");
+  EXPECT_EQ(LoadScenario(empty).seed, Scenario().seed);
+  // and a file far larger than any scenario is refused before it is parsed
+  const std::string big = Write("big.yaml", "seed: 1\n" + std::string(2u << 20, '#') + "\n");
+  ExpectError(big, {}, {"big.yaml", "bytes", "at most"});
+}
+
 TEST_F(ScenarioFiles, OneDocumentFromARegularFile) {
   // the second document was ignored
   const std::string two = Write("two.yaml", "seed: 1\n---\nseed: 2\n");
-  ExpectError(two, {}, {"two.yaml", "2 YAML documents", "one document"});
+  ExpectError(two, {}, {"two.yaml", "more than one YAML document", "one document"});
   // a FIFO blocked the load
   const std::string fifo = (dir / "fifo.yaml").string();
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);

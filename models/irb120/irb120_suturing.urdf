@@ -4,7 +4,7 @@
   needle driver, and the jaw frame D where the needle is grasped.
 
   Kinematics: ABB IRB 120 product specification / ROS-Industrial
-  abb_irb120_support (joint origins, axes, limits, speeds; see DESIGN.md §5).
+  abb_irb120_support (joint origins, axes, limits, speeds; docs/design.md §5).
   Geometry and inertials are simplified envelopes written for octsuture.
 
   Collision convention (read by octsuture's core): <box> and <sphere> are

@@ -12,6 +12,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include <yaml-cpp/eventhandler.h>
 #include <yaml-cpp/yaml.h>
 
 #include "octsuture/oct/oct.h"
@@ -627,6 +628,52 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
     fail("materials.porcine_skin.epidermis_thickness_m", "must be under half the wound depth");
 }
 
+// A scenario file is a few kilobytes; this bounds what the YAML parser is given.
+constexpr std::uintmax_t kMaxScenarioBytes = 1u << 20;
+
+// The documents of a YAML text, counted to 2 at most.  yaml-cpp 0.7's own
+// LoadAll never returns on some malformed texts (a leading ','): the parser
+// hands back an empty document at the same place forever; here that is an
+// error at that place.
+int CountDocuments(const std::string& text, const std::string& path) {
+  struct Starts : YAML::EventHandler {
+    std::vector<YAML::Mark> at;
+    void OnDocumentStart(const YAML::Mark& m) override { at.push_back(m); }
+    void OnDocumentEnd() override {}
+    void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
+    void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
+    void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
+    void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+    void OnSequenceEnd() override {}
+    void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
+    void OnMapEnd() override {}
+  } starts;
+  std::istringstream in(text);
+  YAML::Parser parser(in);
+  int docs = 0;
+  while (docs < 2 && parser.HandleNextDocument(starts)) {
+    ++docs;
+    const size_t n = starts.at.size();
+    if (n >= 2 && starts.at[n - 1].pos == starts.at[n - 2].pos)
+      throw std::runtime_error(path + ":" + std::to_string(starts.at[n - 1].line + 1) + ":" +
+                               std::to_string(starts.at[n - 1].column + 1) + ": malformed YAML (nothing can be read there)");
+  }
+  return docs;
+}
+
+// text with something in it besides blanks, comments and document markers
+bool HasContent(const std::string& text) {
+  std::istringstream in(text);
+  std::string line;
+  while (std::getline(in, line)) {
+    const size_t a = line.find_first_not_of(" \t\r");
+    if (a == std::string::npos || line[a] == '#') continue;
+    const std::string t = line.substr(a, line.find_last_not_of(" \t\r") + 1 - a);
+    if (t != "---" && t != "...") return true;
+  }
+  return false;
+}
+
 Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
   const std::string file = path.empty() ? "(defaults)" : path;
   YAML::Node root(YAML::NodeType::Map);
@@ -634,19 +681,30 @@ Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
     if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": scenario file not found");
     // a FIFO or a device would block or never end
     if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path + ": not a regular file");
+    std::error_code ec;
+    const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
+    if (ec) throw std::runtime_error(path + ": cannot read scenario file (" + ec.message() + ")");
+    if (bytes > kMaxScenarioBytes)
+      throw std::runtime_error(path + ": " + std::to_string(bytes) + " bytes; a scenario file is at most " +
+                               std::to_string(kMaxScenarioBytes) + " bytes");
+    std::ifstream f(path, std::ios::binary);
+    std::stringstream text;
+    if (!f || !(text << f.rdbuf())) {
+      if (bytes > 0) throw std::runtime_error(path + ": cannot read scenario file");
+    }
     try {
       // a second document would be ignored: refused
-      const std::vector<YAML::Node> docs = YAML::LoadAllFromFile(path);
-      if (docs.size() > 1)
-        throw std::runtime_error(path + ": " + std::to_string(docs.size()) +
-                                 " YAML documents ('---'); a scenario is one document");
-      root = docs.empty() ? YAML::Node() : docs.front();
+      if (const int docs = CountDocuments(text.str(), path); docs > 1)
+        throw std::runtime_error(path + ": more than one YAML document ('---'); a scenario is one document");
+      root = YAML::Load(text.str());
     } catch (const YAML::ParserException& e) {
       throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
-    } catch (const YAML::BadFile&) {
-      throw std::runtime_error(path + ": cannot read scenario file");
     }
-    if (root.IsNull()) root = YAML::Node(YAML::NodeType::Map);  // an empty file: all defaults
+    if (root.IsNull()) {
+      // an empty file (or comments only): all defaults; anything else that reads as nothing is refused
+      if (HasContent(text.str())) throw std::runtime_error(path + ": malformed YAML (it reads as no value at all)");
+      root = YAML::Node(YAML::NodeType::Map);
+    }
   }
 
   Scenario s;

@@ -129,6 +129,45 @@ std::map<std::string, int> CollisionsWritten(const std::string& xml) {
   return out;
 }
 
+// the joints' parent and child links as written, checked to make a tree
+// before the parser sees them: urdfdom leaks the whole model it built when
+// they do not (a joint from a link to itself, a link with two parents, a
+// cycle), found by fuzz_urdf.  Empty: a tree (or joints the parser itself
+// will refuse for a missing parent or child).
+std::string JointTreeFault(const std::string& xml) {
+  static const std::regex parent_re("<parent\\s[^>]*link\\s*=\\s*[\"']([^\"']*)[\"']");
+  static const std::regex child_re("<child\\s[^>]*link\\s*=\\s*[\"']([^\"']*)[\"']");
+  static const std::regex name_re("name\\s*=\\s*[\"']([^\"']*)[\"']");
+  std::map<std::string, std::string> parent_of;  // child link → parent link
+  std::map<std::string, std::string> joint_of;   // child link → its joint
+  for (size_t at = xml.find("<joint"); at != std::string::npos; at = xml.find("<joint", at + 6)) {
+    const size_t head_end = xml.find('>', at);
+    if (head_end == std::string::npos) break;
+    if (xml[head_end - 1] == '/') continue;  // <joint …/>: no links
+    const size_t end = xml.find("</joint>", head_end);
+    const std::string head = xml.substr(at, head_end - at), body = xml.substr(head_end, end == std::string::npos ? std::string::npos : end - head_end);
+    std::smatch name, parent, child;
+    const std::string joint = std::regex_search(head, name, name_re) ? name.str(1) : "?";
+    if (!std::regex_search(body, parent, parent_re) || !std::regex_search(body, child, child_re)) continue;
+    const std::string p = parent.str(1), c = child.str(1);
+    if (p == c) return "joint '" + joint + "' joins link '" + p + "' to itself";
+    if (const auto it = joint_of.find(c); it != joint_of.end())
+      return "link '" + c + "' is the child of two joints ('" + it->second + "' and '" + joint + "')";
+    parent_of[c] = p;
+    joint_of[c] = joint;
+  }
+  for (const auto& [start, unused] : parent_of) {
+    std::string l = start;
+    for (size_t steps = 0; steps <= parent_of.size(); ++steps) {
+      const auto it = parent_of.find(l);
+      if (it == parent_of.end()) break;
+      l = it->second;
+      if (l == start) return "the joints make a cycle through link '" + start + "'";
+    }
+  }
+  return "";
+}
+
 bool Finite(const urdf::Pose& p) {
   double qx, qy, qz, qw;
   p.rotation.getQuaternion(qx, qy, qz, qw);
@@ -143,6 +182,7 @@ RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string&
     Fail(source, "URDF of " + std::to_string(xml.size()) + " bytes (at most " + std::to_string(kMaxUrdfBytes) + ")");
   if (const int depth = XmlDepth(xml); depth > kMaxUrdfDepth)
     Fail(source, "URDF elements nested " + std::to_string(depth) + " deep (at most " + std::to_string(kMaxUrdfDepth) + ")");
+  if (const std::string fault = JointTreeFault(xml); !fault.empty()) Fail(source, "URDF joints are not a tree: " + fault);
   urdf::ModelInterfaceSharedPtr urdf;
   try {
     urdf = urdf::parseURDF(xml);

@@ -1,0 +1,4 @@
+seed: 1
+oct:
+  sweep:
+    k_samples: 1024

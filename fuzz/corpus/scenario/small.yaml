@@ -1,0 +1,7 @@
+name: small
+seed: 3
+tissue:
+  material: porcine_skin
+wound:
+  shape: u
+  width_m: 4.0e-3

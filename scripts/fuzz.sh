@@ -1,0 +1,45 @@
+#!/usr/bin/env bash
+# Fuzzes the readers with libFuzzer (Debian's clang and libfuzzer-14-dev):
+# the scenario YAML, the URDF, the raw spectra (.octraw) and the NRRD volume,
+# each built with AddressSanitizer and UndefinedBehaviorSanitizer.
+#
+#   scripts/fuzz.sh [SECONDS [TARGET ...]]   (default: 60 s each, all four)
+#
+# Each target starts from its seed corpus (fuzz/corpus/TARGET, committed) and
+# grows a working corpus in build-fuzz/corpus/TARGET (kept between runs).
+# Limits: an input that takes over 1 s, an allocation over 64 MB or a resident
+# size over 1 GB is a failure, as is any sanitizer report or crash; the
+# failing input is left in build-fuzz/ (crash-*, timeout-*, oom-*, leak-*).
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+seconds="${1:-60}"
+shift || true
+targets=("$@")
+[ ${#targets[@]} -gt 0 ] || targets=(scenario urdf octraw nrrd)
+build="$root/build-fuzz"
+command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (scripts/setup.sh installs it)" >&2; exit 1; }
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  CC=clang CXX=clang++ cmake -S "$root" -B "$build" -DOCTSUTURE_FUZZ=ON -DOCTSUTURE_BUILD_TESTS=OFF \
+    -DOCTSUTURE_BUILD_BENCHMARKS=OFF -DCMAKE_BUILD_TYPE=RelWithDebInfo \
+    "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined" >/dev/null
+fi
+cmake --build "$build" -j "$(nproc)" --target "${targets[@]/#/fuzz_}" >/dev/null
+status=0
+for t in "${targets[@]}"; do
+  corpus="$build/corpus/$t"
+  mkdir -p "$corpus"
+  log="$build/fuzz_$t.log"
+  echo "== fuzz_$t: $seconds s"
+  # the scenario names its URDF relative to the repository
+  if (cd "$root" && "$build/fuzz/fuzz_$t" "$corpus" "$root/fuzz/corpus/$t" -max_total_time="$seconds" \
+        -timeout=1 -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len=16384 -print_final_stats=1 \
+        -artifact_prefix="$build/" >"$log" 2>&1); then
+    grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed 's/^/   /'
+    echo "   corpus: $(ls "$corpus" | wc -l) inputs; no crash, leak, timeout or over-allocation"
+  else
+    status=1
+    echo "   FAILED: see $log" >&2
+    grep -E "ERROR|SUMMARY|Test unit written|==[0-9]+==" "$log" | head -8 >&2
+  fi
+done
+exit $status

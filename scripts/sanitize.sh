@@ -1,0 +1,26 @@
+#!/usr/bin/env bash
+# The test suite built with AddressSanitizer and UndefinedBehaviorSanitizer
+# (GCC) into build-asan/, and run; any report fails the test that made it.
+#
+#   scripts/sanitize.sh            the fast tests (ctest -L unit), as CI runs them
+#   scripts/sanitize.sh --all      the whole suite (simulation tests included; several times slower than the plain build)
+set -euo pipefail
+root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+build="$root/build-asan"
+jobs="$(nproc 2>/dev/null || echo 2)"
+if [ ! -f "$build/CMakeCache.txt" ]; then
+  cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTSUTURE_BUILD_BENCHMARKS=OFF \
+    "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
+    "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" "-DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
+fi
+export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
+export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
+if [ "${1:-}" = "--all" ]; then
+  cmake --build "$build" -j "$jobs" >/dev/null
+  ctest --test-dir "$build" --output-on-failure -j "$jobs"
+else
+  # the unit-labelled tests' executables only
+  cmake --build "$build" -j "$jobs" --target se3_test robot_model_test ik_test collision_test needle_test scenario_test \
+    egm_stream_test calibration_test wound_analysis_test suture_planner_test >/dev/null
+  ctest --test-dir "$build" --output-on-failure -j "$jobs" -L unit
+fi
