@@ -108,6 +108,19 @@ TEST_F(ScenarioFiles, UnknownKey) {
   ExpectError(p, {}, {"unknown.yaml:3", "unknown key 'robot.repeatability'", "did you mean 'robot.repeatability_m'"});
   const std::string top = Write("top.yaml", "sed: 1\n");
   ExpectError(top, {}, {"top.yaml:1", "unknown key 'sed'"});
+  // a key of 1,000 characters (found by fuzz_scenario: the "did you mean"
+  // compared it with every key, over a second under the fuzzer): refused,
+  // the key cut in the message
+  const std::string long_key = Write("long.yaml", "seed: 1\noct:\n  " + std::string(1000, 'k') + ": 1\n");
+  try {
+    LoadScenario(long_key);
+    ADD_FAILURE() << "no error";
+  } catch (const std::runtime_error& e) {
+    const std::string msg = e.what();
+    EXPECT_NE(msg.find("long.yaml:3: unknown key 'oct.kkkk"), std::string::npos) << msg;
+    EXPECT_NE(msg.find("...'"), std::string::npos) << msg;
+    EXPECT_LT(msg.size(), 300u) << msg;
+  }
 }
 
 TEST_F(ScenarioFiles, DottedAndDuplicateKeysAreRefused) {

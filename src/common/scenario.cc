@@ -376,8 +376,11 @@ std::string Where(const std::string& file, const YAML::Mark& m) {
   return file + ":" + std::to_string(m.line + 1);
 }
 
+// text from a file as an error message shows it: at most 80 characters
+std::string Cut(const std::string& text) { return text.size() <= 80 ? text : text.substr(0, 77) + "..."; }
+
 std::string Shown(const YAML::Node& n) {
-  if (n.IsScalar()) return "'" + n.Scalar() + "'";
+  if (n.IsScalar()) return "'" + Cut(n.Scalar()) + "'";
   if (n.IsSequence()) return "a list";
   if (n.IsMap()) return "a map";
   return "nothing";
@@ -516,6 +519,8 @@ std::string Suggest(const std::string& key, const std::set<std::string>& known) 
   std::string best;
   size_t best_d = 4;  // suggest only near misses
   for (const auto& k : known) {
+    // the distance is at least the lengths' difference: a long key costs nothing
+    if ((key.size() > k.size() ? key.size() - k.size() : k.size() - key.size()) >= best_d) continue;
     const size_t d = EditDistance(key, k);
     if (d < best_d) best_d = d, best = k;
   }
@@ -556,7 +561,7 @@ void CheckKeys(const YAML::Node& node, const std::string& prefix, const std::set
     const std::string where = it != override_origin.end() ? it->second : Where(file, kv.first.Mark());
     std::set<std::string> all = leaves;
     all.insert(branches.begin(), branches.end());
-    throw std::runtime_error(where + ": unknown key '" + key + "'" + Suggest(key, all));
+    throw std::runtime_error(where + ": unknown key '" + Cut(key) + "'" + Suggest(key, all));
   }
 }
 
@@ -721,7 +726,7 @@ Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
   std::map<std::string, std::string> origin;
   for (const auto& [key, value] : overrides) {
     const std::string where = "--set " + key + "=" + value;
-    if (!leaves.count(key)) throw std::runtime_error(where + ": unknown key '" + key + "'" + Suggest(key, leaves));
+    if (!leaves.count(key)) throw std::runtime_error(where + ": unknown key '" + Cut(key) + "'" + Suggest(key, leaves));
     YAML::Node v;
     try {
       v = YAML::Load(value);
