@@ -45,6 +45,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed73457]="run $sc --random-wounds --trials 50 --seed 73457 --no-pictures --volumes --set tissue.material=$m"
   # phantom trial 22 of seed 73457 again, with the gap line's wall point (it failed at grading in the study)
   [ "$m" = phantom ] && study[trials_phantom_seed73457_trial22]="run $sc --random-wounds --start 22 --trials 1 --seed 73457 --no-pictures --set tissue.material=phantom"
+  # phantom trial 19 of seed 73457 again, with the contact let go where the tissue closes over the tip made again on the surface (its left bite was recorded inside the wall)
+  [ "$m" = phantom ] && study[trials_phantom_seed73457_trial19]="run $sc --random-wounds --start 19 --trials 1 --seed 73457 --no-pictures --volumes --set tissue.material=phantom"
   # graded again from their saved volumes with the gap line's wall point where a side's circle misses its wall (run trials_${m}_seed73457 first)
   study[trials_${m}_seed73457_regraded]="regrade $sc --from $out/trials_${m}_seed73457"
   # the procedure in the core at 29557f3: completion, one track, accuracy and the grader (fresh seed)
