@@ -123,6 +123,11 @@ Eigen::Vector3d NeedleTissue::SurfaceNormal_T(const Eigen::Vector3d& X) const {
   return Eigen::Vector3d(-dx, 1.0, -dz).normalized();
 }
 
+bool NeedleTissue::OnBlockSide(const Eigen::Vector3d& X) const {
+  const Eigen::Vector3d& size = tissue_->size_T();
+  return std::abs(X.x()) >= 0.5 * size.x() - 1e-9 || std::abs(X.z()) >= 0.5 * size.z() - 1e-9 || X.y() <= -size.y() + 1e-9;
+}
+
 Eigen::Vector3d NeedleTissue::SurfacePointOver(const Eigen::Vector3d& X) const {
   // along the normal of the surface point straight over X, out past the surface
   const WoundShape& w = tissue_->wound();
@@ -423,6 +428,12 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
   // true: the change of side at boundary point *Xs counts (*Xs may be moved
   // back to where a persisting change began)
   auto crossing_counts = [&](Eigen::Vector3d* Xs) {
+    // the block's sides and bottom lie millimetres from any needle: a change
+    // of side through them is the map jumping out of the block, never a crossing
+    if (OnBlockSide(*Xs)) {
+      side_change_updates_ = 0;
+      return false;
+    }
     if (!params_.deformable || (*Xs + DisplacementAt(*Xs) - tip).norm() <= kCrossingAtTip_m) {
       side_change_updates_ = 0;
       return true;
@@ -531,7 +542,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
         bool exited = false;
         if (out) {
           const Eigen::Vector3d Xs = BoundaryBetween(last_inside, X_out);
-          if (!NearOwnHole(Xs, true)) {
+          if (!NearOwnHole(Xs, true) && !OnBlockSide(Xs)) {
             crossings_.push_back({false, Xs, Xs + DisplacementAt(Xs), t});
             suture_rest_.push_back(Xs);  // the suture leaves by the exit's hole
             state_ = Tip::kOutside;

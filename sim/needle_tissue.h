@@ -124,6 +124,9 @@ class NeedleTissue {
   // that crossing was an entry (`entry`) or an exit?
   bool NearOwnHole(const Eigen::Vector3d& Xs, bool entry) const;
   Eigen::Vector3d BoundaryBetween(const Eigen::Vector3d& inside, const Eigen::Vector3d& outside) const;
+  // a boundary point on the block's sides or bottom, millimetres from any needle: where the
+  // rest map jumped out of the block, never a crossing
+  bool OnBlockSide(const Eigen::Vector3d& X) const;
   // the rest surface point over a rest point inside, along the surface's normal (X itself if outside)
   Eigen::Vector3d SurfacePointOver(const Eigen::Vector3d& X) const;
   Eigen::Matrix3d Flex(const Point& at, const Point& load) const;  // displacement at `at` per unit force at `load`

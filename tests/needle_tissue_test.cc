@@ -111,5 +111,45 @@ TEST(NeedleTissue, RestPointInvertsASteepIndentation) {
   EXPECT_TRUE(contact.InsideRest(X_tip));
 }
 
+// The needle turned about a fixed centre in T's xy plane, the tip travelling
+// toward −x along the bottom of its circle: at angle phi the tip has turned
+// phi past the circle's lowest point.
+Pose Turned(const NeedleGeometry& g, const Eigen::Vector3d& C, double phi) {
+  Pose X = Pose::Identity();
+  X.linear().col(0) = Eigen::Vector3d(-std::cos(phi), std::sin(phi), 0.0);  // x_N: travel
+  X.linear().col(1) = Eigen::Vector3d(std::sin(phi), std::cos(phi), 0.0);   // y_N: toward the centre
+  X.linear().col(2) = Eigen::Vector3d(0.0, 0.0, -1.0);
+  X.translation() = C - X.linear() * g.p_NC();
+  return X;
+}
+
+TEST(NeedleTissue, ACrossingIsNeverThroughTheBlocksSides) {
+  // the tip's circle dips 0.1 mm into a wide flat-floored wound's floor and
+  // comes out through the block's top beyond the far wall: the rest-mapped
+  // tip once jumped out of the block through its side, 7 mm away, and that
+  // counted as an exit there and an entry on the other side (six crossings)
+  Scenario s = Block();
+  s.wound.shape = "notch";
+  s.wound.width_m = 5e-3;
+  s.wound.depth_m = 1.7e-3;
+  s.wound.notch_floor = 0.4;
+  Tissue tissue(s, Pose::Identity());
+  const NeedleGeometry& g = s.needle;
+  NeedleTissueParams params;
+  params.puncture_force_n = s.materials.phantom.puncture_force_n;
+  params.friction_n_per_m = s.materials.phantom.friction_n_per_m;
+  NeedleTissue contact(&tissue, g, params);
+  const double x_low = -0.5e-3, dip = 0.1e-3;
+  const Eigen::Vector3d C(x_low, tissue.wound().TopHeight(x_low, 0.0) - dip + g.radius_m(), 0.0);
+  int updates = 0;
+  for (double phi = -0.35; phi <= 0.9; phi += 0.002) contact.Update(Turned(g, C, phi), 0.004 * updates++);
+  // in through the floor, out through the top beyond the far wall; each on the rest surface
+  ASSERT_EQ(contact.crossings().size(), 2u);
+  EXPECT_TRUE(contact.crossings()[0].entry);
+  EXPECT_FALSE(contact.crossings()[1].entry);
+  for (const Crossing& c : contact.crossings())
+    EXPECT_NEAR(c.X_T.y(), tissue.wound().TopHeight(c.X_T.x(), c.X_T.z()), 1e-6) << "crossing at t = " << c.time_s << " s";
+}
+
 }  // namespace
 }  // namespace octsuture::sim
