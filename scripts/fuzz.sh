@@ -7,7 +7,8 @@
 #
 # Each target starts from its seed corpus (fuzz/corpus/TARGET, committed) and
 # grows a working corpus in build-fuzz/corpus/TARGET (kept between runs).
-# Limits: an input that takes over 1 s, an allocation over 64 MB or a resident
+# Limits: an input that takes over 1 s (OCTSUTURE_FUZZ_TIMEOUT: a loaded machine
+# starves the fuzzer, and the limit is wall-clock time), an allocation over 64 MB or a resident
 # size over 1 GB is a failure, as is any sanitizer report or crash; the
 # failing input is left in build-fuzz/ (crash-*, timeout-*, oom-*, leak-*).
 set -euo pipefail
@@ -32,7 +33,7 @@ for t in "${targets[@]}"; do
   echo "== fuzz_$t: $seconds s"
   # the scenario names its URDF relative to the repository
   if (cd "$root" && "$build/fuzz/fuzz_$t" "$corpus" "$root/fuzz/corpus/$t" -max_total_time="$seconds" \
-        -timeout=1 -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len=16384 -print_final_stats=1 \
+        -timeout="${OCTSUTURE_FUZZ_TIMEOUT:-1}" -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len=16384 -print_final_stats=1 \
         -artifact_prefix="$build/" >"$log" 2>&1); then
     grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed 's/^/   /'
     echo "   corpus: $(ls "$corpus" | wc -l) inputs; no crash, leak, timeout or over-allocation"
