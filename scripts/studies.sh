@@ -25,6 +25,8 @@ for m in phantom porcine_skin; do
   study[grading_relaxed_$m]="grading $sc --trials 8 --set tissue.material=$m"
   study[grading_relaxed_${m}_unrefined]="grading $sc --trials 8 --set tissue.material=$m --set grading.local_reach_m=0"
   study[insertions_${m}_start1000]="insertions $sc --random-wounds --trials 100 --start 1000 --set tissue.material=$m"
+  # fresh stitches after the contact made again on the surface (9c08501) and the block-side guard
+  study[insertions_${m}_start3000]="insertions $sc --random-wounds --trials 100 --start 3000 --set tissue.material=$m"
   study[trials_${m}_seed52817]="run $sc --random-wounds --trials 50 --seed 52817 --set tissue.material=$m"
   study[trials_${m}_seed71209]="run $sc --random-wounds --trials 25 --seed 71209 --set tissue.material=$m"
   study[trials_${m}_seed27749]="run $sc --random-wounds --trials 50 --seed 27749 --no-pictures --set tissue.material=$m"
