@@ -20,7 +20,7 @@ if [ "${1:-}" = "--all" ]; then
   ctest --test-dir "$build" --output-on-failure -j "$jobs"
 else
   # the unit-labelled tests' executables only
-  cmake --build "$build" -j "$jobs" --target se3_test robot_model_test ik_test collision_test needle_test scenario_test \
+  cmake --build "$build" -j "$jobs" --target se3_test robot_model_test ik_test collision_test needle_test scenario_test output_file_test \
     egm_stream_test calibration_test wound_analysis_test suture_planner_test >/dev/null
   ctest --test-dir "$build" --output-on-failure -j "$jobs" -L unit
 fi

@@ -14,7 +14,9 @@ namespace octsuture {
 class OutputFile {
  public:
   explicit OutputFile(std::string path, bool binary = false);  // binary: kept for the callers' intent; no text mode on POSIX
-  ~OutputFile();  // not committed: the temporary file is removed
+  // not committed: the temporary file is removed, unless Flush has pushed
+  // rows out to it (those stay there, under NAME.partial)
+  ~OutputFile();
   OutputFile(const OutputFile&) = delete;
   OutputFile& operator=(const OutputFile&) = delete;
 
@@ -38,6 +40,7 @@ class OutputFile {
   std::unique_ptr<Buffer> buf_;
   std::ostream out_;
   bool committed_ = false;
+  bool flushed_ = false;  // rows were pushed out: kept under the temporary name if never committed
 };
 
 // the whole content at once, through an OutputFile

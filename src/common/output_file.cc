@@ -21,6 +21,12 @@ class OutputFile::Buffer : public std::streambuf {
     if (fd_ >= 0) ::close(fd_);
   }
   int error() const { return err_; }
+  // closes without writing out what is buffered (a row cut short)
+  void Abandon() {
+    if (fd_ >= 0) ::close(fd_);
+    fd_ = -1;
+    setp(data_.data(), data_.data() + data_.size());
+  }
   // writes out what is buffered; false (and error() set) when the system refuses
   bool Drain() {
     const char* p = pbase();
@@ -76,20 +82,26 @@ OutputFile::OutputFile(std::string path, bool /*binary*/)
 
 OutputFile::~OutputFile() {
   if (committed_) return;
+  // a file whose rows were flushed keeps them under its temporary name (a
+  // study stopped by an error loses no finished trial); any other is removed
+  buf_->Abandon();
   buf_.reset();
-  std::remove(temp_.c_str());
+  if (!flushed_) std::remove(temp_.c_str());
 }
 
 void OutputFile::Fail(const std::string& what, int err) {
+  buf_->Abandon();
   buf_.reset();
-  std::remove(temp_.c_str());
+  if (!flushed_) std::remove(temp_.c_str());
   committed_ = true;  // nothing left to clean up
-  throw std::runtime_error(what + " " + path_ + ": " + (err != 0 ? std::strerror(err) : "the write did not complete"));
+  throw std::runtime_error(what + " " + path_ + ": " + (err != 0 ? std::strerror(err) : "the write did not complete") +
+                           (flushed_ ? " (what was written before stays in " + temp_ + ")" : ""));
 }
 
 void OutputFile::Flush() {
   out_.flush();
   if (!out_ || buf_->error() != 0) Fail("cannot write", buf_->error());
+  flushed_ = true;
 }
 
 void OutputFile::Commit() {
