@@ -161,6 +161,9 @@ TEST_F(ScenarioFiles, OneDocumentFromARegularFile) {
   ASSERT_EQ(::mkfifo(fifo.c_str(), 0600), 0);
   ExpectError(fifo, {}, {"fifo.yaml", "not a regular file"});
   ExpectError(dir.string(), {}, {"not a regular file"});
+  // a name longer than the system takes: the file named, not a bare filesystem error
+  const std::string long_name = (dir / (std::string(300, 'a') + ".yaml")).string();
+  ExpectError(long_name, {}, {long_name + ": cannot read scenario file (File name too long)"});
 }
 
 TEST_F(ScenarioFiles, OverridesApplyAndAreChecked) {

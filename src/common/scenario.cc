@@ -683,9 +683,13 @@ Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
   const std::string file = path.empty() ? "(defaults)" : path;
   YAML::Node root(YAML::NodeType::Map);
   if (!path.empty()) {
-    if (!std::filesystem::exists(path)) throw std::runtime_error(path + ": scenario file not found");
+    std::error_code status_ec;
+    const std::filesystem::file_status st = std::filesystem::status(path, status_ec);
+    if (status_ec && status_ec != std::errc::no_such_file_or_directory)
+      throw std::runtime_error(path + ": cannot read scenario file (" + status_ec.message() + ")");
+    if (!std::filesystem::exists(st)) throw std::runtime_error(path + ": scenario file not found");
     // a FIFO or a device would block or never end
-    if (!std::filesystem::is_regular_file(path)) throw std::runtime_error(path + ": not a regular file");
+    if (!std::filesystem::is_regular_file(st)) throw std::runtime_error(path + ": not a regular file");
     std::error_code ec;
     const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
     if (ec) throw std::runtime_error(path + ": cannot read scenario file (" + ec.message() + ")");
