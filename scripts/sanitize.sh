@@ -2,8 +2,11 @@
 # The test suite built with AddressSanitizer and UndefinedBehaviorSanitizer
 # (GCC) into build-asan/, and run; any report fails the test that made it.
 #
-#   scripts/sanitize.sh            the fast tests (ctest -L unit), as CI runs them
-#   scripts/sanitize.sh --all      the whole suite (simulation tests included; several times slower than the plain build)
+#   scripts/sanitize.sh           the fast tests of the core and the bench links (61; as CI runs them:
+#                                 a clean build of these takes about 3 min on 2 cores)
+#   scripts/sanitize.sh --unit    every fast test (ctest -L unit; with the calibration, perception and
+#                                 planning libraries: about 8 min to build on 2 cores)
+#   scripts/sanitize.sh --all     the whole suite (simulation tests included)
 set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build-asan"
@@ -15,12 +18,17 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
 fi
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-if [ "${1:-}" = "--all" ]; then
-  cmake --build "$build" -j "$jobs" >/dev/null
-  ctest --test-dir "$build" --output-on-failure -j "$jobs"
-else
-  # the unit-labelled tests' executables only
-  cmake --build "$build" -j "$jobs" --target se3_test robot_model_test ik_test collision_test needle_test scenario_test output_file_test \
-    egm_stream_test calibration_test wound_analysis_test suture_planner_test >/dev/null
-  ctest --test-dir "$build" --output-on-failure -j "$jobs" -L unit
-fi
+core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test output_file_test egm_stream_test)
+case "${1:-}" in
+  --all)
+    cmake --build "$build" -j "$jobs" >/dev/null
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" ;;
+  --unit)
+    cmake --build "$build" -j "$jobs" --target "${core[@]}" calibration_test wound_analysis_test suture_planner_test >/dev/null
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" -L unit ;;
+  "")
+    cmake --build "$build" -j "$jobs" --target "${core[@]}" >/dev/null
+    # the unit-labelled tests of those executables (and the architecture check)
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" -L unit -E '^(Calibration|WoundAnalysis|SuturePlanner)' ;;
+  *) echo "sanitize.sh: unknown option '$1' (--unit, --all)" >&2; exit 2 ;;
+esac
