@@ -231,6 +231,35 @@ Pose Scene::BodyPose(const std::string& body) const {
   return X;
 }
 
+Pose Scene::NeedleInHolder() const {
+  const int b = mj_name2id(m_, mjOBJ_BODY, "needle");
+  Pose X = Pose::Identity();
+  X.translation() = Eigen::Vector3d(m_->body_pos[3 * b], m_->body_pos[3 * b + 1], m_->body_pos[3 * b + 2]);
+  X.linear() = Eigen::Quaterniond(m_->body_quat[4 * b], m_->body_quat[4 * b + 1], m_->body_quat[4 * b + 2],
+                                  m_->body_quat[4 * b + 3])
+                   .normalized()
+                   .toRotationMatrix();
+  return X;
+}
+
+Pose Scene::HolderPose() const {
+  const int p = m_->body_parentid[mj_name2id(m_, mjOBJ_BODY, "needle")];
+  Pose X = Pose::Identity();
+  X.translation() = Eigen::Vector3d(d_->xpos[3 * p], d_->xpos[3 * p + 1], d_->xpos[3 * p + 2]);
+  for (int r = 0; r < 3; ++r)
+    for (int c = 0; c < 3; ++c) X.linear()(r, c) = d_->xmat[9 * p + 3 * r + c];
+  return X;
+}
+
+void Scene::SetNeedleInHolder(const Pose& X_EN) {
+  const int b = mj_name2id(m_, mjOBJ_BODY, "needle");
+  const Eigen::Quaterniond q(X_EN.linear());
+  for (int a = 0; a < 3; ++a) m_->body_pos[3 * b + a] = X_EN.translation()[a];
+  m_->body_quat[4 * b] = q.w(), m_->body_quat[4 * b + 1] = q.x(), m_->body_quat[4 * b + 2] = q.y(),
+                   m_->body_quat[4 * b + 3] = q.z();
+  mj_kinematics(m_, d_);
+}
+
 void Scene::HideNeedle() {
   const int b = mj_name2id(m_, mjOBJ_BODY, "needle");
   for (int g = 0; g < m_->ngeom; ++g)

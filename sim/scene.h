@@ -49,6 +49,12 @@ class Scene {
   std::vector<std::string> CameraNames() const;
   // after withdrawal the needle leaves the picture
   void HideNeedle();
+  // the needle's pose in the body that holds it (the tool link's: X_EN);
+  // setting it moves the needle in the jaws (the kinematics recomputed)
+  Pose NeedleInHolder() const;
+  void SetNeedleInHolder(const Pose& X_EN);
+  // the pose in W the needle would have held by the jaws at X_EN, now
+  Pose HolderPose() const;
   // the suture thread through the points (W), as a chain of capsules
   void ShowSuture(const std::vector<Eigen::Vector3d>& p_W, double radius_m = 75e-6);
   int tissue_mesh() const { return tissue_mesh_; }

@@ -77,6 +77,8 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   ProcedureHooks hooks;
   hooks.place_tissue = [&] { world.PlaceTissue(); };
   hooks.release_needle = [&] { world.ReleaseNeedle(); };
+  hooks.open_jaws = [&] { world.OpenJaws(); };
+  hooks.close_jaws = [&] { world.CloseJaws(); };
   hooks.on_stage = opt.on_stage;
   rec.estimates = RunProcedure(world.arm(), world.scanner(), world.workcell(), rec.s,
                                ProcedureOptions::FromScenario(rec.s), hooks);

@@ -6,6 +6,7 @@
 
 #include <mujoco/mujoco.h>
 
+
 namespace octsuture::sim {
 
 std::string StitchAccount::Describe() const {
@@ -89,6 +90,7 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
   const double L = g.body_length_m();
   const int n = std::max(2, static_cast<int>(std::ceil(L / 0.5e-3)));
   for (int i = 0; i <= n; ++i) probe_N_.push_back(g.BodyPoint(L * i / n));
+  X_EN_now_ = truth_.X_EN;
   arm_->SetStepCallback([this](double t) { Step(t); });
   if (opt.tissue_placed) PlaceTissue();
 }
@@ -128,7 +130,35 @@ bool World::NeedleNearTissue(const Pose& X_TN) const {
   return false;
 }
 
+void World::OpenJaws() {
+  if (jaws_open_ || account_.released) return;
+  jaws_open_ = true;
+  X_WN_held_ = scene_->BodyPose("needle");
+  moves_at_open_ = arm_->moves();
+  mjData* d = scene_->data();
+  for (int a = 0; a < 6; ++a) d->xfrc_applied[6 * needle_body_ + a] = 0.0;
+}
+
+void World::CloseJaws() {
+  if (!jaws_open_) return;
+  jaws_open_ = false;
+  scene_->SetNeedleInHolder(scene_->HolderPose().inverse() * X_WN_held_);
+  X_EN_now_ = scene_->NeedleInHolder();
+  account_.regrasps += 1;
+  account_.regrasp_arc_m = GraspArcPosition(s_.needle, w_.X_ED, X_EN_now_) - GraspArcPosition(s_.needle, w_.X_ED, truth_.X_EN);
+  // the slide and the leg after it continue the stroke before them
+  merged_moves_ += arm_->moves() - moves_at_open_ + 1;
+  // the world's collision model on the grasp the jaws now hold
+  bare_checker_.emplace(bare_w_.MakeChecker(X_EN_now_));
+  CollisionOptions in_tissue = w_.collision;
+  in_tissue.allow_needle_in_tissue = true;
+  placed_checker_.emplace(w_.MakeChecker(X_EN_now_, in_tissue));
+  arm_->SetChecker(placed_ ? &*placed_checker_ : &*bare_checker_);
+}
+
 void World::Step(double t) {
+  // jaws open: the needle stays where the tissue holds it, whatever the driver does
+  if (jaws_open_) scene_->SetNeedleInHolder(scene_->HolderPose().inverse() * X_WN_held_);
   const bool coupled = placed_ && !account_.released;
   if (coupled && t >= next_update_s_) {
     next_update_s_ = t + opt_.coupling_period_s;
@@ -143,7 +173,8 @@ void World::Step(double t) {
     if (!idle) {
       const size_t before = contact_->crossings().size();
       contact_->Update(X_TN, t);
-      for (size_t k = before; k < contact_->crossings().size(); ++k) account_.crossing_move.push_back(arm_->moves());
+      for (size_t k = before; k < contact_->crossings().size(); ++k)
+        account_.crossing_move.push_back(arm_->moves() - merged_moves_);
       F_W = X_WT.linear() * contact_->Force_T();
       // the tissue's force on the needle, applied at the tip
       const Eigen::Vector3d tip_W = X_WN * s_.needle.p_NTip();
@@ -167,6 +198,7 @@ void World::Step(double t) {
       }
       account_.finite = account_.finite && contact_->Force_T().allFinite();
     }
+    if (jaws_open_) F_W.setZero(), torque.setZero();  // held by the tissue alone
     for (int a = 0; a < 3; ++a) {
       d->xfrc_applied[6 * needle_body_ + a] = F_W[a];
       d->xfrc_applied[6 * needle_body_ + 3 + a] = torque[a];

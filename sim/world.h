@@ -13,9 +13,11 @@
 // reads and the pipeline never does.
 //
 // The steps a person does on the bench are the world's hooks:
-// PlaceTissue() (the block goes onto the bare stage after calibration) and
-// ReleaseNeedle() (the needle let go, pulled through with the suture, the
-// tissue relaxed).
+// PlaceTissue() (the block goes onto the bare stage after calibration),
+// OpenJaws() and CloseJaws() (a regrasp mid-stitch: the needle stays where
+// the tissue holds it while the driver slides along it, and the jaws close
+// on it wherever they then are) and ReleaseNeedle() (the needle let go,
+// pulled through with the suture, the tissue relaxed).
 #pragma once
 
 #include <array>
@@ -47,7 +49,11 @@ struct WorldOptions {
 struct StitchAccount {
   bool released = false;                    // ReleaseNeedle() ran
   std::vector<Crossing> crossings;          // in the order the tip made them
-  std::vector<int> crossing_move;           // the arm's move (SimArm::moves()) each was made in
+  // the arm's move (SimArm::moves()) each was made in; a regrasp's slide and
+  // the leg after it count as the move before them (one stroke)
+  std::vector<int> crossing_move;
+  int regrasps = 0;                         // CloseJaws() after OpenJaws()
+  double regrasp_arc_m = 0.0;               // the true grasp's move back along the needle, over them
   // the four grading points (right bite, right exit, left bite, left exit)
   // when there are exactly four crossings: at the moment of crossing and
   // after relaxation, in the true O frame
@@ -110,6 +116,12 @@ class World {
   // hook: the needle released from the jaws and pulled through with the
   // suture; the tissue relaxes to its residual deformation
   void ReleaseNeedle();
+  // hooks: the jaws let go of the needle (it stays where it is, held by the
+  // tissue, its force no longer on the arm) and take it again where they are
+  void OpenJaws();
+  void CloseJaws();
+  // the true grasp now (truth().X_EN until a regrasp)
+  const Pose& true_X_EN() const { return X_EN_now_; }
   const StitchAccount& stitch() const { return account_; }
   // the needle's pose in T now, and in the true O (truth)
   Pose X_TN() const;
@@ -136,6 +148,10 @@ class World {
   std::unique_ptr<NeedleTissue> contact_;
   StitchAccount account_;
   bool placed_ = false;
+  bool jaws_open_ = false;
+  Pose X_WN_held_ = Pose::Identity();  // the needle while the jaws are open
+  Pose X_EN_now_ = Pose::Identity();
+  int moves_at_open_ = 0, merged_moves_ = 0;
   double next_update_s_ = 0.0, next_frame_s_ = 0.0, frame_period_s_ = 0.0;
   long updates_ = 0;
   FrameCallback on_frame_;

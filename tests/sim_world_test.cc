@@ -154,5 +154,33 @@ TEST_F(SimWorld, SimArmRefusesWhatTheCoreWouldRefuse) {
   EXPECT_LT((arm.JointPositions() - here).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST_F(SimWorld, OpenJawsLeaveTheNeedleWhereItIsAndCloseOnItWhereTheyAre) {
+  // the world's own arm (its repeatability on), moved with the jaws open
+  SimArm& arm = world.arm();
+  const Pose X_WN0 = scene.BodyPose("needle");
+  world.OpenJaws();
+  JointVector to = arm.JointPositions();
+  to[5] += 0.02;  // the flange turns about the last joint by 1.1°
+  to[4] -= 0.01;
+  arm.Execute(Move(arm.JointPositions(), to, 0.3));
+  const Pose X_WN1 = scene.BodyPose("needle");
+  EXPECT_LT(TranslationError(X_WN1, X_WN0), kFkTol_m);
+  // (held through each physics step from the pose the jaws had after the
+  // last one: the last settling step turns it by nrad)
+  EXPECT_LT(RotationError(X_WN1, X_WN0), 1e-7);
+  world.CloseJaws();
+  // the new grasp is where the needle sits in the moved jaws
+  const Pose X_EN = world.true_X_EN();
+  EXPECT_GT(TranslationError(X_EN, truth.X_EN), 1e-4);
+  EXPECT_LT(TranslationError(scene.BodyPose("tool0") * X_EN, X_WN0), kFkTol_m);
+  EXPECT_EQ(world.stitch().regrasps, 1);
+  // closed, the needle moves with the jaws again
+  JointVector back = arm.JointPositions();
+  back[5] -= 0.02;
+  arm.Execute(Move(arm.JointPositions(), back, 0.3));
+  EXPECT_GT(TranslationError(scene.BodyPose("needle"), X_WN0), 50e-6);
+  EXPECT_LT(TranslationError(scene.BodyPose("needle"), scene.BodyPose("tool0") * X_EN), kFkTol_m);
+}
+
 }  // namespace
 }  // namespace octsuture::sim

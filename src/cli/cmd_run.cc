@@ -97,6 +97,9 @@ json EstimatesJson(const ProcedureRecord& r) {
                {"approach_knots", r.path.approach.q_rad.size()},
                {"max_joint_speed_fraction", r.path.max_joint_speed_fraction},
                {"min_clearance_m", r.path.min_clearance_m}, {"milestones_cut_past_exit", r.path.truncated}};
+  if (const SuturePath::Regrasp& g = r.path.regrasp; g.planned)
+    j["path"]["regrasp"] = {{"at_milestone", g.at_milestone}, {"arc_m", g.arc_m}, {"milestones_after", g.milestones.size()},
+                            {"slide_s", g.slide.t_s.back()}, {"stitch_s", g.stitch.t_s.back()}};
   j["grade"] = {{"ok", r.grade.ok}, {"message", r.grade.message}, {"thread_points", r.grade.thread_points},
                 {"fit_rms_m", r.grade.fit_rms_m}};
   if (r.grade.ok)
@@ -113,7 +116,8 @@ json EvaluationJson(const sim::TrialEvaluation& e) {
   json j = {{"truth", {{"X_EN", PoseJson(e.truth.X_EN)}, {"X_WO", PoseJson(e.truth.X_WO)}}},
             {"stitch", {{"released", st.released}, {"crossings", st.crossings.size()}, {"one_track", st.OneTrack()},
                         {"describe", st.Describe()}, {"max_force_n", st.max_force_n},
-                        {"max_track_displacement_m", st.max_track_displacement_m}, {"finite", st.finite}}}};
+                        {"max_track_displacement_m", st.max_track_displacement_m}, {"finite", st.finite},
+                        {"regrasps", st.regrasps}, {"regrasp_arc_m", st.regrasp_arc_m}}}};
   // each crossing of the tip: into or out of the tissue, the material
   // point at rest and where it was when crossed (T), when, in which move
   json cj = json::array();

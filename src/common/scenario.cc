@@ -261,6 +261,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Real("planning.path.min_past_exit_rad", q.min_past_exit_rad, Between(0.0, 1.5), "cut short where the driver would touch the tissue, not before this past the exit (rad)");
     vis.Real("planning.path.past_exit_backoff_rad", q.past_exit_backoff_rad, Between(0.0, 1.0), "and this much before the touch (rad)");
     vis.Real("planning.path.end_clearance_m", q.end_clearance_m, kNonNegative, "the last pose keeps all but the needle this far from the obstacles (m)");
+    vis.Real("planning.path.regrasp_max_m", q.regrasp_max_m, Between(0.0, 5e-3), "where the driver would reach the tissue before the tip is out: the grasp moved back along the needle by at most this (m; 0: never)");
+    vis.Real("planning.path.regrasp_tail_margin_m", q.regrasp_tail_margin_m, Between(0.0, 5e-3), "the grasp after a regrasp at least this far from the needle's tail end (m)");
     vis.Real("planning.path.angular_speed_rad_s", q.angular_speed_rad_s, Between(1e-3, 5.0), "the needle's speed about the centre (rad/s)");
   }
   {

@@ -163,4 +163,16 @@ Pose GraspToX_DN(const NeedleGeometry& g, const Grasp& grasp) {
   return grasp_error * X_ND.inverse();
 }
 
+double GraspArcPosition(const NeedleGeometry& g, const Pose& X_ED, const Pose& X_EN) {
+  const Eigen::Vector3d q = X_EN.inverse() * X_ED.translation() - g.p_NC();
+  return std::atan2(-q.x(), -q.y()) * g.radius_m();  // θ of BodyPoint, times r
+}
+
+Pose RegraspedX_EN(const NeedleGeometry& g, const Pose& X_EN, double arc_m) {
+  Pose D = Pose::Identity();  // N after the turn, in N before it
+  D.linear() = Eigen::AngleAxisd(arc_m / g.radius_m(), Eigen::Vector3d::UnitZ()).toRotationMatrix();
+  D.translation() = g.p_NC() - D.linear() * g.p_NC();
+  return X_EN * D;
+}
+
 }  // namespace octsuture

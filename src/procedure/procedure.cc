@@ -31,6 +31,9 @@ struct Run {
   const ProcedureHooks& hooks;
   ProcedureRecord& rec;
   ProcessorConfig processing = ProcessorConfig::FromScenario(s.oct);
+  // the planner's and the path's options: no regrasp without the hooks for it
+  SuturePlanOptions plan_o = o.plan;
+  SuturePathOptions path_o = o.path;
   Pose X_EN = Pose::Identity(), X_WO = Pose::Identity();  // the calibration's estimates
   Workcell bare_w;                                          // without the tissue block (bare's robot lives here)
   std::optional<CollisionChecker> bare, placed, stitch;    // on the estimated grasp
@@ -115,7 +118,7 @@ bool Plan(Run& r) {
   // would touch the tissue before the tip is out, shallower may pass
   auto path_ok = [&](const SuturePlan& plan, std::string* why, bool* shallower_may) {
     r.rec.path = PlanSuturePath(plan, r.rec.wound, r.w, r.X_WO, r.X_EN, r.s.robot.q_home_rad, *r.stitch, r.s.ik,
-                                r.o.path);
+                                r.path_o);
     if (r.rec.path.ok) return true;
     std::ostringstream m;
     m << "joint path at " << std::lround(100.0 * plan.depth_fraction) << " % depth: " << r.rec.path.message;
@@ -123,7 +126,7 @@ bool Plan(Run& r) {
     *shallower_may = r.rec.path.collides_before_exit;
     return false;
   };
-  r.rec.plan = PlanSuture(r.rec.wound, r.s.needle, r.o.plan, path_ok, &r.rec.plan_attempts);
+  r.rec.plan = PlanSuture(r.rec.wound, r.s.needle, r.plan_o, path_ok, &r.rec.plan_attempts);
   bool planned = r.rec.plan.ok;
   std::string why = r.rec.plan_attempts.empty() ? r.rec.plan.message : r.rec.plan_attempts.back();
   if (planned) {
@@ -156,11 +159,17 @@ bool Execute(Run& r) {
   r.Stage("execute");
   const auto t0 = std::chrono::steady_clock::now();
   const SuturePath& p = r.rec.path;
-  auto back_out = [&](const std::string& what, const std::string& fault,
-                      const std::vector<const JointTrajectory*>& done) {
+  const SuturePath::Regrasp& g = p.regrasp;
+  // what takes the needle back out, in the order done: each leg reversed
+  // from where the arm is, a regrasp's jaws undone
+  std::vector<std::function<void()>> undo;
+  auto back_along = [&](const JointTrajectory* tr) {
+    return [&r, tr] { r.arm.Execute(Reversed(*tr, r.arm.JointPositions())); };
+  };
+  auto back_out = [&](const std::string& what, const std::string& fault) {
     std::string msg = what + ": " + fault;
     try {
-      for (const JointTrajectory* tr : done) r.arm.Execute(Reversed(*tr, r.arm.JointPositions()));
+      for (auto u = undo.rbegin(); u != undo.rend(); ++u) (*u)();
       msg += "; the needle left along its track";
     } catch (const std::exception& e) {
       r.rec.execute_s = Since(t0);
@@ -169,33 +178,58 @@ bool Execute(Run& r) {
     r.rec.execute_s = Since(t0);
     return r.End(ProcedureOutcome::kStopped, msg);
   };
+  // a leg from where the arm is (its first knot taken as reached)
+  auto leg = [&](const JointTrajectory& planned) {
+    JointTrajectory tr = planned;
+    tr.q_rad.front() = r.arm.JointPositions();
+    r.arm.Execute(tr);
+  };
+  undo.push_back(back_along(&p.approach));
   try {
     r.arm.Execute(p.approach);
   } catch (const std::exception& e) {
-    return back_out("the approach", e.what(), {&p.approach});
+    return back_out("the approach", e.what());
   }
+  undo.push_back(back_along(&p.stitch));
   try {
-    JointTrajectory tr = p.stitch;
-    tr.q_rad.front() = r.arm.JointPositions();  // the stitch starts where the approach ended
-    r.arm.Execute(tr);
+    leg(p.stitch);
   } catch (const std::exception& e) {
-    return back_out("the stitch", e.what(), {&p.stitch, &p.approach});
+    return back_out("the stitch", e.what());
+  }
+  if (g.planned) {
+    r.hooks.open_jaws();
+    undo.push_back(r.hooks.close_jaws);
+    undo.push_back(back_along(&g.slide));
+    try {
+      leg(g.slide);
+    } catch (const std::exception& e) {
+      return back_out("the regrasp's slide", e.what());
+    }
+    r.hooks.close_jaws();
+    undo.push_back(r.hooks.open_jaws);
+    undo.push_back(back_along(&g.stitch));
+    try {
+      leg(g.stitch);
+    } catch (const std::exception& e) {
+      return back_out("the stitch after the regrasp", e.what());
+    }
   }
   r.rec.execute_s = Since(t0);
   if (r.hooks.release_needle) r.hooks.release_needle();
 
   r.Stage("withdraw");
   // the needle is released and the suture through: where leaving along the
-  // stitch is refused, the driver parks by a free move from where it ended;
-  // where the park is refused too, it stops there
+  // (last leg of the) stitch is refused, the driver parks by a free move from
+  // where it ended; where the park is refused too, it stops there
   std::string refused;
   try {
-    r.arm.Execute(Reversed(p.stitch, r.arm.JointPositions()));
+    r.arm.Execute(Reversed(g.planned ? g.stitch : p.stitch, r.arm.JointPositions()));
   } catch (const std::exception& e) {
     refused = std::string("leaving along the stitch: ") + e.what();
   }
+  // (the jaws are empty: the model's needle may pass through the tissue)
   std::string why;
-  if (r.Move(*r.placed, r.q_park, refused.empty() ? "parking after the stitch" : "parking from where the stitch ended", &why))
+  if (r.Move(*r.stitch, r.q_park, refused.empty() ? "parking after the stitch" : "parking from where the stitch ended", &why))
     return true;
   return r.End(ProcedureOutcome::kStopped, refused.empty() ? why + "; the driver stopped where it had left the stitch"
                                                            : refused + "; " + why +
@@ -232,6 +266,8 @@ ProcedureOptions ProcedureOptions::FromScenario(const Scenario& s) {
   o.plan = s.planning.plan;
   o.plan.grasp_arc_position_m = s.grasp.nominal.arc_position_m;
   o.path = s.planning.path;
+  o.plan.regrasp_arc_m = std::clamp(s.needle.body_length_m() - o.path.regrasp_tail_margin_m -
+                                        o.plan.grasp_arc_position_m, 0.0, o.path.regrasp_max_m);
   o.wound = s.wound_analysis;
   o.grading = s.grading.options;
   o.grading.layer = s.wound_analysis;
@@ -400,6 +436,7 @@ ProcedureRecord RunProcedure(Arm& arm, OctScanner& scanner, const Workcell& w, c
   const auto t0 = std::chrono::steady_clock::now();
   ProcedureRecord rec;
   Run r{arm, scanner, w, s, o, hooks, rec};
+  if (!hooks.open_jaws || !hooks.close_jaws) r.plan_o.regrasp_arc_m = 0.0, r.path_o.regrasp_max_m = 0.0;
   r.q_park = ParkPose(s, o);
   std::string why;
   if (!o.IsValid(&why)) {

@@ -49,6 +49,91 @@ std::vector<NeedleMilestone> NeedleMilestones(const SuturePlan& plan, const Woun
   return out;
 }
 
+namespace {
+
+// One leg of the stitch: its milestones and their joints, checked on
+// `checker`; where it collides past the exit (not before min_past_exit) it
+// is cut short, then cut until its last pose is clear by end_clearance_m.
+// False with the reason where it cannot end clear with the tip out, and
+// *stop_at: the last milestone of the uncut leg the driver reaches clear and
+// stops at clear by end_clearance_m (−1: none).
+bool FinishLeg(const SuturePlan& plan, const CollisionChecker& checker, const SuturePathOptions& o,
+               std::vector<NeedleMilestone>* ms, std::vector<JointVector>* q, int* truncated, double* min_clearance,
+               int* stop_at, std::string* why) {
+  *stop_at = -1;
+  PathCollisionReport rs = checker.CheckPath(*q);
+  const int margin = static_cast<int>(std::ceil(o.past_exit_backoff_rad / o.step_rad));
+  const std::vector<JointVector> uncut = *q;
+  auto find_stop = [&](int k) {
+    while (k >= 0 && checker.Check(uncut[k]).min_clearance_m < o.end_clearance_m) --k;
+    *stop_at = k;
+  };
+  // past the left exit the turn goes on only while the driver stays clear
+  if (rs.collision && rs.first_segment >= 0) {
+    // the milestone before the colliding segment, less a margin (the arm
+    // leaves back along the path and must start clear)
+    const int last_ok = std::max(0, rs.first_segment - margin);
+    if ((*ms)[last_ok].tip_angle_rad <= plan.exit_angle_rad - o.min_past_exit_rad) {
+      *truncated += static_cast<int>(q->size()) - (last_ok + 1);
+      q->resize(last_ok + 1);
+      ms->resize(last_ok + 1);
+      rs = checker.CheckPath(*q);
+    }
+  }
+  if (rs.collision) {
+    find_stop(std::max(-1, rs.first_segment - margin));
+    std::ostringstream m;
+    m << "the stitch collides between milestones " << rs.first_segment << " and " << rs.first_segment + 1 << " of "
+      << ms->size() << ", before the tip is out: " << rs.at_first.closest.body_a << " with "
+      << rs.at_first.closest.body_b;
+    *why = m.str();
+    return false;
+  }
+  // the last pose clear by end_clearance_m: the milestones past the exit
+  // dropped until it is (the path up to it was clear already)
+  const size_t full = q->size();
+  CollisionReport end = checker.Check(q->back());
+  while (end.min_clearance_m < o.end_clearance_m && q->size() > 1 &&
+         (*ms)[q->size() - 2].tip_angle_rad <= plan.exit_angle_rad - o.min_past_exit_rad) {
+    q->pop_back(), ms->pop_back();
+    end = checker.Check(q->back());
+  }
+  *truncated += static_cast<int>(full - q->size());
+  if (end.min_clearance_m < o.end_clearance_m) {
+    find_stop(static_cast<int>(q->size()) - 1);
+    std::ostringstream m;
+    m << "the stitch would end with " << end.closest.body_a << " " << std::fixed << std::setprecision(2)
+      << end.min_clearance_m * 1e3 << " mm from " << end.closest.body_b << " (" << o.end_clearance_m * 1e3
+      << " mm needed to leave from there), even cut short " << o.min_past_exit_rad << " rad past the exit";
+    *why = m.str();
+    return false;
+  }
+  *min_clearance = std::min(*min_clearance, rs.min_clearance_m);
+  return true;
+}
+
+// IK of each milestone on grasp X_EN, seeded from `seed` then the previous;
+// false with the reason where one is out of reach
+bool SolveMilestones(const std::vector<NeedleMilestone>& ms, const Workcell& w, const Pose& X_WO, const Pose& X_EN,
+                     JointVector seed, const IkOptions& ik, std::vector<JointVector>* q, std::string* why) {
+  q->clear();
+  for (size_t k = 0; k < ms.size(); ++k) {
+    JointVector qk = seed;
+    const IkSummary s = SolveIk(w.robot, w.tool_link, X_EN, X_WO * ms[k].X_ON, seed, &qk, ik);
+    if (!s.converged) {
+      std::ostringstream m;
+      m << "out of reach: no inverse kinematics for milestone " << k << " of " << ms.size() << " (" << s.message << ")";
+      *why = m.str();
+      return false;
+    }
+    q->push_back(qk);
+    seed = qk;
+  }
+  return true;
+}
+
+}  // namespace
+
 SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, const Workcell& w, const Pose& X_WO,
                           const Pose& X_EN, const JointVector& q_seed, const CollisionChecker& stitch_checker,
                           const IkOptions& ik, const SuturePathOptions& o) {
@@ -57,84 +142,107 @@ SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, co
     res.message = "no plan: " + plan.message;
     return res;
   }
-  res.milestones = NeedleMilestones(plan, wound, w.needle, o);
-  JointVector seed = q_seed;
-  for (size_t k = 0; k < res.milestones.size(); ++k) {
-    JointVector q = seed;
-    const IkSummary s = SolveIk(w.robot, w.tool_link, X_EN, X_WO * res.milestones[k].X_ON, seed, &q, ik);
-    if (!s.converged) {
+  const std::vector<NeedleMilestone> all = NeedleMilestones(plan, wound, w.needle, o);
+  std::vector<JointVector> q_all;
+  if (!SolveMilestones(all, w, X_WO, X_EN, q_seed, ik, &q_all, &res.message)) return res;
+  res.milestones = all;
+  res.q = q_all;
+  res.min_clearance_m = INFINITY;
+  int stop_at = -1;
+  std::string why;
+  if (!FinishLeg(plan, stitch_checker, o, &res.milestones, &res.q, &res.truncated, &res.min_clearance_m, &stop_at,
+                 &why)) {
+    // a regrasp: the jaws open at the last clear milestone less the backoff
+    // and slide back along the needle by the arc the rest of the turn needs
+    const int k_r = stop_at;
+    const double step = all.size() > 1 ? all[0].tip_angle_rad - all[1].tip_angle_rad : o.step_rad;
+    const Eigen::Vector2d lb = plan.points_L[kLeftBite] - plan.centre_L;
+    double left_bite_angle = std::atan2(lb.y(), lb.x());
+    while (left_bite_angle > plan.bite_angle_rad) left_bite_angle -= 2.0 * M_PI;
+    const double grasp = GraspArcPosition(w.needle, w.X_ED, X_EN);
+    const double reach = std::min(o.regrasp_max_m, w.needle.body_length_m() - o.regrasp_tail_margin_m - grasp);
+    const double r_needle = w.needle.radius_m();
+    const int n_max = static_cast<int>(std::floor(reach / (step * r_needle) + 1e-9));
+    std::string no_regrasp;
+    if (o.regrasp_max_m <= 0.0) {
+      no_regrasp = "";
+    } else if (k_r < 1 || all[k_r].tip_angle_rad > left_bite_angle - w.needle.tip_length_m / r_needle) {
+      no_regrasp = "; no regrasp: the tip is not through the left bite where the driver would stop";
+    } else if (n_max < 1) {
       std::ostringstream m;
-      m << "out of reach: no inverse kinematics for milestone " << k << " of " << res.milestones.size() << " ("
-        << s.message << ")";
-      res.message = m.str();
+      m << "; no regrasp: the grasp (" << std::fixed << std::setprecision(3) << grasp * 1e3
+        << " mm behind the tip's base) has no room to move back along the needle";
+      no_regrasp = m.str();
+    }
+    if (o.regrasp_max_m <= 0.0 || !no_regrasp.empty()) {
+      res.milestones.clear(), res.q.clear();
+      res.collides_before_exit = true;
+      res.message = why + no_regrasp;
       return res;
     }
-    res.q.push_back(q);
-    seed = q;
-  }
-  // collisions of the stitch: the needle may be in the tissue, nothing else may
-  PathCollisionReport rs = stitch_checker.CheckPath(res.q);
-  // past the left exit the turn goes on only while the driver stays clear
-  if (rs.collision && rs.first_segment >= 0) {
-    // the milestone before the colliding segment, less a margin (the arm
-    // leaves back along the path and must start clear)
-    const int margin = static_cast<int>(std::ceil(o.past_exit_backoff_rad / o.step_rad));
-    const int last_ok = std::max(0, rs.first_segment - margin);
-    if (res.milestones[last_ok].tip_angle_rad <= plan.exit_angle_rad - o.min_past_exit_rad) {
-      res.truncated = static_cast<int>(res.q.size()) - (last_ok + 1);
-      res.q.resize(last_ok + 1);
-      res.milestones.resize(last_ok + 1);
-      rs = stitch_checker.CheckPath(res.q);
+    const int n = std::min({n_max, static_cast<int>(all.size()) - 1 - k_r, k_r});
+    SuturePath::Regrasp& g = res.regrasp;
+    g.at_milestone = k_r;
+    g.arc_m = n * step * r_needle;
+    g.X_EN = RegraspedX_EN(w.needle, X_EN, g.arc_m);
+    g.milestones.assign(all.begin() + k_r, all.end());
+    std::string why2;
+    if (!SolveMilestones(g.milestones, w, X_WO, g.X_EN, q_all[k_r - n], ik, &g.q, &why2)) {
+      res.milestones.clear(), res.q.clear();
+      res.message = why + "; after a regrasp: " + why2;
+      return res;
     }
-  }
-  // the last pose clear by end_clearance_m: the milestones past the exit
-  // dropped until it is (the path up to it was clear already)
-  if (!rs.collision) {
-    const size_t full = res.q.size();
-    CollisionReport end = stitch_checker.Check(res.q.back());
-    while (end.min_clearance_m < o.end_clearance_m && res.q.size() > 1 &&
-           res.milestones[res.q.size() - 2].tip_angle_rad <= plan.exit_angle_rad - o.min_past_exit_rad) {
-      res.q.pop_back(), res.milestones.pop_back();
-      end = stitch_checker.Check(res.q.back());
-    }
-    res.truncated += static_cast<int>(full - res.q.size());
-    if (end.min_clearance_m < o.end_clearance_m) {
+    CollisionOptions in_tissue = w.collision;
+    in_tissue.allow_needle_in_tissue = true;
+    const CollisionChecker after = w.MakeChecker(g.X_EN, in_tissue);
+    res.truncated = 0;
+    if (!FinishLeg(plan, after, o, &g.milestones, &g.q, &res.truncated, &res.min_clearance_m, &stop_at, &why2)) {
       std::ostringstream m;
-      m << "the stitch would end with " << end.closest.body_a << " " << std::fixed << std::setprecision(2)
-        << end.min_clearance_m * 1e3 << " mm from " << end.closest.body_b << " (" << o.end_clearance_m * 1e3
-        << " mm needed to leave from there), even cut short " << o.min_past_exit_rad << " rad past the exit";
+      m << why << "; after a regrasp of " << std::fixed << std::setprecision(3) << g.arc_m * 1e3 << " mm: " << why2;
+      res.milestones.clear(), res.q.clear();
       res.collides_before_exit = true;
       res.message = m.str();
       return res;
     }
+    // the first leg up to the regrasp; the slide is its own path back over
+    // n milestones (the driver where it was; the needle stays in the tissue)
+    res.milestones.assign(all.begin(), all.begin() + k_r + 1);
+    res.q.assign(q_all.begin(), q_all.begin() + k_r + 1);
+    std::vector<JointVector> slide;
+    for (int k = k_r; k > k_r - n; --k) slide.push_back(q_all[k]);
+    slide.push_back(g.q.front());
+    if (const PathCollisionReport s = stitch_checker.CheckPath(slide); s.collision) {
+      res.milestones.clear(), res.q.clear();
+      res.collides_before_exit = true;
+      res.message = why + "; the regrasp's slide collides: " + s.at_first.closest.body_a + " with " +
+                    s.at_first.closest.body_b;
+      return res;
+    }
+    g.slide_q = std::move(slide);
+    g.planned = true;
   }
-  if (rs.collision) {
-    std::ostringstream m;
-    m << "the stitch collides between milestones " << rs.first_segment << " and " << rs.first_segment + 1 << " of "
-      << res.milestones.size() << ", before the tip is out: " << rs.at_first.closest.body_a << " with "
-      << rs.at_first.closest.body_b;
-    res.collides_before_exit = true;
-    res.message = m.str();
-    return res;
-  }
-  res.min_clearance_m = rs.min_clearance_m;
   // timing: the planned angular speed, each segment slowed to keep every joint within its limit
   const auto& lim = w.robot.limits();
-  auto segment_time = [&](const JointVector& a, const JointVector& b, double t_min) {
-    double t = t_min;
-    for (int j = 0; j < w.robot.num_joints(); ++j) t = std::max(t, std::abs(b[j] - a[j]) / (0.9 * lim[j].max_speed_rad_s));
-    return t;
-  };
   const double dt = o.step_rad / o.angular_speed_rad_s;
-  res.stitch.t_s.push_back(0.0);
-  res.stitch.q_rad.push_back(res.q.front());
-  for (size_t k = 1; k < res.q.size(); ++k) {
-    const double t = segment_time(res.q[k - 1], res.q[k], dt);
-    res.stitch.t_s.push_back(res.stitch.t_s.back() + t);
-    res.stitch.q_rad.push_back(res.q[k]);
-    for (int j = 0; j < w.robot.num_joints(); ++j)
-      res.max_joint_speed_fraction = std::max(res.max_joint_speed_fraction,
-                                              std::abs(res.q[k][j] - res.q[k - 1][j]) / t / lim[j].max_speed_rad_s);
+  auto timed = [&](const std::vector<JointVector>& q) {
+    JointTrajectory tr;
+    tr.t_s.push_back(0.0);
+    tr.q_rad.push_back(q.front());
+    for (size_t k = 1; k < q.size(); ++k) {
+      double t = dt;
+      for (int j = 0; j < w.robot.num_joints(); ++j) t = std::max(t, std::abs(q[k][j] - q[k - 1][j]) / (0.9 * lim[j].max_speed_rad_s));
+      tr.t_s.push_back(tr.t_s.back() + t);
+      tr.q_rad.push_back(q[k]);
+      for (int j = 0; j < w.robot.num_joints(); ++j)
+        res.max_joint_speed_fraction = std::max(res.max_joint_speed_fraction,
+                                                std::abs(q[k][j] - q[k - 1][j]) / t / lim[j].max_speed_rad_s);
+    }
+    return tr;
+  };
+  res.stitch = timed(res.q);
+  if (res.regrasp.planned) {
+    res.regrasp.slide = timed(res.regrasp.slide_q);
+    res.regrasp.stitch = timed(res.regrasp.q);
   }
   res.ok = true;
   return res;

@@ -241,11 +241,13 @@ SuturePlan PlanAtDepth(const WoundAnalysis& w, const NeedleGeometry& g, const Su
   p.exit_angle_rad = std::atan2(le.y() - C.y(), le.x() - C.x());
   if (p.exit_angle_rad > p.bite_angle_rad) p.exit_angle_rad -= 2.0 * M_PI;
   const double sweep = p.bite_angle_rad - p.exit_angle_rad;
-  if (sweep * r + o.exit_margin_m > o.grasp_arc_position_m) {
+  if (sweep * r + o.exit_margin_m > o.grasp_arc_position_m + o.regrasp_arc_m) {
     p.too_long = true;
     p.message = "the path is too long for the needle: " + Mm(sweep * r) + " of arc from the right bite to the left exit, " +
                 "and the tip must be " + Mm(o.exit_margin_m) + " past the exit before the grasp at " +
-                Mm(o.grasp_arc_position_m) + " reaches the bite";
+                Mm(o.grasp_arc_position_m) +
+                (o.regrasp_arc_m > 0.0 ? " (" + Mm(o.grasp_arc_position_m + o.regrasp_arc_m) + " after a regrasp)" : "") +
+                " reaches the bite";
     return p;
   }
   if (!OneTrack(w, o, &p)) return p;

@@ -74,4 +74,11 @@ struct Grasp {
 };
 Pose GraspToX_DN(const NeedleGeometry& g, const Grasp& grasp);
 
+// The grasped point's arc distance behind N's origin, from a grasp X_EN and
+// the jaw frame X_ED (D's origin projected onto the needle's circle).
+double GraspArcPosition(const NeedleGeometry& g, const Pose& X_ED, const Pose& X_EN);
+// The grasp after the jaws slid back along the needle by arc_m (the needle
+// turned forward in the jaws about its centre, in its plane).
+Pose RegraspedX_EN(const NeedleGeometry& g, const Pose& X_EN, double arc_m);
+
 }  // namespace octsuture

@@ -14,9 +14,11 @@
 //    same again shallower, in depth steps down to the minimum — one loop.
 //    A plan the needle cannot complete is refused before any motion.  The
 //    operator approves the plan (hook).
-// 4. Execute the approach and the stitch open loop.  If the arm refuses or
-//    faults, the needle leaves along its own track (the executed path
-//    reversed) and the procedure stops there.  After the stitch the needle
+// 4. Execute the approach and the stitch open loop (where the plan has a
+//    regrasp: the first leg, the jaws opened (hook), the slide back along
+//    the needle, the jaws closed (hook), the second leg).  If the arm refuses
+//    or faults, the needle leaves along its own track (the executed path
+//    reversed, the regrasp undone) and the procedure stops there.  After the stitch the needle
 //    is released and the suture pulled through (hook); the driver leaves
 //    back along the stitch's milestones and parks.
 // 5. Grade: a region volume about the plan's plane, the suture's crossings
@@ -79,6 +81,10 @@ struct ProcedureHooks {
   // before any motion toward the tissue: false (and *why) refuses the plan
   std::function<bool(const SuturePlan&, const SuturePath&, std::string* why)> approve_plan;
   std::function<void()> release_needle;  // after the stitch: let go, pull the suture through
+  // a regrasp mid-stitch (suture_path.h): the jaws let go of the needle (held
+  // by the tissue), and after the driver's slide back along it take it again.
+  // Without both, no stitch is planned with a regrasp.
+  std::function<void()> open_jaws, close_jaws;
   std::function<void(const std::string& stage)> on_stage;  // progress
   std::function<void(const CalibrationViewRecord&, const Volume8&)> on_calibration_view;
 };

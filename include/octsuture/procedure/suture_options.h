@@ -1,7 +1,8 @@
 // The suture planner's and the stitch path's thresholds: scenario keys
 // planning.plan.<field> and planning.path.<field> (common/scenario.cc), each
 // default here and nowhere else (grasp_arc_position_m is the scenario's
-// grasp.arc_position_m, not a key of its own).
+// grasp.arc_position_m and regrasp_arc_m the path's regrasp reach, not keys
+// of their own).
 #pragma once
 
 #include <cmath>
@@ -19,6 +20,10 @@ struct SuturePlanOptions {
   // jaws stay clear of it)
   double grasp_arc_position_m = 10.0e-3;  // the grasped point, arc distance behind N's origin
   double exit_margin_m = 1.0e-3;          // needle beyond the left exit before the jaws reach the right bite
+  // how far a regrasp may move the grasp back along the needle (the path's
+  // regrasp_max_m within the needle's tail margin; 0: no regrasp): the arc
+  // in front of the grasp may be this much longer
+  double regrasp_arc_m = 0.0;
   // across the wound the tip's circle passes at least this above the
   // wound's floor (else the needle cuts it again)
   double cavity_clearance_m = 0.1e-3;
@@ -56,6 +61,17 @@ struct SuturePathOptions {
   // arm's repeatability put it tens of µm off the plan (otherwise refused,
   // as a stitch that collides before the tip is out)
   double end_clearance_m = 0.3e-3;
+  // where the driver would reach the tissue before the tip is out (however
+  // cut short), a regrasp: at the last clear milestone less the backoff, with
+  // the tip through the left bite (the needle held by both walls), the jaws
+  // open, slide back along the needle by the arc the rest of the turn needs
+  // (at most this), close, and the turn goes on (0: never).  The hooks that
+  // open and close the jaws are the caller's (the bench's operator, the
+  // simulated world)
+  double regrasp_max_m = 1.5e-3;
+  // the grasp after a regrasp at least this far from the needle's tail end
+  // (the jaws' half width, 0.3 mm, and a margin)
+  double regrasp_tail_margin_m = 0.8e-3;
   double angular_speed_rad_s = 0.35;     // about the centre (about 20°/s)
 };
 

@@ -36,8 +36,23 @@ struct SuturePath {
   bool ok = false;
   std::string message;
   std::vector<NeedleMilestone> milestones;
-  std::vector<JointVector> q;        // one per milestone
+  std::vector<JointVector> q;        // one per milestone (up to the regrasp, where there is one)
   JointTrajectory approach, stitch;  // the procedure's free move to the first milestone; the milestones
+  // Where the driver would reach the tissue before the tip is out: at
+  // milestone at_milestone the jaws open (the needle stays, held by the
+  // tissue), the driver slides back along the needle by arc_m (slide: the
+  // first leg's joints backwards), the jaws close on the grasp X_EN, and the
+  // turn goes on from the same milestone (stitch, over milestones and q).
+  struct Regrasp {
+    bool planned = false;
+    int at_milestone = -1;
+    double arc_m = 0.0;
+    Pose X_EN = Pose::Identity();
+    std::vector<JointVector> slide_q;
+    std::vector<NeedleMilestone> milestones;
+    std::vector<JointVector> q;
+    JointTrajectory slide, stitch;
+  } regrasp;
   double max_joint_speed_fraction = 0.0;  // of the limits, over the stitch
   double min_clearance_m = 0.0;           // of the stitch (needle–tissue excepted)
   int truncated = 0;                      // milestones past the exit left out (the driver would touch the tissue)
