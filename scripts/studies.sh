@@ -53,6 +53,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed73457_regraded]="regrade $sc --from $out/trials_${m}_seed73457"
   # the procedure in the core at 29557f3: completion, one track, accuracy and the grader (fresh seed)
   study[trials_${m}_seed91573]="run $sc --random-wounds --trials 50 --seed 91573 --no-pictures --volumes --set tissue.material=$m"
+  # with the regrasp where the driver would reach the tissue before the tip is out (fresh seed)
+  study[trials_${m}_seed30817]="run $sc --random-wounds --trials 50 --seed 30817 --no-pictures --volumes --set tissue.material=$m"
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"
   # the wounds of the first trial study (the default seed, seven per material)
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"

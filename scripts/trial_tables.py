@@ -119,6 +119,15 @@ def tables(path):
                f"| {rms(all_err) * 1e6:.0f} / {worst * 1e6:.0f} |")
     if complete and f"{POINTS[0]}_shallow_length_m" in complete[0]:
         out += ["", *where_the_grader_errs(complete)]
+    if complete and "regrasp_arc_m" in complete[0]:
+        regrasped = [r for r in complete if number(r, "regrasp_arc_m") > 0.0]
+        depths = sorted(number(r, "depth_fraction") for r in complete)
+        line = (f"Depth {depths[0] * 100:.0f}–{depths[-1] * 100:.0f} % of the wound's, "
+                f"{sum(d > 0.8 - 1e-9 for d in depths)} of {len(complete)} at 80 %; "
+                f"{len(regrasped)} with a regrasp")
+        if regrasped:
+            line += " (trials " + ", ".join(f"{r['trial']}: {number(r, 'regrasp_arc_m') * 1e3:.2f} mm" for r in regrasped) + ")"
+        out += ["", line + "."]
     walls = [number(r, "wall_s") for r in rows]
     walls = [w for w in walls if math.isfinite(w)]
     if walls:

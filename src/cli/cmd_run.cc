@@ -180,6 +180,8 @@ void Run(const Args& a) {
   for (int i = 0; i < 4; ++i) csv << ',' << SuturePointName(i) << "_track_angle_rad";
   for (int i = 0; i < 4; ++i) csv << ',' << SuturePointName(i) << "_grader_off_thread_m";
   for (int i = 0; i < 4; ++i) csv << ',' << SuturePointName(i) << "_shallow_length_m";
+  // the plan's depth (of the wound's) and a regrasp's planned arc (0: none)
+  csv << ",depth_fraction,regrasp_arc_m";
   csv << "\n" << std::setprecision(9);
   for (int t = a.study.start; t < a.study.start + a.study.trials; ++t) {
     const Scenario s = TrialScenario(base, a.study, t);
@@ -211,6 +213,8 @@ void Run(const Args& a) {
     for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_crossings ? ev.stitch.track_angle_rad[i] : NAN);
     for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_grader_error ? ev.grader_off_thread_m[i] : NAN);
     for (int i = 0; i < 4; ++i) csv << ',' << (ev.has_crossings ? ev.stitch.shallow_length_m[i] : NAN);
+    csv << ',' << (est.plan.ok ? est.plan.depth_fraction : NAN) << ','
+        << (est.path.regrasp.planned ? est.path.regrasp.arc_m : 0.0);
     csv << "\n";
     csv_file.Flush();
     if (a.pictures) {

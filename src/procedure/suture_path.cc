@@ -208,6 +208,7 @@ SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, co
     // n milestones (the driver where it was; the needle stays in the tissue)
     res.milestones.assign(all.begin(), all.begin() + k_r + 1);
     res.q.assign(q_all.begin(), q_all.begin() + k_r + 1);
+    res.min_clearance_m = std::min(res.min_clearance_m, stitch_checker.CheckPath(res.q).min_clearance_m);
     std::vector<JointVector> slide;
     for (int k = k_r; k > k_r - n; --k) slide.push_back(q_all[k]);
     slide.push_back(g.q.front());
