@@ -2,8 +2,10 @@
 
 #include <chrono>
 #include <cmath>
+#include <iomanip>
 #include <numbers>
 #include <random>
+#include <sstream>
 
 #include "octsuture/kinematics/ik.h"
 
@@ -51,10 +53,12 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   const Tissue& tissue = world.tissue();
   const NeedleGeometry& g = s.needle;
   const double r = g.radius_m();
-  // The stitch frame S: the OCT's axes (x across, y up = −y_O, z = −z_O, as
-  // T's when the tissue is not tilted), its origin on the unwounded surface
-  // level above the wound's deepest point in the stitch plane z_T = 0.  The
-  // needle turns about S's z axis, in the B-scan plane, as the paper's planner.
+  // The stitch frame S: in the B-scan plane (z = −z_O), x along the
+  // unwounded surface's line in that plane, y up from it (as T's when the
+  // tissue is not tilted; levelled, as the paper's planner levels the
+  // B-scan), its origin on the unwounded surface level above the wound's
+  // deepest point in the stitch plane z_T = 0.  The needle turns about S's z
+  // axis, in the B-scan plane.
   const WoundShape& wound = tissue.wound();
   const double cx = wound.CentreX(0.0), depth = wound.WoundDepth(cx, 0.0);
   const Pose X_WT = tissue.X_WT();
@@ -66,6 +70,11 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
     R_WS.col(1) = -R_WO.col(1);
     R_WS.col(2) = -R_WO.col(2);
     X_TS.linear() = X_WT.linear().transpose() * R_WS;
+    // turned about z_S onto the surface's line: the surface normal y_T, in S,
+    // crossed with z_S
+    const Eigen::Vector3d n_S = X_TS.linear().transpose() * Eigen::Vector3d::UnitY();
+    const double level = std::atan2(-n_S.x(), n_S.y());
+    X_TS.linear() = X_TS.linear() * Eigen::AngleAxisd(level, Eigen::Vector3d::UnitZ()).toRotationMatrix();
     X_TS.translation() = Eigen::Vector3d(cx, 0.0, 0.0);
   }
   CollisionOptions copt = w.collision;
@@ -73,10 +82,42 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   const CollisionChecker stitch_checker = w.MakeChecker(truth.X_EN, copt);
   const double dphi = 0.5 * std::numbers::pi / 180.0;
   std::vector<JointVector> stitch;
-  // a deep wound may bring the driver's jaws down to the tissue before the
-  // tip is out: then the stitch is made shallower, in steps of 10 % of the depth
-  for (double fraction = opt.depth_fraction; fraction > 0.25 && stitch.empty(); fraction -= 0.1) {
+  // where the stitch circle goes under the rest surface, outside the rim on
+  // each side (the right bite from +x, the left exit from −x; < 0: inside)
+  auto rim_clearance = [&](const Eigen::Vector3d& p_SC) {
+    const Eigen::Vector3d c_T = X_TS * p_SC, u_T = X_TS.linear() * Eigen::Vector3d::UnitX(),
+                          v_T = X_TS.linear() * Eigen::Vector3d::UnitY();
+    const double r_tip = std::hypot(r, g.tip_length_m);  // the tip's path, which cuts the holes
+    double out[2] = {NAN, NAN};
+    for (int side = 0; side < 2; ++side) {
+      const double sgn = side == 0 ? 1.0 : -1.0;
+      // from the circle's side, level with the centre, down toward its bottom
+      for (double a = 0.0; a <= 0.5 * std::numbers::pi; a += 1e-4) {
+        const Eigen::Vector3d p = c_T + r_tip * (sgn * std::cos(a) * u_T - std::sin(a) * v_T);
+        if (p.y() < wound.TopHeight(p.x(), p.z())) {
+          out[side] = sgn * (p.x() - wound.CentreX(p.z())) - wound.HalfWidth(p.z());
+          break;
+        }
+      }
+    }
+    return std::min(out[0], out[1]);
+  };
+  // as the planned stitch: a deep wound may bring the driver's jaws down to
+  // the tissue before the tip is out, and a stitch may come out through the
+  // surface too near a rim (planning.plan.rim_margin_widths needle widths):
+  // then shallower, in steps of 10 % of the depth, down to the planner's
+  // minimum (planning.plan.min_depth_fraction); none: no stitch
+  const double rim_margin = s.planning.plan.rim_margin_widths * g.width_m;
+  for (double fraction = opt.depth_fraction; fraction > s.planning.plan.min_depth_fraction - 1e-9 && stitch.empty();
+       fraction -= 0.1) {
     const Eigen::Vector3d p_SC(0.0, r - fraction * depth, 0.0);
+    if (const double rc = rim_clearance(p_SC); !(rc >= rim_margin)) {
+      std::ostringstream m;
+      m << "no stitch: at " << std::lround(100.0 * fraction) << " % depth the circle goes into the surface "
+        << std::fixed << std::setprecision(3) << rc * 1e3 << " mm outside a rim (" << rim_margin * 1e3 << " mm needed)";
+      res.message = m.str();
+      continue;
+    }
     auto pose_TN = [&](double phi) { return X_TS * StitchPose_TN(p_SC, r, phi); };
     // the tip 0.3 mm above the unwounded surface on the far side
     double exit_angle = std::numbers::pi / 2;
@@ -106,8 +147,7 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
     stitch = std::move(path);
     res.depth_fraction = fraction;
     res.p_TC = X_TS * p_SC;
-    const double yc = r - fraction * depth;  // the circle's centre above the level
-    res.rim_clearance_m = std::abs(yc) < r ? std::sqrt(r * r - yc * yc) - wound.HalfWidth(0.0) : NAN;
+    res.rim_clearance_m = rim_clearance(p_SC);
   }
   if (stitch.empty()) return res;
   SimArm& arm = world.arm();

@@ -1,8 +1,10 @@
 // A scripted stitch in the simulated world: the needle turned about a fixed
 // centre above the wound, in the wound's cross-section, deep enough to reach
-// 80 % of the wound's depth (shallower in 10 % steps where the driver would
-// reach the tissue before the tip has turned min_past_exit_rad past the
-// exit, as the planned stitch); then withdrawal, pull-through and relaxation.
+// 80 % of the wound's depth (shallower in 10 % steps, down to the planner's
+// minimum depth, where the driver would reach the tissue before the tip has
+// turned min_past_exit_rad past the exit or the circle would go into the
+// surface within the planner's rim margin of a rim, as the planned stitch;
+// none: no stitch); then withdrawal, pull-through and relaxation.
 // It exercises the world (arm, tissue, needle–tissue interaction, ground
 // truth) without the planner under test: its path is made from the truth.
 #pragma once
@@ -38,8 +40,8 @@ struct InsertionResult {
   Eigen::Vector3d p_TC = Eigen::Vector3d::Zero();  // the stitch circle's centre, T
   double end_angle_rad = 0.0;
   double depth_fraction = 0.0;              // of the wound's depth, as made
-  // where the stitch circle meets the unwounded surface level, its distance
-  // outside the wound's rim (the nearer of the two sides; < 0: inside)
+  // where the stitch circle goes into the rest surface, its distance outside
+  // the wound's rim (the nearer of the two sides; < 0: inside)
   double rim_clearance_m = NAN;
   StitchAccount account;                    // the world's account of the stitch
   double wall_time_s = 0.0;

@@ -38,7 +38,7 @@ void Run(const Args& a) {
   for (const char* n : names) csv << ",moved_" << n << "_m,vs_rigid_" << n << "_m";
   csv << "\n" << std::setprecision(9);
   std::vector<double> moved[4], vs_rigid[4], walls;
-  int ok = 0, finite = 0;
+  int ok = 0, finite = 0, made = 0;  // made: a depth was found (else "no stitch", the reason recorded)
   std::map<size_t, int> by_crossings;  // crossings per stitch → stitches
   nlohmann::json stitches = nlohmann::json::array();
   Progress progress("insertions", a.study.trials);
@@ -64,6 +64,7 @@ void Run(const Args& a) {
       stitches.push_back({{"i", i}, {"seed", s.seed}, {"ok", r.ok}, {"message", r.message}, {"crossings", cj}});
     }
     ok += r.ok;
+    made += r.depth_fraction > 0.0;
     finite += st.finite;
     walls.push_back(r.wall_time_s);
     csv << i << ',' << s.seed << ',' << s.wound.shape << ',' << s.wound.width_m << ',' << s.wound.depth_m << ','
@@ -89,7 +90,7 @@ void Run(const Args& a) {
     for (double x : v) sum += x, mx = std::max(mx, x);
     return nlohmann::json{{"n", v.size()}, {"mean_m", sum / static_cast<double>(v.size())}, {"max_m", mx}};
   };
-  nlohmann::json j = {{"material", base.tissue.material}, {"trials", a.study.trials}, {"random_wounds", a.study.random_wounds}, {"ok", ok}, {"finite", finite},
+  nlohmann::json j = {{"material", base.tissue.material}, {"trials", a.study.trials}, {"random_wounds", a.study.random_wounds}, {"ok", ok}, {"made", made}, {"finite", finite},
                       {"wall_time_s", stats(walls)}};
   for (const auto& [n, c] : by_crossings) j["stitches_by_crossings"][std::to_string(n)] = c;
   j["stitches"] = stitches;
@@ -99,7 +100,8 @@ void Run(const Args& a) {
   }
   csv_file.Commit();
   WriteFileAtomically(dir + "/insertions.json", j.dump(2) + "\n");
-  std::cout << a.study.trials << " insertions (" << base.tissue.material << "): " << ok << " one track, " << finite
+  std::cout << a.study.trials << " insertions (" << base.tissue.material << "): " << made << " made (the rest: no stitch, "
+            << "the reason in the CSV), " << ok << " one track, " << finite
             << " free of NaN/inf; crossings per stitch:";
   for (const auto& [n, c] : by_crossings) std::cout << ' ' << n << " × " << c;
   std::cout << "\n";
@@ -121,7 +123,8 @@ const Register reg{{"insertions", "Run many scripted stitches (random wounds, ti
                       AddStudyOptions(sub, &a->study, "stitch", 10, true, false);
                       sub->add_option("--depth-fraction", a->insertion.depth_fraction,
                                       "the depth the stitch aims at, as a fraction of the wound's depth (it goes "
-                                      "shallower in steps of 0.1 where the driver would reach the tissue)")
+                                      "shallower in steps of 0.1, down to planning.plan.min_depth_fraction, where "
+                                      "the driver would reach the tissue or the circle would come out too near a rim)")
                           ->default_val(a->insertion.depth_fraction)
                           ->check(CLI::Range(0.3, 1.0));
                       sub->callback([a] { Run(*a); });
