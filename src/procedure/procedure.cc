@@ -153,7 +153,8 @@ bool Plan(Run& r) {
   return true;
 }
 
-// 4. open loop: the approach, the stitch; on a refusal or fault, back along
+// 4. open loop: the approach, the stitch (with a regrasp: its two legs, the
+// jaws opened and closed about the slide); on a refusal or fault, back along
 // what was executed.  Then the needle is released and the driver leaves.
 bool Execute(Run& r) {
   r.Stage("execute");
@@ -178,41 +179,27 @@ bool Execute(Run& r) {
     r.rec.execute_s = Since(t0);
     return r.End(ProcedureOutcome::kStopped, msg);
   };
-  // a leg from where the arm is (its first knot taken as reached)
-  auto leg = [&](const JointTrajectory& planned) {
+  // each leg from where the arm is (its first knot taken as reached); on a
+  // refusal or fault, back out
+  auto leg = [&](const char* what, const JointTrajectory& planned) {
+    undo.push_back(back_along(&planned));
     JointTrajectory tr = planned;
     tr.q_rad.front() = r.arm.JointPositions();
-    r.arm.Execute(tr);
+    try {
+      r.arm.Execute(tr);
+    } catch (const std::exception& e) {
+      return back_out(what, e.what());
+    }
+    return true;
   };
-  undo.push_back(back_along(&p.approach));
-  try {
-    r.arm.Execute(p.approach);
-  } catch (const std::exception& e) {
-    return back_out("the approach", e.what());
-  }
-  undo.push_back(back_along(&p.stitch));
-  try {
-    leg(p.stitch);
-  } catch (const std::exception& e) {
-    return back_out("the stitch", e.what());
-  }
+  if (!leg("the approach", p.approach) || !leg("the stitch", p.stitch)) return false;
   if (g.planned) {
     r.hooks.open_jaws();
     undo.push_back(r.hooks.close_jaws);
-    undo.push_back(back_along(&g.slide));
-    try {
-      leg(g.slide);
-    } catch (const std::exception& e) {
-      return back_out("the regrasp's slide", e.what());
-    }
+    if (!leg("the regrasp's slide", g.slide)) return false;
     r.hooks.close_jaws();
     undo.push_back(r.hooks.open_jaws);
-    undo.push_back(back_along(&g.stitch));
-    try {
-      leg(g.stitch);
-    } catch (const std::exception& e) {
-      return back_out("the stitch after the regrasp", e.what());
-    }
+    if (!leg("the stitch after the regrasp", g.stitch)) return false;
   }
   r.rec.execute_s = Since(t0);
   if (r.hooks.release_needle) r.hooks.release_needle();
