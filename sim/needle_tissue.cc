@@ -358,9 +358,7 @@ bool NeedleTissue::AddBodyContacts() {
     const Eigen::Vector3d X = RestPointAt(c);
     if (!InsideRest(X)) continue;
     // the surface point over it, along the surface's normal
-    Eigen::Vector3d Xs(X.x(), w.TopHeight(X.x(), X.z()), X.z());
-    const Eigen::Vector3d n = SurfaceNormal_T(Xs);
-    Xs = BoundaryBetween(X, X + n * ((Xs - X).dot(n) + 1e-4));
+    const Eigen::Vector3d Xs = SurfacePointOver(X);
     if (!AddPoint(Xs, sigma, false)) continue;
     Point& p = track_.back();
     p.body = true;

@@ -13,7 +13,7 @@ namespace octsuture {
 
 class OutputFile {
  public:
-  explicit OutputFile(std::string path, bool binary = false);  // binary: kept for the callers' intent; no text mode on POSIX
+  explicit OutputFile(std::string path);  // bytes as written (POSIX has no text mode)
   // not committed: the temporary file is removed, unless Flush has pushed
   // rows out to it (those stay there, under NAME.partial)
   ~OutputFile();
@@ -44,6 +44,6 @@ class OutputFile {
 };
 
 // the whole content at once, through an OutputFile
-void WriteFileAtomically(const std::string& path, const std::string& content, bool binary = false);
+void WriteFileAtomically(const std::string& path, const std::string& content);
 
 }  // namespace octsuture

@@ -69,7 +69,7 @@ class OutputFile::Buffer : public std::streambuf {
   int err_ = 0;
 };
 
-OutputFile::OutputFile(std::string path, bool /*binary*/)
+OutputFile::OutputFile(std::string path)
     : path_(std::move(path)), temp_(path_ + ".partial"), out_(nullptr) {
   const int fd = ::open(temp_.c_str(), O_WRONLY | O_CREAT | O_TRUNC | O_CLOEXEC, 0644);
   if (fd < 0) {
@@ -113,8 +113,8 @@ void OutputFile::Commit() {
   committed_ = true;
 }
 
-void WriteFileAtomically(const std::string& path, const std::string& content, bool binary) {
-  OutputFile f(path, binary);
+void WriteFileAtomically(const std::string& path, const std::string& content) {
+  OutputFile f(path);
   f.stream().write(content.data(), static_cast<std::streamsize>(content.size()));
   f.Commit();
 }

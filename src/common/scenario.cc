@@ -381,8 +381,16 @@ std::string Where(const std::string& file, const YAML::Mark& m) {
 // text from a file as an error message shows it: at most 80 characters
 std::string Cut(const std::string& text) { return text.size() <= 80 ? text : text.substr(0, 77) + "..."; }
 
+// 'text' (built by appending: GCC 12 warns falsely of overlapping copies in "'" + text)
+std::string Quoted(const std::string& text) {
+  std::string q = "'";
+  q += text;
+  q += '\'';
+  return q;
+}
+
 std::string Shown(const YAML::Node& n) {
-  if (n.IsScalar()) return "'" + Cut(n.Scalar()) + "'";
+  if (n.IsScalar()) return Quoted(Cut(n.Scalar()));
   if (n.IsSequence()) return "a list";
   if (n.IsMap()) return "a map";
   return "nothing";
@@ -546,13 +554,13 @@ void CheckKeys(const YAML::Node& node, const std::string& prefix, const std::set
     // a dotted name would pass as a leaf's path but never be applied (the
     // values are read through the nested maps; --set nests its path)
     if (name.find('.') != std::string::npos)
-      throw std::runtime_error(Where(file, kv.first.Mark()) + ": key '" + name.substr(0, 80) +
+      throw std::runtime_error(Where(file, kv.first.Mark()) + ": key '" + Cut(name) +
                                "': a key in a file may not contain '.'; nest it (a: {b: value}), or use --set " +
-                               name.substr(0, 80) + "=value");
+                               Cut(name) + "=value");
     // yaml-cpp keeps both and reads the first
     const auto [first, fresh] = seen.emplace(name, kv.first.Mark());
     if (!fresh)
-      throw std::runtime_error(Where(file, kv.first.Mark()) + ": key '" + key.substr(0, 120) +
+      throw std::runtime_error(Where(file, kv.first.Mark()) + ": key '" + Cut(key) +
                                "' appears twice (first at line " + std::to_string(first->second.line + 1) + ")");
     if (leaves.count(key)) continue;
     if (branches.count(key)) {
@@ -603,7 +611,7 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
   // the name is a folder's name under results/: it may not leave it
   if (s.name.empty() || s.name.size() > 64 || s.name[0] == '.' ||
       s.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-") != std::string::npos)
-    fail("name", "'" + s.name.substr(0, 64) + "': 1 to 64 letters, digits, '.', '_' or '-', not starting with '.' "
+    fail("name", Quoted(s.name.substr(0, 64)) + ": 1 to 64 letters, digits, '.', '_' or '-', not starting with '.' "
                  "(it names a folder under results/)");
   std::string why;
   if (!s.needle.IsValid(&why)) fail(why.substr(0, why.find(' ')), why);

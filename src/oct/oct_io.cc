@@ -205,7 +205,7 @@ struct RawWriter::Impl {
 RawWriter::RawWriter(const std::string& path, const SweepModel& sweep, const ScanPattern& pattern)
     : impl_(std::make_unique<Impl>()) {
   impl_->path = path;
-  impl_->file = std::make_unique<OutputFile>(path, true);
+  impl_->file = std::make_unique<OutputFile>(path);
   impl_->out = &impl_->file->stream();
   impl_->k_samples = sweep.k_samples;
   impl_->ascans = pattern.ascans;
@@ -331,7 +331,7 @@ void RawReplayScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) 
 // ---- NRRD
 
 void WriteNrrd(const std::string& path, const Volume8& v) {
-  OutputFile file(path, true);
+  OutputFile file(path);
   std::ostream& o = file.stream();
   // axis directions in W, mm per voxel
   const Eigen::Matrix3d R = v.X_WO.linear();
@@ -463,7 +463,7 @@ void WritePng(const std::string& path, const std::uint8_t* pixels, int rows, int
     png_write_row(png, const_cast<png_bytep>(pixels + static_cast<size_t>(r) * cols * channels));
   png_write_end(png, nullptr);
   png_destroy_write_struct(&png, &info);
-  WriteFileAtomically(path, bytes, true);
+  WriteFileAtomically(path, bytes);
 }
 
 }  // namespace
