@@ -108,6 +108,38 @@ void RunDefault(const std::string& material) {
   EXPECT_NEAR(r.estimates.plan.suture_depth_m, 0.8 * r.estimates.wound.depth_m, 1e-15);
 }
 
+// The random wounds' widest and deepest U (5.1 × 3.1 mm), level: the arc is
+// too long for the grasp at every depth, so the procedure regrasps once; the
+// stitch is one track, the true grasp moved by the planned arc (off by what
+// the two moves' repeatability, 10 µm each at the flange, makes of it), and
+// the holes in the top surface lie where planned.  The wall crossings are
+// the tissue's (its right exit, cut in the first leg before any regrasp, lies
+// 0.34 mm from the plan, the wall dragged by the needle: what every study
+// finds at the right exit, larger in a wall this deep); studies measure them.
+constexpr double kRegraspArc_m = 40e-6;
+
+TEST(Trial, AWoundTheGraspCannotFinishCompletesWithARegrasp) {
+  Scenario s;
+  s.tissue.material = "phantom";
+  s.oct.samples = Eigen::Vector3i(400, 1327, 360);
+  s.calibration.views = 6;
+  s.wound.shape = "u";
+  s.wound.width_m = 5.1e-3;
+  s.wound.depth_m = 3.1e-3;
+  const TrialRecord r = RunTrial(StitchScenario(s, 0), "(test)");
+  ASSERT_TRUE(r.complete()) << TrialOutcomeName(r.outcome) << ": " << r.message;
+  const SuturePath::Regrasp& g = r.estimates.path.regrasp;
+  ASSERT_TRUE(g.planned);
+  const TrialEvaluation& e = r.evaluation;
+  EXPECT_EQ(e.stitch.regrasps, 1);
+  EXPECT_NEAR(e.stitch.regrasp_arc_m, g.arc_m, kRegraspArc_m);
+  EXPECT_TRUE(e.stitch.OneTrack()) << e.stitch.Describe();
+  for (int i : {kRightBite, kLeftExit}) EXPECT_LT(e.truth_error_O[i].norm(), kPlanVsTruth_m) << SuturePointName(i);
+  for (int i = 0; i < 4; ++i) std::cout << SuturePointName(i) << " true − plan " << e.truth_error_O[i].norm() * 1e3 << " mm\n";
+  std::cout << "regrasp of " << g.arc_m * 1e3 << " mm (true " << e.stitch.regrasp_arc_m * 1e3 << " mm) at "
+            << std::lround(100.0 * r.estimates.plan.depth_fraction) << " % depth\n";
+}
+
 TEST(Trial, PhantomOnTheScenariosWound) { RunDefault("phantom"); }
 TEST(Trial, PorcineSkinOnTheScenariosWound) { RunDefault("porcine_skin"); }
 TEST(Trial, PhantomOverFiveRandomWounds) { RunFive("phantom"); }
