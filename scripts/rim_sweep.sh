@@ -2,8 +2,11 @@
 # Scripted stitches whose bite lands nearer and nearer the wound's rim: at
 # what rim clearance the needle drags the rim instead of cutting it (the
 # planner's planning.plan.rim_margin_widths).  Each stitch is one
-# `octsuture insertions --trials 1` with the wound set by keys; the widths
-# step the circle's meeting with the surface outward from the rim in 0.05 mm.
+# `octsuture insertions --trials 1 --inside-planner-limits` with the wound set
+# by keys; the widths step the needle body's circle's meeting with the level
+# outward from the rim in 0.05 mm (the rim_clearance_m column, since 2f0435d,
+# is where the tip's circle, of a 0.12 mm larger radius, goes into the rest
+# surface)
 #
 #   scripts/rim_sweep.sh OUT_DIR      (OCTSUTURE_CLI=PATH: the binary to run)
 #
@@ -25,7 +28,7 @@ run() {  # material shape depth_m fraction step
   local w name
   w=$(awk -v c="$c" 'BEGIN { printf "%.6g", (5.386 - 2 * c) * 1e-3 }')
   name="${m}_${shape}_d${d}_f${f}_c${c}"
-  local cmd=("$cli" insertions "$sc" --seed 61603 --trials 1 --depth-fraction "$f" --set "tissue.material=$m"
+  local cmd=("$cli" insertions "$sc" --seed 61603 --trials 1 --depth-fraction "$f" --inside-planner-limits --set "tissue.material=$m"
              --set "wound.shape=$shape" --set "wound.width_m=$w" --set "wound.depth_m=$d" --out "$out/runs/$name" --force)
   echo "${cmd[*]}" >> "$out/commands.txt"
   echo "== $name"

@@ -107,11 +107,11 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   // surface too near a rim (planning.plan.rim_margin_widths needle widths):
   // then shallower, in steps of 10 % of the depth, down to the planner's
   // minimum (planning.plan.min_depth_fraction); none: no stitch
-  const double rim_margin = s.planning.plan.rim_margin_widths * g.width_m;
-  for (double fraction = opt.depth_fraction; fraction > s.planning.plan.min_depth_fraction - 1e-9 && stitch.empty();
-       fraction -= 0.1) {
+  const double rim_margin = opt.planner_limits ? s.planning.plan.rim_margin_widths * g.width_m : -INFINITY;
+  const double min_fraction = opt.planner_limits ? s.planning.plan.min_depth_fraction : 0.3;
+  for (double fraction = opt.depth_fraction; fraction > min_fraction - 1e-9 && stitch.empty(); fraction -= 0.1) {
     const Eigen::Vector3d p_SC(0.0, r - fraction * depth, 0.0);
-    if (const double rc = rim_clearance(p_SC); !(rc >= rim_margin)) {
+    if (const double rc = rim_clearance(p_SC); opt.planner_limits && !(rc >= rim_margin)) {
       std::ostringstream m;
       m << "no stitch: at " << std::lround(100.0 * fraction) << " % depth the circle goes into the surface "
         << std::fixed << std::setprecision(3) << rc * 1e3 << " mm outside a rim (" << rim_margin * 1e3 << " mm needed)";

@@ -28,6 +28,9 @@ struct InsertionOptions {
   // (at the scenario's planning.path.angular_speed_rad_s)
   double start_angle_rad = -0.45;
   double depth_fraction = 0.8;        // of the wound's depth, as the paper's planner
+  // false: neither the planner's minimum depth nor its rim margin bounds the
+  // stitch (a sweep across the margin: scripts/rim_sweep.sh)
+  bool planner_limits = true;
   // past the angle where the tip leaves the rest surface (0.3 mm above it)
   // the needle turns on as far as the driver stays clear, up to the
   // scenario's planning.path.overturn_rad, and at least its

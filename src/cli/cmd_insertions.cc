@@ -127,6 +127,9 @@ const Register reg{{"insertions", "Run many scripted stitches (random wounds, ti
                                       "the driver would reach the tissue or the circle would come out too near a rim)")
                           ->default_val(a->insertion.depth_fraction)
                           ->check(CLI::Range(0.3, 1.0));
+                      sub->add_flag_callback("--inside-planner-limits", [a] { a->insertion.planner_limits = false; },
+                                             "make the stitch however near a rim its circle comes out, and down to "
+                                             "30 % depth (a sweep across the planner's margins)");
                       sub->callback([a] { Run(*a); });
                     }}};
 
