@@ -8,7 +8,7 @@
 // - the complete ones: calibration, one track, the plan's geometry, and
 //   per point the RMS of the true crossings against the plan;
 // - at least kMinComplete of the five complete.  A regression guard only:
-//   today 4 of 5 complete in each material at test resolution (phantom
+//   when last counted (before the regrasp) 4 of 5 completed in each material at test resolution (phantom
 //   trial 0, a narrow deep notch: the wound analysis cuts across it along an
 //   artefact line and the plan follows, failed at grading; porcine-skin
 //   trial 0, a wide shallow wound, refused before motion: at 50 % depth the
