@@ -163,32 +163,29 @@ SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, co
     const double reach = std::min(o.regrasp_max_m, w.needle.body_length_m() - o.regrasp_tail_margin_m - grasp);
     const double r_needle = w.needle.radius_m();
     const int n_max = static_cast<int>(std::floor(reach / (step * r_needle) + 1e-9));
-    std::string no_regrasp;
-    if (o.regrasp_max_m <= 0.0) {
-      no_regrasp = "";
-    } else if (k_r < 1 || all[k_r].tip_angle_rad > left_bite_angle - w.needle.tip_length_m / r_needle) {
-      no_regrasp = "; no regrasp: the tip is not through the left bite where the driver would stop";
-    } else if (n_max < 1) {
+    res.collides_before_exit = true;  // (where no regrasp saves it: shallower may)
+    res.message = why;
+    if (o.regrasp_max_m <= 0.0) return res;
+    if (k_r < 1 || all[k_r].tip_angle_rad > left_bite_angle - w.needle.tip_length_m / r_needle) {
+      res.message += "; no regrasp: the tip is not through the left bite where the driver would stop";
+      return res;
+    }
+    if (n_max < 1) {
       std::ostringstream m;
       m << "; no regrasp: the grasp (" << std::fixed << std::setprecision(3) << grasp * 1e3
         << " mm behind the tip's base) has no room to move back along the needle";
-      no_regrasp = m.str();
-    }
-    if (o.regrasp_max_m <= 0.0 || !no_regrasp.empty()) {
-      res.milestones.clear(), res.q.clear();
-      res.collides_before_exit = true;
-      res.message = why + no_regrasp;
+      res.message += m.str();
       return res;
     }
     const int n = std::min({n_max, static_cast<int>(all.size()) - 1 - k_r, k_r});
-    SuturePath::Regrasp& g = res.regrasp;
+    SuturePath::Regrasp g;  // the record's only once it is planned
     g.at_milestone = k_r;
     g.arc_m = n * step * r_needle;
     g.X_EN = RegraspedX_EN(w.needle, X_EN, g.arc_m);
     g.milestones.assign(all.begin() + k_r, all.end());
     std::string why2;
     if (!SolveMilestones(g.milestones, w, X_WO, g.X_EN, q_all[k_r - n], ik, &g.q, &why2)) {
-      res.milestones.clear(), res.q.clear();
+      res.collides_before_exit = false;
       res.message = why + "; after a regrasp: " + why2;
       return res;
     }
@@ -199,8 +196,6 @@ SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, co
     if (!FinishLeg(plan, after, o, &g.milestones, &g.q, &res.truncated, &res.min_clearance_m, &stop_at, &why2)) {
       std::ostringstream m;
       m << why << "; after a regrasp of " << std::fixed << std::setprecision(3) << g.arc_m * 1e3 << " mm: " << why2;
-      res.milestones.clear(), res.q.clear();
-      res.collides_before_exit = true;
       res.message = m.str();
       return res;
     }
@@ -213,14 +208,15 @@ SuturePath PlanSuturePath(const SuturePlan& plan, const WoundAnalysis& wound, co
     for (int k = k_r; k > k_r - n; --k) slide.push_back(q_all[k]);
     slide.push_back(g.q.front());
     if (const PathCollisionReport s = stitch_checker.CheckPath(slide); s.collision) {
-      res.milestones.clear(), res.q.clear();
-      res.collides_before_exit = true;
       res.message = why + "; the regrasp's slide collides: " + s.at_first.closest.body_a + " with " +
                     s.at_first.closest.body_b;
       return res;
     }
     g.slide_q = std::move(slide);
     g.planned = true;
+    res.regrasp = std::move(g);
+    res.collides_before_exit = false;
+    res.message.clear();
   }
   // timing: the planned angular speed, each segment slowed to keep every joint within its limit
   const auto& lim = w.robot.limits();
