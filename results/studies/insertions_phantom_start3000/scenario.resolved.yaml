@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture insertions /work/main/scenarios/default.yaml --random-wounds --trials 100 --start 3000 --set tissue.material=phantom --out /work/main/results/studies/insertions_phantom_start3000 --force
-# From commit: c46621ff4d14706be70ea2032e95cdd289df6ea7
-# At: 2026-12-23 16:24:40 UTC
+# From commit: 4a64ab484657c75a03c8690a3ba31f85f6bc5de5
+# At: 2026-12-23 18:34:38 UTC
 
 name: default
 seed: 1
@@ -166,6 +166,8 @@ planning:
     min_past_exit_rad: 0.15
     past_exit_backoff_rad: 0.05
     end_clearance_m: 3e-04
+    regrasp_max_m: 0.0015
+    regrasp_tail_margin_m: 8e-04
     angular_speed_rad_s: 0.35
 wound_analysis:
   search: amal
