@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=phantom --out /work/main/results/studies/grading_rigid_random_phantom
-# From commit: 73cab883e563359b5e09d12418be20ae6c339053-dirty
-# At: 2026-12-23 03:55:51 UTC
+# Made by: octsuture grading /work/main/scenarios/default.yaml --rigid --random-wounds --trials 20 --set tissue.material=phantom --out /work/main/results/studies/grading_rigid_random_phantom --force
+# From commit: 4a64ab484657c75a03c8690a3ba31f85f6bc5de5-dirty
+# At: 2026-12-23 19:00:18 UTC
 
 name: default
 seed: 1
@@ -166,6 +166,8 @@ planning:
     min_past_exit_rad: 0.15
     past_exit_backoff_rad: 0.05
     end_clearance_m: 3e-04
+    regrasp_max_m: 0.0015
+    regrasp_tail_margin_m: 8e-04
     angular_speed_rad_s: 0.35
 wound_analysis:
   search: amal
