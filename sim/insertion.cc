@@ -111,7 +111,8 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   const double min_fraction = opt.planner_limits ? s.planning.plan.min_depth_fraction : 0.3;
   for (double fraction = opt.depth_fraction; fraction > min_fraction - 1e-9 && stitch.empty(); fraction -= 0.1) {
     const Eigen::Vector3d p_SC(0.0, r - fraction * depth, 0.0);
-    if (const double rc = rim_clearance(p_SC); opt.planner_limits && !(rc >= rim_margin)) {
+    const double rc = rim_clearance(p_SC);
+    if (opt.planner_limits && !(rc >= rim_margin)) {
       std::ostringstream m;
       m << "no stitch: at " << std::lround(100.0 * fraction) << " % depth the circle goes into the surface "
         << std::fixed << std::setprecision(3) << rc * 1e3 << " mm outside a rim (" << rim_margin * 1e3 << " mm needed)";
@@ -147,7 +148,7 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
     stitch = std::move(path);
     res.depth_fraction = fraction;
     res.p_TC = X_TS * p_SC;
-    res.rim_clearance_m = rim_clearance(p_SC);
+    res.rim_clearance_m = rc;
   }
   if (stitch.empty()) return res;
   SimArm& arm = world.arm();

@@ -224,6 +224,10 @@ void Scene::SyncTissue(const Tissue& tissue) {
 Pose Scene::BodyPose(const std::string& body) const {
   const int b = mj_name2id(m_, mjOBJ_BODY, body.c_str());
   if (b < 0) throw std::out_of_range("scene: no body '" + body + "'");
+  return BodyPose(b);
+}
+
+Pose Scene::BodyPose(int b) const {
   Pose X = Pose::Identity();
   X.translation() = Eigen::Vector3d(d_->xpos[3 * b], d_->xpos[3 * b + 1], d_->xpos[3 * b + 2]);
   for (int r = 0; r < 3; ++r)
@@ -231,25 +235,7 @@ Pose Scene::BodyPose(const std::string& body) const {
   return X;
 }
 
-Pose Scene::NeedleInHolder() const {
-  const int b = mj_name2id(m_, mjOBJ_BODY, "needle");
-  Pose X = Pose::Identity();
-  X.translation() = Eigen::Vector3d(m_->body_pos[3 * b], m_->body_pos[3 * b + 1], m_->body_pos[3 * b + 2]);
-  X.linear() = Eigen::Quaterniond(m_->body_quat[4 * b], m_->body_quat[4 * b + 1], m_->body_quat[4 * b + 2],
-                                  m_->body_quat[4 * b + 3])
-                   .normalized()
-                   .toRotationMatrix();
-  return X;
-}
-
-Pose Scene::HolderPose() const {
-  const int p = m_->body_parentid[mj_name2id(m_, mjOBJ_BODY, "needle")];
-  Pose X = Pose::Identity();
-  X.translation() = Eigen::Vector3d(d_->xpos[3 * p], d_->xpos[3 * p + 1], d_->xpos[3 * p + 2]);
-  for (int r = 0; r < 3; ++r)
-    for (int c = 0; c < 3; ++c) X.linear()(r, c) = d_->xmat[9 * p + 3 * r + c];
-  return X;
-}
+Pose Scene::HolderPose() const { return BodyPose(m_->body_parentid[mj_name2id(m_, mjOBJ_BODY, "needle")]); }
 
 void Scene::SetNeedleInHolder(const Pose& X_EN) {
   const int b = mj_name2id(m_, mjOBJ_BODY, "needle");

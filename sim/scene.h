@@ -46,12 +46,12 @@ class Scene {
   void SyncTissue(const Tissue& tissue);
   // pose X_WB of a body by name
   Pose BodyPose(const std::string& body) const;
+  Pose BodyPose(int body_id) const;
   std::vector<std::string> CameraNames() const;
   // after withdrawal the needle leaves the picture
   void HideNeedle();
-  // the needle's pose in the body that holds it (the tool link's: X_EN);
-  // setting it moves the needle in the jaws (the kinematics recomputed)
-  Pose NeedleInHolder() const;
+  // the needle's pose in the body that holds it (the tool link's: X_EN),
+  // set: the needle moved in the jaws (the kinematics recomputed)
   void SetNeedleInHolder(const Pose& X_EN);
   // the pose in W the needle would have held by the jaws at X_EN, now
   Pose HolderPose() const;

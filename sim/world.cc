@@ -6,7 +6,6 @@
 
 #include <mujoco/mujoco.h>
 
-
 namespace octsuture::sim {
 
 std::string StitchAccount::Describe() const {
@@ -73,10 +72,7 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
   // into the tissue (the interaction below takes over), nothing else may
   bare_w_ = w_;
   std::erase_if(bare_w_.obstacles, [](const Obstacle& ob) { return ob.name == "tissue"; });
-  bare_checker_.emplace(bare_w_.MakeChecker(truth_.X_EN));
-  CollisionOptions in_tissue = w_.collision;
-  in_tissue.allow_needle_in_tissue = true;
-  placed_checker_.emplace(w_.MakeChecker(truth_.X_EN, in_tissue));
+  MakeCheckers(truth_.X_EN);
   SimArmOptions ao;
   ao.repeatability_m = s_.errors.repeatability ? s_.robot.repeatability_m : 0.0;
   ao.seed = s_.seed ^ 0xa53ULL;
@@ -96,6 +92,13 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
 }
 
 World::~World() = default;
+
+void World::MakeCheckers(const Pose& X_EN) {
+  bare_checker_.emplace(bare_w_.MakeChecker(X_EN));
+  CollisionOptions in_tissue = w_.collision;
+  in_tissue.allow_needle_in_tissue = true;
+  placed_checker_.emplace(w_.MakeChecker(X_EN, in_tissue));
+}
 
 void World::PlaceTissue() {
   if (placed_) return;
@@ -142,17 +145,14 @@ void World::OpenJaws() {
 void World::CloseJaws() {
   if (!jaws_open_) return;
   jaws_open_ = false;
-  scene_->SetNeedleInHolder(scene_->HolderPose().inverse() * X_WN_held_);
-  X_EN_now_ = scene_->NeedleInHolder();
+  X_EN_now_ = scene_->HolderPose().inverse() * X_WN_held_;
+  scene_->SetNeedleInHolder(X_EN_now_);
   account_.regrasps += 1;
   account_.regrasp_arc_m = GraspArcPosition(s_.needle, w_.X_ED, X_EN_now_) - GraspArcPosition(s_.needle, w_.X_ED, truth_.X_EN);
   // the slide and the leg after it continue the stroke before them
   merged_moves_ += arm_->moves() - moves_at_open_ + 1;
   // the world's collision model on the grasp the jaws now hold
-  bare_checker_.emplace(bare_w_.MakeChecker(X_EN_now_));
-  CollisionOptions in_tissue = w_.collision;
-  in_tissue.allow_needle_in_tissue = true;
-  placed_checker_.emplace(w_.MakeChecker(X_EN_now_, in_tissue));
+  MakeCheckers(X_EN_now_);
   arm_->SetChecker(placed_ ? &*placed_checker_ : &*bare_checker_);
 }
 

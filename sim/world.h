@@ -133,6 +133,9 @@ class World {
 
  private:
   void Step(double t_s);
+  // the world's collision models (bare stage; tissue placed, the needle
+  // allowed in it) on the grasp X_EN
+  void MakeCheckers(const Pose& X_EN);
   bool NeedleNearTissue(const Pose& X_TN) const;
 
   Scenario s_;
