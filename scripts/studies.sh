@@ -59,6 +59,10 @@ for m in phantom porcine_skin; do
   # the wounds of the first trial study (the default seed, seven per material)
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"
   study[grading_relaxed_random_${m}_seed64117]="grading $sc --random-wounds --trials 20 --seed 64117 --set tissue.material=$m"
+  # the right exit's offset against the taper point's length (the cut tip ahead of the body)
+  for t in 0.3 1.0 1.5; do
+    study[insertions_${m}_start3000_tip${t}mm]="insertions $sc --random-wounds --trials 20 --start 3000 --set tissue.material=$m --set needle.tip_length_m=${t}e-3"
+  done
 done
 # seed 44021's wounds with the code before the procedure moved into the core
 # (e0e674b, built in a worktree; the committed records stopped at trials 41 / 39
