@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=phantom --out /work/main/results/studies/trials_phantom_seed1
-# From commit: 5b5d095ce92054b2dc5ddd57ed2292e7ad18bebe
-# At: 2026-12-22 15:33:36 UTC
+# Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=phantom --out /work/main/results/studies/trials_phantom_seed1 --force
+# From commit: 70efe1342328b443a3057533d50a964da7d83870
+# At: 2026-12-23 19:31:01 UTC
 
 name: default
 seed: 1
@@ -136,6 +136,7 @@ grading:
   min_contrast: 70
   region_half_width_m: 3e-04
   bscan_step_m: 2.5e-05
+  exposed_above_guide_m: 1e-04
   min_sin_beam_thread: 0.3
   end_clearance_m: 6e-05
   trim_floor_m: 2.5e-05
@@ -165,6 +166,8 @@ planning:
     min_past_exit_rad: 0.15
     past_exit_backoff_rad: 0.05
     end_clearance_m: 3e-04
+    regrasp_max_m: 0.0015
+    regrasp_tail_margin_m: 8e-04
     angular_speed_rad_s: 0.35
 wound_analysis:
   search: amal
