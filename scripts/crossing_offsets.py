@@ -17,7 +17,7 @@ import json
 import math
 import sys
 
-POINTS = ("right_bite", "right_exit", "left_bite", "left_exit")
+from trial_tables import POINTS
 
 
 def sub(a, b):
