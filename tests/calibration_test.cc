@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "octsuture/calibration/calibration.h"
+#include "octsuture/calibration/calibration_procedure.h"
 
 namespace octsuture {
 namespace {
@@ -151,6 +152,78 @@ TEST(Calibration, RefusesTooFewDegenerateAndNonFiniteViews) {
     EXPECT_FALSE(r.ok);
     EXPECT_NE(r.message.find("view 4"), std::string::npos) << r.message;
   }
+}
+
+// The needle in the volume's middle, its plane tilted as the calibration's
+// views hold it.
+Pose NeedleInTheMiddle(const Scenario& s) {
+  Pose X = Pose::Identity();
+  X.linear() = (Eigen::AngleAxisd(-0.5, Eigen::Vector3d::UnitX()) * Eigen::AngleAxisd(-0.6, Eigen::Vector3d::UnitY())).toRotationMatrix();
+  X.translation() = Eigen::Vector3d(0.5 * s.oct.field_of_view_m.x(), 0.0, 0.5 * s.oct.field_of_view_m.z());
+  // centre the needle's lateral footprint on the volume's middle
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+  for (const NeedleSurfacePoint& p : SampleNeedleSurface(s.needle, 0.1e-3)) {
+    lo = lo.cwiseMin(X * p.p_N), hi = hi.cwiseMax(X * p.p_N);
+  }
+  X.translation() += Eigen::Vector3d(0.5 * s.oct.field_of_view_m.x(), 0.0, 0.5 * s.oct.field_of_view_m.z()) - 0.5 * (lo + hi);
+  return X;
+}
+
+TEST(NeedleRegion, HoldsTheNeedleWithItsMarginOnTheVolumesBeams) {
+  const Scenario s;
+  const double margin = 0.5e-3;
+  const Pose X_ON = NeedleInTheMiddle(s);
+  const ScanPattern full = ScanPattern::Volume(s.oct);
+  const ScanPattern r = NeedleRegion(s.oct, s.needle, X_ON, margin);
+  ASSERT_EQ(r.kind, ScanPattern::Kind::kRegion);
+  EXPECT_LT(r.ascans * r.bscans, full.ascans * full.bscans);
+  // the same beams as the volume's: the region's first beam is one of them
+  const double dx = full.LateralStep_m(), dz = full.BscanStep_m();
+  EXPECT_NEAR(r.LateralStep_m(), dx, 1e-12);
+  EXPECT_NEAR(r.BscanStep_m(), dz, 1e-12);
+  const double a0 = r.x0_m / dx, b0 = r.z0_m / dz;
+  EXPECT_NEAR(a0, std::round(a0), 1e-6);
+  EXPECT_NEAR(b0, std::round(b0), 1e-6);
+  // every point of the needle at least the margin inside it
+  for (const NeedleSurfacePoint& p : SampleNeedleSurface(s.needle, 0.1e-3)) {
+    const Eigen::Vector3d q = X_ON * p.p_N;
+    EXPECT_GE(q.x() - r.x0_m, margin - 1e-12);
+    EXPECT_GE(r.x1_m - q.x(), margin - 1e-12);
+    EXPECT_GE(q.z() - r.z0_m, margin - 1e-12);
+    EXPECT_GE(r.z1_m - q.z(), margin - 1e-12);
+  }
+  // and no wider than a beam more than that on each side
+  Eigen::Vector3d lo = Eigen::Vector3d::Constant(INFINITY), hi = -lo;
+  for (const NeedleSurfacePoint& p : SampleNeedleSurface(s.needle, 0.1e-3)) lo = lo.cwiseMin(X_ON * p.p_N), hi = hi.cwiseMax(X_ON * p.p_N);
+  EXPECT_LE(r.x1_m - r.x0_m, hi.x() - lo.x() + 2.0 * margin + 2.0 * dx + 1e-12);
+  EXPECT_LE(r.z1_m - r.z0_m, hi.z() - lo.z() + 2.0 * margin + 2.0 * dz + 1e-12);
+}
+
+TEST(NeedleRegion, IsTheWholeVolumeWithoutAMarginOrANeedleOverIt) {
+  const Scenario s;
+  const ScanPattern full = ScanPattern::Volume(s.oct);
+  const Pose X_ON = NeedleInTheMiddle(s);
+  const ScanPattern none = NeedleRegion(s.oct, s.needle, X_ON, 0.0);
+  EXPECT_EQ(none.kind, ScanPattern::Kind::kVolume);
+  EXPECT_EQ(none.ascans, full.ascans);
+  Pose away = X_ON;
+  away.translation().x() += 0.1;  // 10 cm off to the side
+  EXPECT_EQ(NeedleRegion(s.oct, s.needle, away, 1e-3).kind, ScanPattern::Kind::kVolume);
+  // a margin wider than the volume: the volume itself
+  EXPECT_EQ(NeedleRegion(s.oct, s.needle, X_ON, 20e-3).kind, ScanPattern::Kind::kVolume);
+}
+
+TEST(NeedleRegion, TheCloudAtAnInnerEdgeCallsForTheWholeVolume) {
+  const Scenario s;
+  const ScanPattern r = ScanPattern::Region(2e-3, 6e-3, 0.0, 5e-3, 320, 363);  // its z0 is the volume's edge
+  const double dx = r.LateralStep_m();
+  const Eigen::Vector3d middle(4e-3, 1e-3, 2.5e-3);
+  EXPECT_FALSE(CloudAtRegionEdge({middle}, r, s.oct));
+  EXPECT_TRUE(CloudAtRegionEdge({middle, Eigen::Vector3d(2e-3 + dx, 1e-3, 2.5e-3)}, r, s.oct));   // at x0
+  EXPECT_TRUE(CloudAtRegionEdge({Eigen::Vector3d(6e-3 - dx, 1e-3, 2.5e-3)}, r, s.oct));           // at x1
+  EXPECT_TRUE(CloudAtRegionEdge({Eigen::Vector3d(4e-3, 1e-3, 5e-3 - 0.5 * dx)}, r, s.oct));       // at z1
+  EXPECT_FALSE(CloudAtRegionEdge({Eigen::Vector3d(4e-3, 1e-3, 0.5 * dx)}, r, s.oct));             // z0: the volume ends there
+  EXPECT_FALSE(CloudAtRegionEdge({Eigen::Vector3d(2e-3, 1e-3, 2.5e-3)}, ScanPattern::Volume(s.oct), s.oct));
 }
 
 }  // namespace

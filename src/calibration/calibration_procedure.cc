@@ -74,6 +74,38 @@ CalibrationProcedureOptions CalibrationProcedureOptions::FromScenario(const Scen
   return o;
 }
 
+ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m) {
+  const ScanPattern full = ScanPattern::Volume(oct);
+  if (!(margin_m > 0.0)) return full;
+  double x0 = INFINITY, x1 = -INFINITY, z0 = INFINITY, z1 = -INFINITY;
+  for (const NeedleSurfacePoint& p : SampleNeedleSurface(g, 0.1e-3)) {
+    const Eigen::Vector3d q = X_ON * p.p_N;
+    x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x()), z0 = std::min(z0, q.z()), z1 = std::max(z1, q.z());
+  }
+  // on the volume's raster: whole beams and B-scans, inside the volume
+  const double dx = full.LateralStep_m(), dz = full.BscanStep_m();
+  const int a0 = std::max(0, static_cast<int>(std::floor((x0 - margin_m) / dx)));
+  const int a1 = std::min(full.ascans, static_cast<int>(std::ceil((x1 + margin_m) / dx)));
+  const int b0 = std::max(0, static_cast<int>(std::floor((z0 - margin_m) / dz)));
+  const int b1 = std::min(full.bscans, static_cast<int>(std::ceil((z1 + margin_m) / dz)));
+  if (a1 - a0 < 2 || b1 - b0 < 2) return full;  // the needle is not over the volume: look everywhere
+  if (a0 == 0 && b0 == 0 && a1 == full.ascans && b1 == full.bscans) return full;
+  return ScanPattern::Region(a0 * dx, a1 * dx, b0 * dz, b1 * dz, a1 - a0, b1 - b0);
+}
+
+bool CloudAtRegionEdge(const std::vector<Eigen::Vector3d>& cloud_O, const ScanPattern& region, const Scenario::Oct& oct) {
+  if (region.kind != ScanPattern::Kind::kRegion) return false;
+  const double rx = 2.0 * region.LateralStep_m(), rz = 2.0 * region.BscanStep_m();
+  const double eps = 1e-9;
+  const bool left = region.x0_m > eps, right = region.x1_m < oct.field_of_view_m.x() - eps;
+  const bool front = region.z0_m > eps, back = region.z1_m < oct.field_of_view_m.z() - eps;
+  for (const Eigen::Vector3d& p : cloud_O)
+    if ((left && p.x() < region.x0_m + rx) || (right && p.x() > region.x1_m - rx) || (front && p.z() < region.z0_m + rz) ||
+        (back && p.z() > region.z1_m - rz))
+      return true;
+  return false;
+}
+
 std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationProcedureOptions& o, int count,
                                          const std::function<bool(const Pose&)>& accept, int* rejected,
                                          const Eigen::Matrix3d* R_centre) {
@@ -297,6 +329,9 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     }
   };
   // moves, scans, segments, registers; the record says how it went
+  // a region around the needle where it is predicted: once a registered
+  // view has shown the grasp (the rough views after the first are small
+  // moves from it, the later ones follow the rough calibration)
   auto take = [&](const std::string& stage, int index, const Pose& X_ON_desired, const JointVector& q,
                   const std::vector<double>& slides, const JointVector* via = nullptr) {
     CalibrationViewRecord r;
@@ -304,12 +339,26 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     move(q, stage + " view " + std::to_string(index), via);
     r.q_measured = arm.JointPositions();
     r.X_WE = w.robot.FramePose(r.q_measured, w.tool_link);
+    const ScanPattern full = ScanPattern::Volume(s.oct);
+    r.pattern = grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m) : full;
     auto t0 = std::chrono::steady_clock::now();
-    const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
+    Volume8 v = ScanVolume(scanner, r.pattern, pc, X_WO);
     r.scan_s = Seconds(t0);
     t0 = std::chrono::steady_clock::now();
     r.segmentation = SegmentNeedle(v, o.segmentation);
     r.segment_s = Seconds(t0);
+    // the needle (or too little of it) where the region ends: the whole volume
+    if (r.pattern.kind == ScanPattern::Kind::kRegion &&
+        (!r.segmentation.ok || CloudAtRegionEdge(r.segmentation.cloud_O, r.pattern, s.oct))) {
+      r.region_widened = true;
+      r.pattern = full;
+      t0 = std::chrono::steady_clock::now();
+      v = ScanVolume(scanner, full, pc, X_WO);
+      r.scan_s += Seconds(t0);
+      t0 = std::chrono::steady_clock::now();
+      r.segmentation = SegmentNeedle(v, o.segmentation);
+      r.segment_s += Seconds(t0);
+    }
     if (!r.segmentation.ok) {
       r.message = r.segmentation.message;
     } else {

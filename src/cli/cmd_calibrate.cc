@@ -206,7 +206,9 @@ void Run(const Args& a) {
                     {"points", r.segmentation.cloud_O.size()}, {"icp_iterations", r.icp.iterations_plain + r.icp.iterations_tip},
                     {"inlier_rms_m", r.icp.inlier_rms_m}, {"inlier_fraction", r.icp.inlier_fraction},
                     {"tip_points", r.icp.tip_points}, {"tip_residual_m", r.icp.tip_residual_m},
-                    {"scan_s", r.scan_s}, {"segment_s", r.segment_s}, {"icp_s", r.icp_s}});
+                    {"scan_s", r.scan_s}, {"segment_s", r.segment_s}, {"icp_s", r.icp_s},
+                    {"scanned", r.pattern.Describe()}, {"scanned_ascans", r.pattern.ascans * r.pattern.bscans},
+                    {"region_widened", r.region_widened}});
     }
     rec["views"] = vj;
     rec["metrics"] = m;

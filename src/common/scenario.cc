@@ -321,6 +321,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Real("calibration.cut_off_depth_m", c.cut_off_depth_m, mm,
              "the centre view's needle is cut off where it reaches this near the segmentation's minimum depth (m)");
     vis.Real("calibration.lower_step_m", c.lower_step_m, mm, "and the next centre view is lowered by this (m)");
+    vis.Real("calibration.region_margin_m", c.region_margin_m, mm,
+             "once a view has shown the grasp, each view scans the needle's predicted footprint grown by this (m; 0: the whole volume)");
     SegmentationOptions& g = c.segmentation;
     f.Int("calibration.segmentation.mip_threshold", g.mip_threshold, 0, 255, "8-bit MIP level of needle metal");
     f.Int("calibration.segmentation.voxel_threshold", g.voxel_threshold, 0, 255, "8-bit level of a surface voxel under the component");

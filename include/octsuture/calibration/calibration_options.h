@@ -54,6 +54,15 @@ struct CalibrationSettings {
   // then lowered by lower_step_m
   double cut_off_depth_m = 20e-6;
   double lower_step_m = 0.4e-3;
+  // once a registered view has shown the grasp, each view scans only the
+  // raster's part that holds the needle where the estimates so far predict
+  // it, grown by this on every side (the rough calibration's prediction is
+  // off by up to about 0.7 mm: 0.4 mm of grasp and 1° of turn over the
+  // needle's 8 mm span; the second and third rough views are small moves
+  // from the first, predicted to a few tenths of a millimetre);
+  // where the needle reaches that region's edge the view is scanned again
+  // over the whole volume; 0: every view scans the whole volume
+  double region_margin_m = 1.0e-3;
   // the rough views' registration starts also slid along the arc by these
   std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};
   SegmentationOptions segmentation;

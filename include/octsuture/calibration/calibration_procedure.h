@@ -37,6 +37,8 @@ struct CalibrationViewRecord {
   bool used = false;            // the view went into the solve
   std::string message;          // why not
   double scan_s = 0.0, segment_s = 0.0, icp_s = 0.0;
+  ScanPattern pattern;          // what was scanned last (a region, or the volume)
+  bool region_widened = false;  // the needle reached the region's edge: scanned again over the volume
 };
 
 struct CalibrationRun {
@@ -63,6 +65,15 @@ struct CalibrationRun {
 std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationProcedureOptions& o, int count,
                                          const std::function<bool(const Pose&)>& accept, int* rejected = nullptr,
                                          const Eigen::Matrix3d* R_centre = nullptr);
+
+// The part of the volume's raster (the same beams) that holds the needle
+// at X_ON, grown by margin_m on every side and cut to the volume; the
+// whole volume where margin_m is 0.
+ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m);
+
+// Whether a segmented cloud comes within two beams of an edge of the
+// region that is not an edge of the volume (the needle may go on past it).
+bool CloudAtRegionEdge(const std::vector<Eigen::Vector3d>& cloud_O, const ScanPattern& region, const Scenario::Oct& oct);
 
 // The views' pairs (X_WE, X_ON) from the chosen ICP pass.
 std::vector<CalibrationView> UsedViews(const CalibrationRun& run, bool tip_pass = true, int max_views = -1);
