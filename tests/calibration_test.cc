@@ -199,6 +199,20 @@ TEST(NeedleRegion, HoldsTheNeedleWithItsMarginOnTheVolumesBeams) {
   EXPECT_LE(r.z1_m - r.z0_m, hi.z() - lo.z() + 2.0 * margin + 2.0 * dz + 1e-12);
 }
 
+TEST(NeedleRegion, GrowsOnlyAlongTheBscansByTheExtra) {
+  const Scenario s;
+  const Pose X_ON = NeedleInTheMiddle(s);
+  const double margin = 0.5e-3, extra = 1.0e-3, dx = ScanPattern::Volume(s.oct).LateralStep_m();
+  const ScanPattern r = NeedleRegion(s.oct, s.needle, X_ON, margin);
+  const ScanPattern wide = NeedleRegion(s.oct, s.needle, X_ON, margin, extra);
+  ASSERT_EQ(wide.kind, ScanPattern::Kind::kRegion);
+  EXPECT_NEAR(r.x0_m - wide.x0_m, extra, dx + 1e-12);
+  EXPECT_NEAR(wide.x1_m - r.x1_m, extra, dx + 1e-12);
+  EXPECT_GE(r.x0_m - wide.x0_m, extra - 1e-12);
+  EXPECT_EQ(wide.bscans, r.bscans);
+  EXPECT_DOUBLE_EQ(wide.z0_m, r.z0_m);
+}
+
 TEST(NeedleRegion, IsTheWholeVolumeWithoutAMarginOrANeedleOverIt) {
   const Scenario s;
   const ScanPattern full = ScanPattern::Volume(s.oct);

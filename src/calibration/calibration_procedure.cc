@@ -74,7 +74,8 @@ CalibrationProcedureOptions CalibrationProcedureOptions::FromScenario(const Scen
   return o;
 }
 
-ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m) {
+ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m,
+                         double extra_x_m) {
   const ScanPattern full = ScanPattern::Volume(oct);
   if (!(margin_m > 0.0)) return full;
   double x0 = INFINITY, x1 = -INFINITY, z0 = INFINITY, z1 = -INFINITY;
@@ -84,8 +85,9 @@ ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, cons
   }
   // on the volume's raster: whole beams and B-scans, inside the volume
   const double dx = full.LateralStep_m(), dz = full.BscanStep_m();
-  const int a0 = std::max(0, static_cast<int>(std::floor((x0 - margin_m) / dx)));
-  const int a1 = std::min(full.ascans, static_cast<int>(std::ceil((x1 + margin_m) / dx)));
+  const double mx = margin_m + std::max(0.0, extra_x_m);
+  const int a0 = std::max(0, static_cast<int>(std::floor((x0 - mx) / dx)));
+  const int a1 = std::min(full.ascans, static_cast<int>(std::ceil((x1 + mx) / dx)));
   const int b0 = std::max(0, static_cast<int>(std::floor((z0 - margin_m) / dz)));
   const int b1 = std::min(full.bscans, static_cast<int>(std::ceil((z1 + margin_m) / dz)));
   if (a1 - a0 < 2 || b1 - b0 < 2) return full;  // the needle is not over the volume: look everywhere
@@ -340,7 +342,13 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     r.q_measured = arm.JointPositions();
     r.X_WE = w.robot.FramePose(r.q_measured, w.tool_link);
     const ScanPattern full = ScanPattern::Volume(s.oct);
-    r.pattern = grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m) : full;
+    // (the segmentation takes a bright run that reaches within
+    // line_edge_margin_m of a B-scan's end for a saturation line: the
+    // needle is kept that much farther from the region's ends, as the
+    // volume's margins keep it from the volume's)
+    r.pattern = grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m,
+                                          o.segmentation.line_edge_margin_m + full.LateralStep_m())
+                           : full;
     auto t0 = std::chrono::steady_clock::now();
     Volume8 v = ScanVolume(scanner, r.pattern, pc, X_WO);
     r.scan_s = Seconds(t0);

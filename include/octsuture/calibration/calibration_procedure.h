@@ -67,9 +67,10 @@ std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationPro
                                          const Eigen::Matrix3d* R_centre = nullptr);
 
 // The part of the volume's raster (the same beams) that holds the needle
-// at X_ON, grown by margin_m on every side and cut to the volume; the
-// whole volume where margin_m is 0.
-ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m);
+// at X_ON, grown by margin_m on every side and by extra_x_m more at the
+// B-scans' ends, cut to the volume; the whole volume where margin_m is 0.
+ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m,
+                         double extra_x_m = 0.0);
 
 // Whether a segmented cloud comes within two beams of an edge of the
 // region that is not an edge of the volume (the needle may go on past it).

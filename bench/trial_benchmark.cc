@@ -1,0 +1,46 @@
+// Wall time of one whole trial of the default scenario (scenarios/default.yaml,
+// full resolution, every error source on) per material, on every core, with
+// the per-stage split as counters in seconds: calibration (and, within it,
+// the views' scans, segmentation and registration), the wound scan and
+// analysis, the plan and joint path, the execution, the grading scan and
+// grade. The stages run once per material (a trial takes about a minute).
+#include <benchmark/benchmark.h>
+
+#include "sim/trial.h"
+
+namespace octsuture::sim {
+namespace {
+
+void BM_Trial(benchmark::State& state) {
+  Scenario s = LoadScenario(OCTSUTURE_SOURCE_DIR "/scenarios/default.yaml");
+  s.tissue.material = state.range(0) == 0 ? "phantom" : "porcine_skin";
+  TrialRecord r;
+  for (auto _ : state) {
+    r = RunTrial(s, "scenarios/default.yaml");
+    if (!r.complete()) state.SkipWithError(("the trial did not complete: " + r.message).c_str());
+  }
+  const ProcedureRecord& e = r.estimates;
+  double scan = 0.0, segment = 0.0, icp = 0.0;
+  long ascans = 0;
+  for (const CalibrationViewRecord& v : e.calibration.views) {
+    scan += v.scan_s, segment += v.segment_s, icp += v.icp_s;
+    ascans += static_cast<long>(v.pattern.ascans) * v.pattern.bscans;
+  }
+  state.SetLabel(s.tissue.material);
+  state.counters["calibrate_s"] = e.calibrate_s;
+  state.counters["calibrate_views_scan_s"] = scan;
+  state.counters["calibrate_views_segment_s"] = segment;
+  state.counters["calibrate_views_icp_s"] = icp;
+  state.counters["calibrate_views_ascans"] = static_cast<double>(ascans);
+  state.counters["analyse_s"] = e.analyse_s;
+  state.counters["plan_s"] = e.plan_s;
+  state.counters["execute_s"] = e.execute_s;
+  state.counters["grade_s"] = e.grade_s;
+  state.counters["procedure_s"] = e.wall_s;
+}
+BENCHMARK(BM_Trial)->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+
+}  // namespace
+}  // namespace octsuture::sim
+
+BENCHMARK_MAIN();
