@@ -1,6 +1,7 @@
 # Resolved scenario: every key, defaults included.
-# Made by: octsuture calibrate scenarios/default.yaml
-# At: 2026-12-14 05:27:25 UTC
+# Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
+# From commit: 79c0509ae6a0adc1ffe368eea802e54493196976-dirty
+# At: 2026-12-23 21:08:14 UTC
 
 name: default
 seed: 1
@@ -122,14 +123,127 @@ materials:
     dermis_attenuation_per_m: 2000.0
     epidermis_backscatter: 1.5
     dermis_backscatter: 1.0
+grading:
+  group_index:
+    phantom: 1.41
+    porcine_skin: 1.4
+  suture_radius_m: 7.5e-05
+  surface_trim_m: 1e-05
+  min_depth_below_surface_m: 4e-05
+  search_band_m: 3e-04
+  context_m: 6e-05
+  min_brightness: 120
+  min_contrast: 70
+  region_half_width_m: 3e-04
+  bscan_step_m: 2.5e-05
+  exposed_above_guide_m: 1e-04
+  min_sin_beam_thread: 0.3
+  end_clearance_m: 6e-05
+  trim_floor_m: 2.5e-05
+  local_fit_m: 0.00075
+  end_window_m: 0.00025
+  local_reach_m: 3e-04
+  min_local_points: 10
+  refine_min_offset_m: 1.5e-05
+  own_wall_slack_rad: 0.3
+  gap_line: true
+  gap_line_min_sin_ratio: 0.5
+planning:
+  plan:
+    depth_fraction: 0.8
+    depth_step: 0.05
+    min_depth_fraction: 0.5
+    exit_margin_m: 0.001
+    cavity_clearance_m: 1e-04
+    rim_margin_widths: 0.6
+    floor_tolerance_m: 2.5e-05
+    plane_tilt_rad: 0.08726646259971647
+    arc_samples: 181
+  path:
+    step_rad: 0.008726646259971648
+    lead_in_rad: 0.2
+    overturn_rad: 0.2
+    min_past_exit_rad: 0.15
+    past_exit_backoff_rad: 0.05
+    end_clearance_m: 3e-04
+    regrasp_max_m: 0.0015
+    regrasp_tail_margin_m: 8e-04
+    angular_speed_rad_s: 0.35
+wound_analysis:
+  search: amal
+  amal_exponent: 1.02
+  graph_step_ascans: 2
+  graph_step_depth: 4
+  image_blur_sigma_px: 2.0
+  min_edge_weight: 1e-05
+  step_window_depth_m: 9e-05
+  step_window_lateral_m: 7.5e-05
+  peak_search_px: 6
+  gradient_saturation: 0.5
+  level_band_m: 3e-05
+  smooth_sigma_px: 8.0
+  start_threshold: -1.5
+  end_threshold: 1.5
+  refine_rims: true
+  rim_drop_m: 2e-05
+  rim_fit_depth_m: 1e-04
+  deep_sigma_px: 1.5
+  min_wound_depth_m: 0.00015
 errors:
   grasp: true
   repeatability: true
   tissue_deformation: true
 calibration:
   views: 9
-  view_spread_rad: 0.3
   rough_turn_rad: 0.15
+  rough_shift_m: 5e-04
+  view_rpy_rad: [-0.5, 0.0, -0.6]
+  view_spread_rad: 0.3
+  min_tip_angle_rad: 0.55
+  fov_margin_m: 0.0015
+  top_margin_m: 5e-04
+  bottom_margin_m: 5e-04
+  max_attempts: 400
+  speed_fraction: 0.5
+  needle_clearance_m: 2e-04
+  grasp_tilt_uncertainty_rad: 0.17453292519943295
+  grasp_arc_uncertainty_m: 0.001
+  centre_clearance_m: 0.0015
+  cut_off_depth_m: 2e-05
+  lower_step_m: 4e-04
+  region_margin_m: 0.001
+  segmentation:
+    mip_threshold: 160
+    voxel_threshold: 140
+    driver_min_width_m: 8e-04
+    driver_margin_m: 3e-04
+    min_component_area_m2: 2.5e-07
+    line_min_length_m: 0.0015
+    line_edge_margin_m: 0.001
+    saturated_ascan_depth_m: 0.00015
+    min_depth_m: 3e-04
+    leaf_m: 2e-05
+    outlier_neighbours: 16
+    outlier_stddev: 2.0
+    isolated_radius_m: 8e-05
+    isolated_min_neighbours: 8
+  icp:
+    coarse_correspondence_m: 5e-04
+    fine_correspondence_m: 8e-05
+    max_iterations: 30
+    tip_region_m: 0.0015
+    tip_weight: 8.0
+    max_points: 1000
+    min_points: 150
+    min_tip_points: 10
+    tip_settle_m: 5e-06
+    inlier_distance_m: 5e-05
+    max_inlier_rms_m: 3.5e-05
+    min_inlier_fraction: 0.8
+  solver:
+    max_iterations: 200
+    rotation_length_m: 0.00414
+    robust_scale_m: 0.0
 collision:
   padding_m: 0.0
   path_resolution_m: 2e-04
