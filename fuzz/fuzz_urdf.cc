@@ -1,5 +1,5 @@
-// libFuzzer target: the URDF reader (the depth and size bounds before the
-// XML parser, then the robot model's own checks).
+// libFuzzer target: the URDF reader (the UTF-8, depth and size bounds
+// before the XML parser, then the robot model's own checks).
 #include "fuzz_input.h"
 #include "octsuture/kinematics/robot_model.h"
 

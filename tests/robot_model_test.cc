@@ -168,6 +168,21 @@ TEST(RobotModelBadInput, DeepNestingAndUnreadableCollisionsAreRefused) {
   ExpectThrowsWith(nan, "link 'link_2'");
 }
 
+TEST(RobotModelBadInput, TextThatIsNotUtf8IsRefusedBeforeTheParser) {
+  // found by fuzz_urdf: the XML parser read a 2-byte character the text
+  // ends inside past the text's end (a heap-buffer overflow under ASan)
+  ExpectThrowsWith(std::string("<?xml_vco>  \n\n<lik n=\"Fbqse_l 0\xd2\xd2\xd2"),
+                   "byte 0xD2 at offset 31 starts a 2-byte character that byte 32 does not continue");
+  ExpectThrowsWith(std::string("<robot name=\"x\"/>\xd2"), "byte 0xD2 at offset 17 starts a 2-byte character that the text ends inside");
+  ExpectThrowsWith(std::string("<robot name=\"\xc3(\"/>"), "byte 0xC3 at offset 13 starts a 2-byte character that byte 14 does not continue");
+  ExpectThrowsWith(std::string("<robot name=\"\xc0\xaf\"/>"), "byte 0xC0 at offset 13 does not start a UTF-8 character");  // overlong '/'
+  ExpectThrowsWith(std::string("<robot name=\"\xed\xa0\x80\"/>"), "byte 0xED at offset 13 starts a 3-byte character");      // a surrogate
+  ExpectThrowsWith(std::string("<robot name=\"x\"/>\0<a/>", 22), "(a NUL)");
+  // well-formed UTF-8 (a µ, a ≤ and a 4-byte character in a comment) goes on to the parser
+  ExpectThrowsWith(std::string("<!-- 10 \xc2\xb5m \xe2\x89\xa4 \xf0\x9f\x94\xa7 -->") + kHeader + "</robot>",
+                   "expected 6 revolute joints");
+}
+
 TEST(RobotModelBadInput, JointsThatAreNotATreeAreRefusedBeforeTheParser) {
   // urdfdom leaked the model it had built for each of these (found by
   // fuzz_urdf; the leak shows under AddressSanitizer)

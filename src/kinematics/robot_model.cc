@@ -5,6 +5,7 @@
 #include <cmath>
 #include <cstdlib>
 #include <fstream>
+#include <iomanip>
 #include <map>
 #include <regex>
 #include <sstream>
@@ -84,6 +85,47 @@ namespace {
 // nesting level (50,000 levels overflowed the stack)
 constexpr int kMaxUrdfDepth = 64;
 constexpr size_t kMaxUrdfBytes = 16u << 20;
+
+// Where an XML text is not UTF-8 (the parser reads a multi-byte character
+// by its first byte's length, so one the text ends inside is read past the
+// text's end), or holds a NUL: the first such byte and why; "" where it is
+// well formed (RFC 3629: no overlong forms, surrogates or values past
+// U+10FFFF).
+std::string Utf8Fault(const std::string& text) {
+  auto at = [&](size_t i, const std::string& why) {
+    std::ostringstream o;
+    o << "byte 0x" << std::hex << std::uppercase << std::setw(2) << std::setfill('0')
+      << static_cast<unsigned>(static_cast<unsigned char>(text[i])) << std::dec << " at offset " << i << " " << why;
+    return o.str();
+  };
+  for (size_t i = 0; i < text.size();) {
+    const auto b = static_cast<unsigned char>(text[i]);
+    if (b == 0) return at(i, "(a NUL)");
+    if (b < 0x80) {
+      ++i;
+      continue;
+    }
+    int len = 0;
+    unsigned char lo = 0x80, hi = 0xBF;  // the second byte's range
+    if (b >= 0xC2 && b <= 0xDF) len = 2;
+    else if (b == 0xE0) len = 3, lo = 0xA0;
+    else if (b == 0xED) len = 3, hi = 0x9F;
+    else if (b >= 0xE1 && b <= 0xEF) len = 3;
+    else if (b == 0xF0) len = 4, lo = 0x90;
+    else if (b >= 0xF1 && b <= 0xF3) len = 4;
+    else if (b == 0xF4) len = 4, hi = 0x8F;
+    else return at(i, "does not start a UTF-8 character");
+    if (i + len > text.size()) return at(i, "starts a " + std::to_string(len) + "-byte character that the text ends inside");
+    for (int k = 1; k < len; ++k) {
+      const auto c = static_cast<unsigned char>(text[i + k]);
+      if (c < (k == 1 ? lo : 0x80) || c > (k == 1 ? hi : 0xBF))
+        return at(i, "starts a " + std::to_string(len) + "-byte character that byte " + std::to_string(i + k) +
+                         " does not continue");
+    }
+    i += len;
+  }
+  return "";
+}
 
 // the deepest element nesting of an XML text (comments, declarations and
 // processing instructions skipped; a rough scan, enough to bound it)
@@ -180,6 +222,7 @@ bool Finite(const urdf::Pose& p) {
 RobotModel RobotModel::FromUrdfString(const std::string& xml, const std::string& source) {
   if (xml.size() > kMaxUrdfBytes)
     Fail(source, "URDF of " + std::to_string(xml.size()) + " bytes (at most " + std::to_string(kMaxUrdfBytes) + ")");
+  if (const std::string fault = Utf8Fault(xml); !fault.empty()) Fail(source, "URDF is not UTF-8 text: " + fault);
   if (const int depth = XmlDepth(xml); depth > kMaxUrdfDepth)
     Fail(source, "URDF elements nested " + std::to_string(depth) + " deep (at most " + std::to_string(kMaxUrdfDepth) + ")");
   if (const std::string fault = JointTreeFault(xml); !fault.empty()) Fail(source, "URDF joints are not a tree: " + fault);

@@ -1,0 +1,3 @@
+<?xml_vco>  
+
+<lik n="Fbqse_l 0ÒÒÒ
