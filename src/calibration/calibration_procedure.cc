@@ -346,31 +346,29 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // line_edge_margin_m of a B-scan's end for a saturation line: the
     // needle is kept that much farther from the region's ends, as the
     // volume's margins keep it from the volume's)
-    r.pattern = grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m,
-                                          o.segmentation.line_edge_margin_m + full.LateralStep_m())
-                           : full;
-    auto t0 = std::chrono::steady_clock::now();
-    Volume8 v = ScanVolume(scanner, r.pattern, pc, X_WO);
-    r.scan_s = Seconds(t0);
-    t0 = std::chrono::steady_clock::now();
-    r.segmentation = SegmentNeedle(v, o.segmentation);
-    r.segment_s = Seconds(t0);
-    // the needle (or too little of it) where the region ends: the whole volume
-    if (r.pattern.kind == ScanPattern::Kind::kRegion &&
-        (!r.segmentation.ok || CloudAtRegionEdge(r.segmentation.cloud_O, r.pattern, s.oct))) {
-      r.region_widened = true;
-      r.pattern = full;
-      t0 = std::chrono::steady_clock::now();
-      v = ScanVolume(scanner, full, pc, X_WO);
+    Volume8 v;
+    auto scan_and_segment = [&](const ScanPattern& pattern) {
+      r.pattern = pattern;
+      auto t0 = std::chrono::steady_clock::now();
+      v = ScanVolume(scanner, pattern, pc, X_WO);
       r.scan_s += Seconds(t0);
       t0 = std::chrono::steady_clock::now();
       r.segmentation = SegmentNeedle(v, o.segmentation);
       r.segment_s += Seconds(t0);
+    };
+    scan_and_segment(grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m,
+                                               o.segmentation.line_edge_margin_m + full.LateralStep_m())
+                                : full);
+    // the needle (or too little of it) where the region ends: the whole volume
+    if (r.pattern.kind == ScanPattern::Kind::kRegion &&
+        (!r.segmentation.ok || CloudAtRegionEdge(r.segmentation.cloud_O, r.pattern, s.oct))) {
+      r.region_widened = true;
+      scan_and_segment(full);
     }
     if (!r.segmentation.ok) {
       r.message = r.segmentation.message;
     } else {
-      t0 = std::chrono::steady_clock::now();
+      const auto t0 = std::chrono::steady_clock::now();
       const Pose guess = X_WO.inverse() * r.X_WE * X_EN;
       if (slides.empty()) {
         r.icp = reg.Register(r.segmentation.cloud_O, guess, o.icp);
