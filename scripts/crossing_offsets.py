@@ -83,13 +83,18 @@ def rigid_fit_residuals(planned, true):
     return [sub(b, mat_vec(r, a)) for a, b in zip(p, q)]
 
 
-def planned_and_true(trial):
-    plan = trial["estimates"]["plan"]["points_O"]
+def true_errors(trial):
+    """{point: true relaxed crossing − plan} (the OCT grade's error less the grader's own)."""
     grade = trial["estimates"]["grade"]["error_vs_plan_O"]
     truth = trial["evaluation"]["grader_error_vs_truth_O"]
+    return {name: sub(grade[name], truth[name]) for name in POINTS}
+
+
+def planned_and_true(trial):
+    plan = trial["estimates"]["plan"]["points_O"]
+    errors = true_errors(trial)
     planned = [plan[name] for name in POINTS]
-    true = [[a + e - g for a, e, g in zip(plan[name], grade[name], truth[name])] for name in POINTS]
-    return planned, true
+    return planned, [[a + e for a, e in zip(plan[name], errors[name])] for name in POINTS]
 
 
 def rms3(vectors):
@@ -99,8 +104,7 @@ def rms3(vectors):
 def offsets(trial):
     """{point: (along, radial, across)} in metres for one complete trial."""
     plan = trial["estimates"]["plan"]
-    grade = trial["estimates"]["grade"]
-    truth = trial["evaluation"]["grader_error_vs_truth_O"]
+    errors = true_errors(trial)
     c = plan["centre_O"]
     p = plan["points_O"]
     # the stitch plane's normal, oriented so that normal × radial is the
@@ -110,7 +114,7 @@ def offsets(trial):
         n = [-x for x in n]
     out = {}
     for name in POINTS:
-        e = sub(grade["error_vs_plan_O"][name], truth[name])  # true − plan
+        e = errors[name]
         r = unit(sub(p[name], c))
         out[name] = (dot(e, cross(n, r)), dot(e, r), dot(e, n))
     return out
