@@ -11,7 +11,7 @@ namespace octsuture {
 namespace {
 
 constexpr double kTol = 1e-12;
-constexpr double kSearchTol = 1e-9;  // golden-section search: 1e-12 of a ≤ 1 m segment, squared-distance kinks
+constexpr double kSearchTol = 1e-12;  // the segment–box distance is exact but for rounding
 
 // brute force: the segment sampled finely
 double SampledSegmentBoxDistance(const Eigen::Vector3d& a, const Eigen::Vector3d& b, const Box& box) {
@@ -50,6 +50,23 @@ TEST(Primitives, PointAndSegmentToBox) {
     EXPECT_NEAR(SegmentBoxDistance(a, b, box), SampledSegmentBoxDistance(a, b, box), 2e-4 + kSearchTol);
     EXPECT_LE(SegmentBoxDistance(a, b, box), SampledSegmentBoxDistance(a, b, box) + kSearchTol);
   }
+}
+
+TEST(Primitives, SegmentBoxAnalyticCases) {
+  Box box;
+  box.X_WB = PoseFromXyzRpy({0.2, -0.1, 0.4}, {0.5, 0.1, -0.7});
+  box.half_size_m = {1.0, 1.0, 1.0};
+  auto W = [&](double x, double y, double z) { return Eigen::Vector3d(box.X_WB * Eigen::Vector3d(x, y, z)); };
+  // through the box
+  EXPECT_EQ(SegmentBoxDistance(W(-3, 0.2, 0.1), W(3, -0.4, 0.3), box), 0.0);
+  // beside an edge, parallel to it, the edge (1, 1, ·) √2 away
+  EXPECT_NEAR(SegmentBoxDistance(W(2, 2, -5), W(2, 2, 5), box), std::sqrt(2.0), kTol);
+  // across a corner's region: x + y = 3 at z = 2, nearest at (1.5, 1.5, 2), (0.5, 0.5, 1) outside
+  EXPECT_NEAR(SegmentBoxDistance(W(3, 0, 2), W(0, 3, 2), box), std::sqrt(1.5), kTol);
+  // pointing away: the nearer end
+  EXPECT_NEAR(SegmentBoxDistance(W(5, 0, 0), W(2, 0, 0), box), 1.0, kTol);
+  // a point
+  EXPECT_NEAR(SegmentBoxDistance(W(1, 4, 1), W(1, 4, 1), box), 3.0, kTol);
 }
 
 TEST(Primitives, ClearanceIsSurfaceToSurface) {

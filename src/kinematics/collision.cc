@@ -48,31 +48,42 @@ double PointBoxDistance(const Eigen::Vector3d& p_W, const Box& box) {
 double SegmentBoxDistance(const Eigen::Vector3d& a_W, const Eigen::Vector3d& b_W, const Box& box) {
   const Pose X_BW = box.X_WB.inverse();
   const Eigen::Vector3d a = X_BW * a_W, d = X_BW * b_W - a;
-  auto f = [&](double t) {
-    return ((a + t * d).cwiseAbs() - box.half_size_m).cwiseMax(0.0).squaredNorm();
-  };
-  // golden-section search of the convex f on [0, 1]
-  constexpr double kInvPhi = 0.6180339887498949;
-  double lo = 0.0, hi = 1.0;
-  double x1 = hi - kInvPhi * (hi - lo), x2 = lo + kInvPhi * (hi - lo);
-  double f1 = f(x1), f2 = f(x2);
-  while (hi - lo > 1e-12) {
-    if (f1 == 0.0) return 0.0;
-    if (f1 < f2) {
-      hi = x2;
-      x2 = x1;
-      f2 = f1;
-      x1 = hi - kInvPhi * (hi - lo);
-      f1 = f(x1);
-    } else {
-      lo = x1;
-      x1 = x2;
-      f1 = f2;
-      x2 = lo + kInvPhi * (hi - lo);
-      f2 = f(x2);
+  const Eigen::Vector3d& h = box.half_size_m;
+  // The squared distance of a + t d from the box, Σ_i max(|a_i + t d_i| − h_i, 0)²,
+  // is a quadratic in t between the parameters where a coordinate crosses a
+  // face's plane (at most six in (0, 1)): minimised exactly on each piece.
+  double ts[8];
+  int n = 0;
+  ts[n++] = 0.0;
+  for (int i = 0; i < 3; ++i) {
+    if (d[i] == 0.0) continue;
+    for (double face : {-h[i], h[i]}) {
+      const double t = (face - a[i]) / d[i];
+      if (t > 0.0 && t < 1.0) ts[n++] = t;
     }
   }
-  return std::sqrt(std::min({f(0.0), f(1.0), f1, f2}));
+  ts[n++] = 1.0;
+  for (int k = 2; k < n; ++k)  // (insertion sort: at most eight)
+    for (int j = k; j > 1 && ts[j] < ts[j - 1]; --j) std::swap(ts[j], ts[j - 1]);
+  auto f = [&](double t) { return ((a + t * d).cwiseAbs() - h).cwiseMax(0.0).squaredNorm(); };
+  double best = f(0.0);
+  for (int k = 0; k + 1 < n && best > 0.0; ++k) {
+    const double lo = ts[k], hi = ts[k + 1];
+    if (hi <= lo) continue;
+    // on this piece each coordinate stays below −h_i, inside, or above h_i:
+    // f(t) = Σ_outside (a_i + t d_i − c_i)², c_i the face it is beyond
+    const double mid = 0.5 * (lo + hi);
+    double A = 0.0, B = 0.0;
+    for (int i = 0; i < 3; ++i) {
+      const double x = a[i] + mid * d[i];
+      if (std::abs(x) <= h[i]) continue;
+      const double c = x > 0.0 ? h[i] : -h[i];
+      A += d[i] * d[i], B += d[i] * (a[i] - c);
+    }
+    const double t = A > 0.0 ? std::clamp(-B / A, lo, hi) : lo;
+    best = std::min({best, f(t), f(hi)});
+  }
+  return std::sqrt(best);
 }
 
 double Clearance(const Capsule& c1, const Capsule& c2) {
