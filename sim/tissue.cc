@@ -71,13 +71,20 @@ Tissue::Tissue(const Scenario& s, const Pose& X_WT)
     }
 }
 
-Tissue::~Tissue() = default;
+Tissue::~Tissue() {
+  if (pending_.valid()) pending_.wait();  // (the thread reads the grid)
+}
 
 std::vector<ElasticMaterial> Tissue::Layers() const { return layers_; }
 
 const ElasticSolver& Tissue::Solver() const {
-  if (!solver_) solver_ = std::make_unique<ElasticSolver>(grid_, layers_, fixed_);
+  if (!solver_) solver_ = pending_.valid() ? pending_.get() : std::make_unique<ElasticSolver>(grid_, layers_, fixed_);
   return *solver_;
+}
+
+void Tissue::PrepareSolver() const {
+  if (solver_ || pending_.valid()) return;
+  pending_ = std::async(std::launch::async, [this] { return std::make_unique<ElasticSolver>(grid_, layers_, fixed_); });
 }
 
 void Tissue::SetDisplacement(const Eigen::VectorXd& u) {

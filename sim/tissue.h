@@ -3,6 +3,7 @@
 #pragma once
 
 #include <array>
+#include <future>
 #include <memory>
 #include <vector>
 
@@ -31,6 +32,10 @@ class Tissue {
   std::vector<ElasticMaterial> Layers() const;
   // built on first use: factorising the stiffness takes seconds
   const ElasticSolver& Solver() const;
+  // starts factorising the stiffness on a thread of its own, so that it is
+  // ready (or nearly) when Solver() is first called; the same factorisation
+  // as Solver() would make
+  void PrepareSolver() const;
 
   // current displacement of every node, (3·nnode), in T; zero at rest
   const Eigen::VectorXd& displacement() const { return u_; }
@@ -54,6 +59,7 @@ class Tissue {
   Eigen::VectorXd u_;
   std::vector<std::array<int, 3>> boundary_, top_;
   mutable std::unique_ptr<ElasticSolver> solver_;
+  mutable std::future<std::unique_ptr<ElasticSolver>> pending_;  // PrepareSolver's
 };
 
 }  // namespace octsuture::sim

@@ -74,6 +74,9 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   WorldOptions wo;
   wo.tissue_placed = false;  // the calibration images the bare stage
   World world(rec.s, source, wo);
+  // the stiffness factorised while the calibration runs (its planning,
+  // segmentation and registration leave a core free)
+  if (rec.s.errors.tissue_deformation) world.tissue().PrepareSolver();
   ProcedureHooks hooks;
   hooks.place_tissue = [&] { world.PlaceTissue(); };
   hooks.release_needle = [&] { world.ReleaseNeedle(); };
