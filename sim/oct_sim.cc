@@ -198,7 +198,7 @@ double SpectrumSynthesizer::Rolloff(double z) const {
   return std::exp(-std::numbers::ln2 * r * r);
 }
 
-void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, Scratch& s, std::uint16_t* out) const {
+bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, Scratch& s, std::uint16_t* out) const {
   const int n = sweep_.k_samples, bins = n / 2;
   const double dz = sweep_.depth_pixel_m, z_max = bins * dz;
   const bool lin = sweep_.linear();
@@ -268,8 +268,10 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   }
   // discrete reflectors at their exact delays (sub-bin), and the sample's
   // autocorrelation among them (left by imperfect balancing, as the DC)
+  bool signal = any_scatter;
   auto add_cos = [&](double z, double a) {
     if (std::abs(z) >= z_max || a == 0.0) return;
+    signal = true;
     a *= Rolloff(std::abs(z));
     if (lin) {
       // cos(2 k_n z), k_n = k_0 + n δk, n = 64 i + j: e^{i2k_0 z} e^{i2·64iδk z} · e^{i2jδk z},
@@ -310,6 +312,7 @@ void SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   const float* noise = T().long_normal.data() + (rng % (T().long_normal.size() - static_cast<size_t>(n)));
   Digitize(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(), fringe,
            shot_sigma_.data(), noise, full, n, out);
+  return signal;
 }
 
 // ---- the world as the beam sees it
@@ -750,6 +753,7 @@ void SimOctScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
   Refresh();
   const int n = sweep_.k_samples;
   std::vector<std::uint16_t> buf(static_cast<size_t>(pattern.ascans) * n);
+  std::vector<std::uint8_t> noise_only(pattern.ascans);
   const std::uint64_t scan_seed = SplitMix(seed_ + (++scans_));
   const int threads = std::max(1, std::min(threads_ >= 1 ? threads_ : OctThreads(), pattern.ascans));
   std::vector<std::unique_ptr<SpectrumSynthesizer::Scratch>> scratch;
@@ -760,11 +764,11 @@ void SimOctScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
       BeamEvents& ev = events[t];
       for (int a = a0; a < a1; ++a) {
         TraceInto(pattern.Lateral(a, b), &ev);
-        synth_.Synthesize(ev, scan_seed ^ (static_cast<std::uint64_t>(b) << 32 | static_cast<std::uint64_t>(a)), *scratch[t],
-                          buf.data() + static_cast<size_t>(a) * n);
+        noise_only[a] = !synth_.Synthesize(ev, scan_seed ^ (static_cast<std::uint64_t>(b) << 32 | static_cast<std::uint64_t>(a)),
+                                           *scratch[t], buf.data() + static_cast<size_t>(a) * n);
       }
     });
-    sink(b, buf.data(), pattern.ascans);
+    sink(b, buf.data(), pattern.ascans, noise_only.data());
   }
 }
 

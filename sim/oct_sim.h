@@ -78,7 +78,8 @@ class SpectrumSynthesizer {
   };
   std::unique_ptr<Scratch> NewScratch() const;
   // noise_seed: the same seed gives the same noise
-  void Synthesize(const BeamEvents& events, std::uint64_t noise_seed, Scratch& scratch, std::uint16_t* out) const;
+  // true where anything but noise went into the spectrum (false: the beam met nothing within the depth range)
+  bool Synthesize(const BeamEvents& events, std::uint64_t noise_seed, Scratch& scratch, std::uint16_t* out) const;
   double Rolloff(double delay_m) const;  // fringe amplitude factor at a delay
 
  private:

@@ -200,6 +200,101 @@ TEST(OctPhysics, SpeckleIsFullyDeveloped) {
   EXPECT_NEAR(sd / mean, 1.0, kSpeckleTol);
 }
 
+// The noise floor of A-scans flagged noise-only, drawn from its statistics,
+// against the same A-scans transformed: a B-scan of 800 A-scans, 100 of
+// them (a block, as a needle fills part of a B-scan) with tissue and a
+// mirror, the rest empty; the default processing (Hann window, B-scan mean).
+// Statistical tolerances: about four standard errors of the difference of
+// two estimates over the 700 × 1327 floor pixels (neighbouring bins correlated).
+constexpr double kFloorMeanTol_db = 0.05;    // dB: per-pixel sd 5.6 dB
+constexpr double kFloorVarianceTol = 0.02;   // relative
+constexpr double kFloorContrastTol = 0.01;   // speckle contrast of the intensity (1 for fully developed)
+constexpr double kFloorCorrelationTol = 0.01;  // intensity correlation of neighbouring depth bins (about 0.45 with a Hann window)
+constexpr double kGhostTol_db = 0.5;         // the B-scan mean's residue at the mirror's depth, a mean over 700 A-scans
+
+TEST(OctPhysics, NoiseOnlyAscansGetTheTransformedNoiseFloorsStatistics) {
+  Chain c(/*window=*/true, /*bscan_mean=*/true);
+  const int ascans = 800, n = c.sweep.k_samples, depth = c.pc.depth_samples;
+  const double dz = c.sweep.depth_pixel_m;
+  std::vector<BeamEvents> evs(ascans);
+  const std::vector<BeamEvents> tissue = Homogeneous(100, 1.0e-3, 2.5e-3, 2000.0, 1.4);
+  const int mirror_bin = 700;
+  for (int a = 300; a < 400; ++a) {
+    evs[a] = tissue[a - 300];
+    evs[a].reflectors.push_back({mirror_bin * dz, 200.0});
+  }
+  std::vector<std::uint16_t> raw(static_cast<size_t>(ascans) * n);
+  std::vector<std::uint8_t> noise_only(ascans);
+  for (int a = 0; a < ascans; ++a)
+    noise_only[a] = !c.synth->Synthesize(evs[a], 77000 + a, *c.scratch, raw.data() + static_cast<size_t>(a) * n);
+  for (int a = 0; a < ascans; ++a) ASSERT_EQ(noise_only[a] != 0, a < 300 || a >= 400) << "A-scan " << a;
+  auto process = [&](bool shortcut, const std::uint8_t* flags, long* drawn) {
+    ProcessorConfig pc = c.pc;
+    pc.noise_floor_shortcut = shortcut;
+    AscanProcessor proc(c.sweep, pc);
+    std::vector<float> db(static_cast<size_t>(ascans) * depth);
+    proc.ProcessDb(raw.data(), ascans, db.data(), flags);
+    *drawn = proc.noise_floor_ascans();
+    return db;
+  };
+  long drawn_full = -1, drawn = -1;
+  const std::vector<float> full = process(false, noise_only.data(), &drawn_full);
+  const std::vector<float> fast = process(true, noise_only.data(), &drawn);
+  EXPECT_EQ(drawn_full, 0);
+  EXPECT_EQ(drawn, 700);
+  // every A-scan with signal as without the shortcut, to the bit
+  for (int a = 300; a < 400; ++a)
+    for (int d = 0; d < depth; ++d)
+      ASSERT_EQ(fast[static_cast<size_t>(a) * depth + d], full[static_cast<size_t>(a) * depth + d]) << a << ", " << d;
+  struct Stats {
+    double mean_db = 0, var_db = 0, contrast = 0, lag1 = 0, ghost_db = 0;
+  };
+  auto stats = [&](const std::vector<float>& db, int d_lo) {
+    Stats st;
+    double s1 = 0, s2 = 0, i1 = 0, i2 = 0, c01 = 0, cnt = 0, pairs = 0, ghost = 0;
+    std::vector<double> in(depth);
+    for (int a = 0; a < ascans; ++a) {
+      if (!noise_only[a]) continue;
+      for (int d = 0; d < depth; ++d) in[d] = std::pow(10.0, db[static_cast<size_t>(a) * depth + d] / 10.0);
+      ghost += db[static_cast<size_t>(a) * depth + mirror_bin];
+      for (int d = d_lo; d < depth; ++d) {
+        const double x = db[static_cast<size_t>(a) * depth + d];
+        s1 += x, s2 += x * x, i1 += in[d], i2 += in[d] * in[d], ++cnt;
+        if (d + 1 < depth) c01 += in[d] * in[d + 1], ++pairs;
+      }
+    }
+    st.mean_db = s1 / cnt;
+    st.var_db = s2 / cnt - st.mean_db * st.mean_db;
+    const double im = i1 / cnt, iv = i2 / cnt - im * im;
+    st.contrast = std::sqrt(iv) / im;
+    st.lag1 = (c01 / pairs - im * im) / iv;
+    st.ghost_db = ghost / 700.0;
+    return st;
+  };
+  // over every depth clear of the DC's residue (the background's residue
+  // of the tissue and the mirror included), and below them all (the floor alone)
+  for (int d_lo : {20, 800}) {
+    const Stats a = stats(full, d_lo), b = stats(fast, d_lo);
+    EXPECT_NEAR(b.mean_db, a.mean_db, kFloorMeanTol_db) << "from bin " << d_lo;
+    EXPECT_NEAR(b.var_db / a.var_db, 1.0, kFloorVarianceTol) << "from bin " << d_lo;
+    EXPECT_NEAR(b.contrast, a.contrast, kFloorContrastTol) << "from bin " << d_lo;
+    EXPECT_NEAR(b.lag1, a.lag1, kFloorCorrelationTol) << "from bin " << d_lo;
+  }
+  const Stats a = stats(full, 800), b = stats(fast, 800);
+  EXPECT_NEAR(a.contrast, 1.0, 0.05);  // (the floor is fully developed speckle)
+  EXPECT_GT(a.lag1, 0.3);  // (the window correlates neighbouring bins)
+  // the background's residue (the flagged A-scans' mean less the B-scan's,
+  // an eighth of the mirror's fringe) stands above the floor in both
+  EXPECT_GT(a.ghost_db, a.mean_db + 10.0);
+  EXPECT_NEAR(b.ghost_db, a.ghost_db, kGhostTol_db);
+  // too few flagged A-scans in a B-scan: all transformed
+  std::vector<std::uint8_t> few(ascans, 0);
+  std::fill(few.begin(), few.begin() + AscanProcessor::kMinNoiseOnly - 1, 1);
+  long drawn_few = -1;
+  EXPECT_TRUE(process(true, few.data(), &drawn_few) == full);
+  EXPECT_EQ(drawn_few, 0);
+}
+
 TEST(OctRaw, FileRoundTripsAndRejectsBadInput) {
   Chain c;
   const auto dir = std::filesystem::temp_directory_path() / "octsuture_oct_test";
@@ -218,17 +313,17 @@ TEST(OctRaw, FileRoundTripsAndRejectsBadInput) {
   EXPECT_EQ(r.sweep().k_samples, c.sweep.k_samples);
   EXPECT_DOUBLE_EQ(r.sweep().depth_pixel_m, c.sweep.depth_pixel_m);
   int seen = 0;
-  r.Acquire(p, [&](int b, const std::uint16_t* sp, int n) {
+  r.Acquire(p, [&](int b, const std::uint16_t* sp, int n, const std::uint8_t*) {
     ASSERT_EQ(n, 3);
     EXPECT_TRUE(std::equal(sp, sp + b0.size(), (b == 0 ? b0 : b1).begin()));
     ++seen;
   });
   EXPECT_EQ(seen, 2);
   // a different pattern, a truncated file, a foreign file: clear errors
-  EXPECT_THROW(r.Acquire(ScanPattern::Region(0, 1e-3, 0, 1e-3, 3, 2), [](int, const std::uint16_t*, int) {}), std::runtime_error);
+  EXPECT_THROW(r.Acquire(ScanPattern::Region(0, 1e-3, 0, 1e-3, 3, 2), [](int, const std::uint16_t*, int, const std::uint8_t*) {}), std::runtime_error);
   std::filesystem::resize_file(path, std::filesystem::file_size(path) - 100);
   try {
-    RawReplayScanner(path).Acquire(p, [](int, const std::uint16_t*, int) {});
+    RawReplayScanner(path).Acquire(p, [](int, const std::uint16_t*, int, const std::uint8_t*) {});
     ADD_FAILURE() << "truncated file accepted";
   } catch (const std::runtime_error& e) {
     // refused when opened: the file's length against the header's sizes
@@ -320,7 +415,7 @@ TEST(OctRaw, HeadersAreCheckedBeforeAnythingIsAllocated) {
   const size_t record = 4 + 2 * 3 * static_cast<size_t>(c.sweep.k_samples);
   twice.data[record] = 0;  // the second B-scan's index, little-endian
   twice.Write(bad);
-  const std::string e = ErrorOf([&] { RawReplayScanner(bad).Acquire(p, [](int, const std::uint16_t*, int) {}); });
+  const std::string e = ErrorOf([&] { RawReplayScanner(bad).Acquire(p, [](int, const std::uint16_t*, int, const std::uint8_t*) {}); });
   EXPECT_NE(e.find("B-scan index 0"), std::string::npos) << e;
   EXPECT_NE(e.find("again"), std::string::npos) << e;
 }

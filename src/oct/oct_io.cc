@@ -248,9 +248,9 @@ void RawWriter::Close() {
 }
 
 void RecordingScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
-  inner_->Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans) {
+  inner_->Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans, const std::uint8_t* noise_only) {
     if (raw_) raw_->Write(b, spectra, ascans);
-    sink(b, spectra, ascans);
+    sink(b, spectra, ascans, noise_only);
   });
 }
 
@@ -324,7 +324,7 @@ void RawReplayScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) 
                                " again (first at byte " + std::to_string(first_at[index]) + "); each B-scan once");
     first_at[index] = at;
     for (size_t i = 0; i < n; ++i) spectra[i] = static_cast<std::uint16_t>(buf[2 * i] | (buf[2 * i + 1] << 8));
-    sink(static_cast<int>(index), spectra.data(), pattern_.ascans);
+    sink(static_cast<int>(index), spectra.data(), pattern_.ascans, nullptr);
   }
 }
 

@@ -147,6 +147,63 @@ OCTSUTURE_CLONES void PowerToDb(const float* spectrum, int nd, float* out) {
   }
 }
 
+// acc += x and, for a flagged A-scan, sum += x (and, for those its noise's
+// variance is taken from, sum_v += x, sum_sq += x²)
+OCTSUTURE_CLONES void AccumulateFlagged(const std::uint16_t* x, int n, std::uint32_t* acc, std::uint32_t* sum) {
+  for (int i = 0; i < n; ++i) acc[i] += x[i], sum[i] += x[i];
+}
+OCTSUTURE_CLONES void AccumulateSquares(const std::uint16_t* x, int n, std::uint64_t* sum_v, std::uint64_t* sum_sq) {
+  for (int i = 0; i < n; ++i) {
+    const std::uint64_t v = x[i];
+    sum_v[i] += v, sum_sq[i] += v * v;
+  }
+}
+
+// out = common + Σ_j kernel_j · g[· + J − j] (split complex), the noise
+// floor's depth bins from the white draws g
+OCTSUTURE_CLONES void FilterNoise(const float* g_re, const float* g_im, const std::complex<float>* kernel, int half,
+                                  const float* common, int nd, float* out_re, float* out_im, float* interleaved) {
+  for (int i = 0; i < nd; ++i) out_re[i] = common[2 * i], out_im[i] = common[2 * i + 1];
+  for (int j = -half; j <= half; ++j) {
+    const float kr = kernel[j + half].real(), ki = kernel[j + half].imag();
+    const float* gr = g_re + half - j;
+    const float* gi = g_im + half - j;
+    for (int i = 0; i < nd; ++i) {
+      out_re[i] += kr * gr[i] - ki * gi[i];
+      out_im[i] += kr * gi[i] + ki * gr[i];
+    }
+  }
+  for (int i = 0; i < nd; ++i) interleaved[2 * i] = out_re[i], interleaved[2 * i + 1] = out_im[i];
+}
+
+// out = x / √2 for both parts (the half-spectrum's complex bins from unit normals)
+OCTSUTURE_CLONES void ScaleCopy(const float* re, const float* im, int cnt, float* out_re, float* out_im) {
+  constexpr float kInvSqrt2 = 0.70710678118654752f;
+  for (int i = 0; i < cnt; ++i) out_re[i] = kInvSqrt2 * re[i], out_im[i] = kInvSqrt2 * im[i];
+}
+
+std::uint64_t Mix(std::uint64_t x) {  // SplitMix64's finaliser
+  x += 0x9e3779b97f4a7c15ULL;
+  x = (x ^ (x >> 30)) * 0xbf58476d1ce4e5b9ULL;
+  x = (x ^ (x >> 27)) * 0x94d049bb133111ebULL;
+  return x ^ (x >> 31);
+}
+
+// standard normal numbers for the noise floor, filled once from a fixed seed
+const std::vector<float>& NoiseFloorNormals() {
+  static const std::vector<float> table = [] {
+    std::vector<float> t(1 << 20);
+    std::uint64_t st = 0x6e6f697365ULL;
+    auto uniform = [&] { return static_cast<double>((st = Mix(st)) >> 11) * (1.0 / 9007199254740992.0); };
+    for (auto& g : t) {
+      const double u1 = std::max(uniform(), 1e-300), u2 = uniform();
+      g = static_cast<float>(std::sqrt(-2.0 * std::log(u1)) * std::cos(2.0 * std::numbers::pi * u2));
+    }
+    return t;
+  }();
+  return table;
+}
+
 OCTSUTURE_CLONES void PowerToU8(const float* spectrum, int nd, float lo, float scale, std::uint8_t* out) {
   for (int d = 0; d < nd; ++d) {
     const float re = spectrum[2 * d], im = spectrum[2 * d + 1];
@@ -168,11 +225,22 @@ struct AscanProcessor::Impl {
   std::vector<float> w1;
   std::vector<std::complex<float>> dispersion;  // per sample (when a2 ≠ 0)
   fftwf_plan plan_r2c = nullptr, plan_c2c = nullptr;
+  // the noise floor of flagged A-scans (PrepareNoiseFloor), for the current B-scan
+  fftwf_plan plan_model = nullptr;  // c2c forward, for the model's two transforms
+  fftwf_complex* model_in = nullptr;
+  fftwf_complex* model_out = nullptr;
+  std::vector<std::uint32_t> flagged_sum;             // over every flagged A-scan
+  std::vector<std::uint64_t> var_sum, var_sum_sq;     // over the first kVarianceAscans of them
+  int flagged = 0, var_count = 0;
+  std::vector<std::complex<float>> kernel;  // taps −J … J of the transform of window × σ, over √n
+  int half = 0;                             // J
+  std::vector<float> common;                // the flagged A-scans' common part, the kept bins, interleaved
   struct Scratch {
     float* in = nullptr;
     fftwf_complex* cin = nullptr;
     fftwf_complex* out = nullptr;
     std::vector<float> lin;
+    std::vector<float> g_re, g_im, o_re, o_im;  // the noise floor's draws and its bins
   };
   std::vector<Scratch> scratch;
   ~Impl() {
@@ -183,6 +251,9 @@ struct AscanProcessor::Impl {
     }
     if (plan_r2c) fftwf_destroy_plan(plan_r2c);
     if (plan_c2c) fftwf_destroy_plan(plan_c2c);
+    if (plan_model) fftwf_destroy_plan(plan_model);
+    fftwf_free(model_in);
+    fftwf_free(model_out);
   }
 };
 
@@ -232,14 +303,94 @@ AscanProcessor::AscanProcessor(const SweepModel& sweep, const ProcessorConfig& c
   if (!I.dispersion.empty())
     I.plan_c2c = fftwf_plan_dft_1d(I.n, I.scratch[0].cin, I.scratch[0].out, FFTW_FORWARD, FftwPlannerFlags());
   I.background.assign(I.n, 0.0f);
+  if (config_.noise_floor_shortcut && sweep.linear()) {
+    I.model_in = fftwf_alloc_complex(I.n);
+    I.model_out = fftwf_alloc_complex(I.n);
+    I.plan_model = fftwf_plan_dft_1d(I.n, I.model_in, I.model_out, FFTW_FORWARD, FftwPlannerFlags());
+    I.flagged_sum.resize(I.n);
+    I.var_sum.resize(I.n);
+    I.var_sum_sq.resize(I.n);
+  }
+}
+
+bool AscanProcessor::PrepareNoiseFloor() {
+  Impl& I = *impl_;
+  const int n = I.n, ne = I.flagged;
+  if (!I.plan_model || ne < kMinNoiseOnly) return false;
+  // per sample: the flagged spectra's mean and variance (the variance
+  // smoothed over 65 samples: the noise's σ varies with the source's
+  // spectrum, over hundreds; unsmoothed, its estimate's own scatter would
+  // spread the filter over every tap)
+  std::vector<double> mean(n), var(n);
+  const int nv = I.var_count;
+  for (int i = 0; i < n; ++i) {
+    mean[i] = static_cast<double>(I.flagged_sum[i]) / ne;
+    const double mv = static_cast<double>(I.var_sum[i]) / nv;
+    var[i] = std::max(0.0, (static_cast<double>(I.var_sum_sq[i]) - nv * mv * mv) / (nv - 1));
+  }
+  std::vector<double> prefix(n + 1, 0.0);
+  for (int i = 0; i < n; ++i) prefix[i + 1] = prefix[i] + var[i];
+  constexpr int kSmooth = 32;
+  // each flagged A-scan less the flagged mean: the variance times (1 − 1/ne)
+  const double keep = 1.0 - 1.0 / ne;
+  auto sample_factor = [&](int i) {  // window and dispersion at sample i
+    std::complex<float> c(I.window[i], 0.0f);
+    if (!I.dispersion.empty()) c *= I.dispersion[i];
+    return c;
+  };
+  for (int i = 0; i < n; ++i) {
+    const int lo = std::max(0, i - kSmooth), hi = std::min(n, i + kSmooth + 1);
+    const double sigma = std::sqrt(keep * (prefix[hi] - prefix[lo]) / (hi - lo));
+    const std::complex<float> c = sample_factor(i) * static_cast<float>(sigma);
+    I.model_in[i][0] = c.real(), I.model_in[i][1] = c.imag();
+  }
+  fftwf_execute_dft(I.plan_model, I.model_in, I.model_out);
+  double total = 0.0;
+  for (int j = 0; j < n; ++j) total += std::norm(std::complex<double>(I.model_out[j][0], I.model_out[j][1]));
+  if (!(total > 0.0)) return false;
+  constexpr int kMaxHalf = 16;
+  auto tap = [&](int j) {
+    const int q = (j % n + n) % n;
+    return std::complex<double>(I.model_out[q][0], I.model_out[q][1]);
+  };
+  double kept = std::norm(tap(0));
+  int half = 0;
+  while (kept < (1.0 - 1e-4) * total && half < kMaxHalf) ++half, kept += std::norm(tap(half)) + std::norm(tap(-half));
+  if (kept < (1.0 - 1e-4) * total) return false;  // (a dispersion chirp spreads it)
+  const int depth = config_.depth_samples, c0 = config_.crop_start;
+  if (c0 + depth - 1 + half >= n) return false;
+  I.half = half;
+  I.kernel.resize(2 * half + 1);
+  const double inv_sqrt_n = 1.0 / std::sqrt(static_cast<double>(n));
+  for (int j = -half; j <= half; ++j) I.kernel[j + half] = std::complex<float>(tap(j) * inv_sqrt_n);
+  // the common part: the transform of (flagged mean − background) · window
+  for (int i = 0; i < n; ++i) {
+    const std::complex<float> c = sample_factor(i) * static_cast<float>(mean[i] - I.background[i]);
+    I.model_in[i][0] = c.real(), I.model_in[i][1] = c.imag();
+  }
+  fftwf_execute_dft(I.plan_model, I.model_in, I.model_out);
+  I.common.resize(2 * depth);
+  for (int d = 0; d < depth; ++d) I.common[2 * d] = I.model_out[c0 + d][0], I.common[2 * d + 1] = I.model_out[c0 + d][1];
+  return true;
 }
 
 AscanProcessor::~AscanProcessor() = default;
 
 template <class Out>
-void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
+void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, const std::uint8_t* noise_only) {
   Impl& I = *impl_;
   const int n = I.n;
+  // the flagged A-scans' statistics are gathered in the background's pass
+  I.flagged = I.plan_model && noise_only && config_.subtract_bscan_mean
+                  ? static_cast<int>(std::count_if(noise_only, noise_only + ascans, [](std::uint8_t f) { return f != 0; }))
+                  : 0;
+  const bool gather = I.flagged >= kMinNoiseOnly;
+  if (gather) {
+    std::fill(I.flagged_sum.begin(), I.flagged_sum.end(), 0);
+    std::fill(I.var_sum.begin(), I.var_sum.end(), 0);
+    std::fill(I.var_sum_sq.begin(), I.var_sum_sq.end(), 0);
+    I.var_count = std::min(I.flagged, kVarianceAscans);
+  }
   // background: the B-scan's mean spectrum (the reference arm's DC and
   // anything common to every A-scan), or the ADC's mid-scale
   const int threads = std::min(config_.threads, std::max(ascans, 1));
@@ -249,7 +400,16 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
     RunOnThreads(threads, [&](int t) {
       const int i0 = n * t / threads, i1 = n * (t + 1) / threads;
       std::vector<std::uint32_t> acc(i1 - i0, 0);
-      for (int a = 0; a < ascans; ++a) AccumulateU16(spectra + static_cast<size_t>(a) * n + i0, i1 - i0, acc.data());
+      int seen = 0;  // flagged A-scans so far
+      for (int a = 0; a < ascans; ++a) {
+        const std::uint16_t* x = spectra + static_cast<size_t>(a) * n + i0;
+        if (gather && noise_only[a]) {
+          AccumulateFlagged(x, i1 - i0, acc.data(), I.flagged_sum.data() + i0);
+          if (seen++ < I.var_count) AccumulateSquares(x, i1 - i0, I.var_sum.data() + i0, I.var_sum_sq.data() + i0);
+        } else {
+          AccumulateU16(x, i1 - i0, acc.data());
+        }
+      }
       for (int i = i0; i < i1; ++i) I.background[i] = static_cast<float>(static_cast<double>(acc[i - i0]) / ascans);
     });
   } else {
@@ -257,10 +417,57 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   }
   const int depth = config_.depth_samples, c0 = config_.crop_start;
   const float db0 = static_cast<float>(config_.db_min), per_db = static_cast<float>(255.0 / (config_.db_max - config_.db_min));
+  const bool floor = gather && PrepareNoiseFloor();
+  if (floor) noise_floor_ascans_ += I.flagged;
+  const std::vector<float>& normals = NoiseFloorNormals();
   auto work = [&](int t, int a0, int a1) {
     Impl::Scratch& s = I.scratch[t];
     for (int a = a0; a < a1; ++a) {
       const std::uint16_t* raw = spectra + static_cast<size_t>(a) * n;
+      if (floor && noise_only[a]) {
+        // white unit draws for the bins c0 − J … c0 + depth − 1 + J: bin m
+        // from the half-spectrum's bin |m| (conjugated for m < 0, and past
+        // n/2 as the transform of a real sequence is), from a stretch of
+        // the table chosen by the spectrum's own samples and its index
+        std::uint64_t h = Mix(static_cast<std::uint64_t>(a));
+        for (int i = 0; i + 3 < std::min(n, 64); i += 4)
+          h = Mix(h ^ (static_cast<std::uint64_t>(raw[i]) | static_cast<std::uint64_t>(raw[i + 1]) << 16 |
+                       static_cast<std::uint64_t>(raw[i + 2]) << 32 | static_cast<std::uint64_t>(raw[i + 3]) << 48));
+        const int half = I.half, len = depth + 2 * half;
+        constexpr float kInvSqrt2 = 0.70710678118654752f;
+        // two stretches of the table, the real and the imaginary parts of the
+        // half-spectrum's bins 0 … n/2 (bins 0 and n/2 real)
+        const size_t span = normals.size() - static_cast<size_t>(n / 2) - 1;
+        const float* g_re = normals.data() + h % span;
+        const float* g_im = normals.data() + Mix(h) % span;
+        s.g_re.resize(len), s.g_im.resize(len), s.o_re.resize(depth), s.o_im.resize(depth);
+        const int lo = c0 - half;
+        // bins 1 … n/2 − 1 as they are, then those past either end from their mirror
+        const int i0 = std::max(0, 1 - lo), i1 = std::min(len, n / 2 - lo);
+        ScaleCopy(g_re + lo + i0, g_im + lo + i0, i1 - i0, s.g_re.data() + i0, s.g_im.data() + i0);
+        for (int i = 0; i < len; ++i) {
+          if (i == i0) i = std::max(i, i1);
+          if (i >= len) break;
+          int m = lo + i;
+          float sign = 1.0f;
+          if (m < 0) m = -m, sign = -1.0f;
+          if (m > n / 2) m = n - m, sign = -sign;
+          if (m == 0 || m == n / 2) {
+            s.g_re[i] = g_re[m], s.g_im[i] = 0.0f;
+          } else {
+            s.g_re[i] = kInvSqrt2 * g_re[m], s.g_im[i] = sign * kInvSqrt2 * g_im[m];
+          }
+        }
+        FilterNoise(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common.data(), depth, s.o_re.data(),
+                    s.o_im.data(), &s.out[c0][0]);
+        Out* o = out + static_cast<size_t>(a) * depth;
+        if constexpr (std::is_same_v<Out, float>) {
+          PowerToDb(&s.out[c0][0], depth, o);
+        } else {
+          PowerToU8(&s.out[c0][0], depth, db0, per_db, o);
+        }
+        continue;
+      }
       if (I.src.empty()) {
         SubtractAndWindow(raw, I.background.data(), I.window.data(), s.in, n);
       } else {
@@ -293,8 +500,12 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out) {
   ParallelChunks(threads, ascans, 16, work);
 }
 
-void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out) { Run(spectra, ascans, out); }
-void AscanProcessor::ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db) { Run(spectra, ascans, out_db); }
+void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out, const std::uint8_t* noise_only) {
+  Run(spectra, ascans, out, noise_only);
+}
+void AscanProcessor::ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db, const std::uint8_t* noise_only) {
+  Run(spectra, ascans, out_db, noise_only);
+}
 
 Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config, const Pose& X_WO,
                    const std::function<void(int, int)>& progress) {
@@ -316,12 +527,12 @@ Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const Proces
 #endif
   AscanProcessor proc(scanner.sweep(), config);
   int done = 0;
-  scanner.Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans) {
+  scanner.Acquire(pattern, [&](int b, const std::uint16_t* spectra, int ascans, const std::uint8_t* noise_only) {
     if (b < 0 || b >= v.bscans || ascans != v.ascans)
       throw std::runtime_error("scan: the scanner delivered B-scan " + std::to_string(b) + " with " +
                                std::to_string(ascans) + " A-scans; the pattern has " + std::to_string(v.bscans) +
                                " B-scans of " + std::to_string(v.ascans));
-    proc.Process(spectra, ascans, v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth);
+    proc.Process(spectra, ascans, v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth, noise_only);
     if (progress) progress(done + 1, v.bscans);
     ++done;
   });

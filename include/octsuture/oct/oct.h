@@ -71,7 +71,13 @@ struct ScanPattern {
 };
 
 // One B-scan's raw spectra, A-scan-major: ascans × k_samples ADC counts.
-using RawSink = std::function<void(int bscan, const std::uint16_t* spectra, int ascans)>;
+// noise_only is null, or one flag per A-scan, non-zero where the scanner
+// knows that A-scan's spectrum to hold no signal, the detector's and
+// digitizer's noise alone (a simulated beam that met nothing); a digitizer
+// cannot know it and passes null.  The flags only let the processor make
+// those A-scans' noise floor at less cost (AscanProcessor).
+using RawSink =
+    std::function<void(int bscan, const std::uint16_t* spectra, int ascans, const std::uint8_t* noise_only)>;
 
 // The one interface through which the core acquires OCT data; the
 // simulated scanner (sim/) and the digitizer (hil/) implement it.
@@ -117,6 +123,9 @@ struct ProcessorConfig {
   int depth_samples = 0;
   double db_min = 55.0, db_max = 115.0;
   int threads = 0;  // 0: OctThreads()
+  // A-scans flagged noise-only: their noise floor drawn from its statistics
+  // rather than transformed (see AscanProcessor); false: every A-scan transformed
+  bool noise_floor_shortcut = true;
   static ProcessorConfig FromScenario(const Scenario::Oct& oct);
 };
 
@@ -132,18 +141,35 @@ class AscanProcessor {
   AscanProcessor& operator=(const AscanProcessor&) = delete;
 
   const ProcessorConfig& config() const { return config_; }
-  // out: ascans × depth_samples, depth fastest
-  void Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out);
+  // out: ascans × depth_samples, depth fastest.  noise_only (see RawSink):
+  // with config().noise_floor_shortcut, on a linear sweep, with the B-scan
+  // mean as background, and where a B-scan has at least kMinNoiseOnly of them, the flagged A-scans are not
+  // transformed: each is the B-scan's common part (the transform, once, of
+  // the flagged spectra's mean less the background) plus complex Gaussian
+  // noise with the covariance across depth bins that the window and the
+  // flagged spectra's own per-sample variance (over the first
+  // kVarianceAscans of them, smoothed along the sweep) give (drawn in the depth
+  // domain as white noise filtered by the transform of window × σ, which
+  // is what transforming white noise of that σ makes).  Every A-scan not
+  // flagged is computed as without the flags.
+  static constexpr int kMinNoiseOnly = 64;
+  static constexpr int kVarianceAscans = 128;  // the flagged A-scans (the first) whose spectra give the noise's variance
+  void Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out, const std::uint8_t* noise_only = nullptr);
   // the same in dB (10 log10 of the FFT's power), before the 8-bit scaling
-  void ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db);
+  void ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db, const std::uint8_t* noise_only = nullptr);
+  // A-scans whose noise floor was drawn rather than transformed, since construction
+  long noise_floor_ascans() const { return noise_floor_ascans_; }
 
  private:
   struct Impl;
   template <class Out>
-  void Run(const std::uint16_t* spectra, int ascans, Out* out);
+  void Run(const std::uint16_t* spectra, int ascans, Out* out, const std::uint8_t* noise_only);
+  // the noise floor's model for this B-scan's flagged A-scans; false where it cannot be made
+  bool PrepareNoiseFloor();
   SweepModel sweep_;
   ProcessorConfig config_;
   std::unique_ptr<Impl> impl_;
+  long noise_floor_ascans_ = 0;
 };
 
 // Leaves new elements uninitialised (every voxel is written by the
