@@ -1,7 +1,8 @@
 // Wall time of one whole trial of the default scenario (scenarios/default.yaml,
 // full resolution, every error source on) per material, on every core, with
 // the per-stage split as counters in seconds: calibration (and, within it,
-// the views' scans, segmentation and registration), the wound scan and
+// the views' scans, segmentation and registration, the jog's scans, the
+// planning and the arm's moves), the wound scan and
 // analysis, the plan and joint path, the execution, the grading scan and
 // grade. The stages run once per material (a trial takes about a minute).
 #include <benchmark/benchmark.h>
@@ -32,6 +33,9 @@ void BM_Trial(benchmark::State& state) {
   state.counters["calibrate_views_segment_s"] = segment;
   state.counters["calibrate_views_icp_s"] = icp;
   state.counters["calibrate_views_ascans"] = static_cast<double>(ascans);
+  state.counters["calibrate_jog_s"] = e.calibration.jog_s;
+  state.counters["calibrate_plan_s"] = e.calibration.plan_s;
+  state.counters["calibrate_move_s"] = e.calibration.move_s;
   state.counters["analyse_s"] = e.analyse_s;
   state.counters["plan_s"] = e.plan_s;
   state.counters["execute_s"] = e.execute_s;

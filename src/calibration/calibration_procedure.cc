@@ -21,6 +21,13 @@ double Seconds(std::chrono::steady_clock::time_point t0) {
   return std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
 }
 
+// adds the seconds from its construction to its end of scope to `total`
+struct AddElapsed {
+  double& total;
+  std::chrono::steady_clock::time_point t0 = std::chrono::steady_clock::now();
+  ~AddElapsed() { total += Seconds(t0); }
+};
+
 double Halton(int i, int base) {
   double f = 1.0, r = 0.0;
   for (; i > 0; i /= base) f /= base, r += f * (i % base);
@@ -211,6 +218,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
   // pose's joints, else the start's)
   auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why, double* clearance = nullptr,
                   const JointVector* from = nullptr, JointVector* via = nullptr) {
+    const AddElapsed clock{run.plan_s};
     const JointVector here = from ? *from : arm.JointPositions();
     if (via) *via = here;
     *q = here;
@@ -324,6 +332,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         T = std::max(T, std::abs(path[i][j] - path[i - 1][j]) / (o.speed_fraction * w.robot.limits()[j].max_speed_rad_s));
       times.push_back(times.back() + T);
     }
+    const AddElapsed clock{run.move_s};
     try {
       arm.Execute({times, path});
     } catch (const std::exception& e) {
@@ -611,8 +620,10 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         throw std::runtime_error(e.str());
       }
       move(q, "the centre view");
+      const auto t_jog = std::chrono::steady_clock::now();
       const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
       const SegmentationResult seg = SegmentNeedle(v, o.segmentation);
+      run.jog_s += Seconds(t_jog);
       if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
       Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();
       dir.y() = 0.0;

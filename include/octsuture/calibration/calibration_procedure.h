@@ -52,6 +52,10 @@ struct CalibrationRun {
   int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
   int rough_restarts = 0;         // rough views started again from another centre view (0 or 1)
   double wall_s = 0.0;
+  // of wall_s: the jog's scans and segmentation, the planning of poses and
+  // moves (IK, collision checks), the arm's moves (the views' scans,
+  // segmentation and registration are in their records)
+  double jog_s = 0.0, plan_s = 0.0, move_s = 0.0;
 };
 
 // Desired needle poses in O for the calibration: tip positions from a
