@@ -154,24 +154,29 @@ ElasticSolver::ElasticSolver(const HexGrid& grid, std::vector<ElasticMaterial> l
       full_to_free_[d] = static_cast<int>(free_to_full_.size());
       free_to_full_.push_back(d);
     }
-  std::vector<Eigen::Triplet<double>> free;
-  free.reserve(static_cast<size_t>(grid.num_hexes()) * 576);
-  for (int h = 0; h < grid.num_hexes(); ++h) {
-    const auto nodes = grid.HexNodes(h);
-    std::array<Eigen::Vector3d, 8> X;
-    for (int c = 0; c < 8; ++c) X[c] = grid.X_T[nodes[c]];
-    const int layer = std::min(grid.hex_layer[h], static_cast<int>(layers.size()) - 1);
-    const Matrix24d Ke = HexStiffness(X, layers.at(layer));
-    for (int a = 0; a < 24; ++a)
-      for (int b = 0; b < 24; ++b) {
-        const int da = 3 * nodes[a / 3] + a % 3, db = 3 * nodes[b / 3] + b % 3;
-        const int fa = full_to_free_[da], fb = full_to_free_[db];
-        if (fa >= 0 && fb >= 0) free.emplace_back(fa, fb, Ke(a, b));
-      }
+  // the lower triangle only: the factorisation reads no more (the upper
+  // triangle, and the assembled matrix once factorised, would hold a few
+  // hundred MB beside the trial's volumes)
+  Eigen::SparseMatrix<double> K_free(num_free_dofs(), num_free_dofs());
+  {
+    std::vector<Eigen::Triplet<double>> free;
+    free.reserve(static_cast<size_t>(grid.num_hexes()) * 300);
+    for (int h = 0; h < grid.num_hexes(); ++h) {
+      const auto nodes = grid.HexNodes(h);
+      std::array<Eigen::Vector3d, 8> X;
+      for (int c = 0; c < 8; ++c) X[c] = grid.X_T[nodes[c]];
+      const int layer = std::min(grid.hex_layer[h], static_cast<int>(layers.size()) - 1);
+      const Matrix24d Ke = HexStiffness(X, layers.at(layer));
+      for (int a = 0; a < 24; ++a)
+        for (int b = 0; b < 24; ++b) {
+          const int da = 3 * nodes[a / 3] + a % 3, db = 3 * nodes[b / 3] + b % 3;
+          const int fa = full_to_free_[da], fb = full_to_free_[db];
+          if (fa >= 0 && fb >= 0 && fa >= fb) free.emplace_back(fa, fb, Ke(a, b));
+        }
+    }
+    K_free.setFromTriplets(free.begin(), free.end());
   }
-  K_free_.resize(num_free_dofs(), num_free_dofs());
-  K_free_.setFromTriplets(free.begin(), free.end());
-  factor_->llt.compute(K_free_);
+  factor_->llt.compute(K_free);
   if (factor_->llt.info() != Eigen::Success)
     throw std::runtime_error("tissue FEM: stiffness factorisation failed (is the block held in place?)");
 }

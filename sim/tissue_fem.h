@@ -84,7 +84,6 @@ class ElasticSolver {
   const HexGrid* grid_;
   std::vector<int> full_to_free_;  // −1 for fixed
   std::vector<int> free_to_full_;
-  Eigen::SparseMatrix<double> K_free_;
   std::unique_ptr<Factor> factor_;
 };
 

@@ -74,10 +74,16 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   WorldOptions wo;
   wo.tissue_placed = false;  // the calibration images the bare stage
   World world(rec.s, source, wo);
-  // the stiffness factorised while the calibration runs (its planning,
-  // segmentation and registration leave a core free)
-  if (rec.s.errors.tissue_deformation) world.tissue().PrepareSolver();
   ProcedureHooks hooks;
+  // the stiffness factorised while the calibration runs (its planning,
+  // segmentation and registration leave a core free), from its first
+  // registered view on: the jog's and the first view's whole volumes are
+  // behind it then, and the later views' regions a third of their size (the
+  // factorisation and a whole volume at once would need 0.6 GB more)
+  if (rec.s.errors.tissue_deformation)
+    hooks.on_calibration_view = [&](const CalibrationViewRecord& v, const Volume8&) {
+      if (v.used) world.tissue().PrepareSolver();
+    };
   hooks.place_tissue = [&] { world.PlaceTissue(); };
   hooks.release_needle = [&] { world.ReleaseNeedle(); };
   hooks.open_jaws = [&] { world.OpenJaws(); };

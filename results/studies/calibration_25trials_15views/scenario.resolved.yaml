@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: 79c0509ae6a0adc1ffe368eea802e54493196976-dirty
-# At: 2026-12-23 21:08:14 UTC
+# From commit: e23f9dc7b2b2d1bfecb3508fb5758c2d14ff0e7f-dirty
+# At: 2026-12-23 23:00:59 UTC
 
 name: default
 seed: 1
