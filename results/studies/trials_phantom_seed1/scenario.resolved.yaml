@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=phantom --out /work/main/results/studies/trials_phantom_seed1 --force
-# From commit: 70efe1342328b443a3057533d50a964da7d83870
-# At: 2026-12-23 19:31:01 UTC
+# From commit: e23f9dc7b2b2d1bfecb3508fb5758c2d14ff0e7f-dirty
+# At: 2026-12-23 23:15:07 UTC
 
 name: default
 seed: 1
@@ -211,6 +211,7 @@ calibration:
   centre_clearance_m: 0.0015
   cut_off_depth_m: 2e-05
   lower_step_m: 4e-04
+  region_margin_m: 0.001
   segmentation:
     mip_threshold: 160
     voxel_threshold: 140
