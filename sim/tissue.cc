@@ -2,6 +2,13 @@
 
 #include <stdexcept>
 
+#ifdef OCTSUTURE_HAVE_OPENBLAS
+extern "C" {
+void openblas_set_num_threads(int num_threads);
+int openblas_get_num_threads(void);
+}
+#endif
+
 namespace octsuture::sim {
 
 Pose TissueFrameInBench(const Scenario& s) {
@@ -84,7 +91,19 @@ const ElasticSolver& Tissue::Solver() const {
 
 void Tissue::PrepareSolver() const {
   if (solver_ || pending_.valid()) return;
-  pending_ = std::async(std::launch::async, [this] { return std::make_unique<ElasticSolver>(grid_, layers_, fixed_); });
+  pending_ = std::async(std::launch::async, [this] {
+#ifdef OCTSUTURE_HAVE_OPENBLAS
+    // on one BLAS thread beside the work it overlaps (OpenBLAS's idle
+    // threads spin), every core again for the solves after it
+    const int threads = openblas_get_num_threads();
+    openblas_set_num_threads(1);
+    struct Restore {
+      int n;
+      ~Restore() { openblas_set_num_threads(n); }
+    } restore{threads};
+#endif
+    return std::make_unique<ElasticSolver>(grid_, layers_, fixed_);
+  });
 }
 
 void Tissue::SetDisplacement(const Eigen::VectorXd& u) {
