@@ -128,6 +128,19 @@ OCTSUTURE_CLONES void Digitize(float offset, float dc, const float* env, const f
   }
 }
 
+// the same without a fringe (a beam that met nothing): the same sums, as
+// dc + 0 is dc
+OCTSUTURE_CLONES void DigitizeNoFringe(float offset, float dc, const float* env, const float* sigma, const float* noise,
+                                       int full, int n, std::uint16_t* out) {
+  for (int i = 0; i < n; ++i) {
+    const float v = offset + env[i] * dc + sigma[i] * noise[i];
+    int c = static_cast<int>(v + 65536.5f) - 65536;
+    c = c < 0 ? 0 : c;
+    c = c > full ? full : c;
+    out[i] = static_cast<std::uint16_t>(c);
+  }
+}
+
 double Fresnel(double cos_i, double n1, double n2) {
   // unpolarised reflectance
   const double sin_t = n1 / n2 * std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
@@ -205,8 +218,7 @@ bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   const int scale = lin ? 1 : 2;  // depth index spacing in the (zero-padded) grid
   const int nb = scale * bins + 1;
   fftwf_complex* B = reinterpret_cast<fftwf_complex*>(s.B);
-  std::memset(B, 0, sizeof(fftwf_complex) * static_cast<size_t>(nb));
-  bool any_scatter = false;
+  bool any_scatter = false;  // (B is cleared at the first scattering stretch: a beam that meets nothing needs neither)
   // the fringe before the detector: on a linear sweep the c2r transform's own output
   float* fringe = lin ? s.x : s.fringe.data();
   const std::complex<float>* speckle = T().speckle.data();
@@ -224,6 +236,7 @@ bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     constexpr double inv_cell = 1.0 / kSpeckleCell_m;
     const Eigen::Vector3d p0 = (sc.p0_T + sc.dir_T * s_geo0) * inv_cell, dp = sc.dir_T * (step_geo * inv_cell);
     const int cnt = hi - lo + 1;
+    if (!any_scatter) std::memset(B, 0, sizeof(fftwf_complex) * static_cast<size_t>(nb));
     if (static_cast<int>(s.cell.size()) < cnt) {
       s.cell.resize(cnt);
       s.amp.resize(cnt);
@@ -247,9 +260,10 @@ bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
                      b + 2 * scale * pos_lo, 2 * scale);
     any_scatter = true;
   }
-  if (!any_scatter) {
-    std::fill(fringe, fringe + n, 0.0f);
-  } else {
+  // without scattering the fringe is zero until a reflector adds to it
+  // (not written at all where none does)
+  bool fringe_set = any_scatter;
+  if (any_scatter) {
     if (lin) {
       fftwf_execute_dft_c2r(plans_->c2r, B, s.x);  // = fringe
     } else {
@@ -268,10 +282,9 @@ bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   }
   // discrete reflectors at their exact delays (sub-bin), and the sample's
   // autocorrelation among them (left by imperfect balancing, as the DC)
-  bool signal = any_scatter;
   auto add_cos = [&](double z, double a) {
     if (std::abs(z) >= z_max || a == 0.0) return;
-    signal = true;
+    if (!fringe_set) std::fill(fringe, fringe + n, 0.0f), fringe_set = true;
     a *= Rolloff(std::abs(z));
     if (lin) {
       // cos(2 k_n z), k_n = k_0 + n δk, n = 64 i + j: e^{i2k_0 z} e^{i2·64iδk z} · e^{i2jδk z},
@@ -310,9 +323,13 @@ bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
   // of about k_samples / 2^20)
   const std::uint64_t rng = SplitMix(seed);
   const float* noise = T().long_normal.data() + (rng % (T().long_normal.size() - static_cast<size_t>(n)));
-  Digitize(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(), fringe,
-           shot_sigma_.data(), noise, full, n, out);
-  return signal;
+  if (fringe_set)
+    Digitize(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(), fringe,
+             shot_sigma_.data(), noise, full, n, out);
+  else
+    DigitizeNoFringe(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(),
+                     shot_sigma_.data(), noise, full, n, out);
+  return fringe_set;
 }
 
 // ---- the world as the beam sees it
