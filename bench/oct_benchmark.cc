@@ -42,7 +42,7 @@ Bench& B() {
   static Bench b;
   return b;
 }
-// the needle over the bare stage, as the calibration's views see it: most beams meet nothing
+// the bare stage, as the calibration's views see it: most beams meet nothing
 Bench& Bare() {
   static Bench b(false);
   return b;
@@ -66,8 +66,10 @@ void ProcessBscan(benchmark::State& state) {
 }
 BENCHMARK(ProcessBscan)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// a B-scan through the needle over the bare stage, one thread, with the
-// scanner's noise-only flags: each such A-scan's floor drawn (1) or transformed (0)
+// the same B-scan over the bare stage, one thread, with the scanner's
+// noise-only flags (the counter: the fraction flagged; the needle, posed
+// for the scene with the tissue, lies outside this B-scan): each flagged
+// A-scan's floor drawn (1) or transformed (0)
 void ProcessBareBscan(benchmark::State& state) {
   Bench& b = Bare();
   const ScanPattern p = b.Bscan();
@@ -152,8 +154,8 @@ void AcquireOnly(benchmark::State& state) {
 }
 BENCHMARK(AcquireOnly)->Arg(1)->Arg(2)->Unit(benchmark::kMillisecond)->UseRealTime();
 
-// a full default volume over the bare stage with the needle in it (a
-// calibration's whole-volume view), 2 threads: noise floors drawn (1) or transformed (0)
+// a full default volume over the bare stage (as a calibration's
+// whole-volume view), 2 threads: noise floors drawn (1) or transformed (0)
 void BareVolume(benchmark::State& state) {
   Bench& b = Bare();
   const ScanPattern p = ScanPattern::Volume(b.s.oct);
