@@ -8,7 +8,7 @@ extern "C" int LLVMFuzzerTestOneInput(const std::uint8_t* data, std::size_t size
   try {
     octsuture::RawReplayScanner replay(path);
     std::uint64_t sum = 0;
-    replay.Acquire(replay.pattern(), [&](int, const std::uint16_t* spectra, int ascans) {
+    replay.Acquire(replay.pattern(), [&](int, const std::uint16_t* spectra, int ascans, const std::uint8_t*) {
       const std::size_t n = static_cast<std::size_t>(ascans) * static_cast<std::size_t>(replay.sweep().k_samples);
       for (std::size_t i = 0; i < n; ++i) sum += spectra[i];
     });

@@ -32,9 +32,10 @@ class Tissue {
   std::vector<ElasticMaterial> Layers() const;
   // built on first use: factorising the stiffness takes seconds
   const ElasticSolver& Solver() const;
-  // starts factorising the stiffness on a thread of its own, so that it is
-  // ready (or nearly) when Solver() is first called; the same factorisation
-  // as Solver() would make
+  // starts factorising the stiffness on a thread of its own (on one BLAS
+  // thread), so that it is ready (or nearly) when Solver() is first called;
+  // the factorisation Solver() would make but for the rounding that
+  // OpenBLAS's thread count changes (~1e-14 relative)
   void PrepareSolver() const;
 
   // current displacement of every node, (3·nnode), in T; zero at rest

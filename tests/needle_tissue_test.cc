@@ -40,6 +40,28 @@ struct Posed {
   double x0 = s.wound.offset_m + 0.5 * s.wound.width_m + 2.75e-3;  // on the flat beside the wound
 };
 
+// Tissue::PrepareSolver factorises on a thread of its own (on one BLAS
+// thread): the solver it hands over answers as the one built on first use
+// does, but for the rounding that OpenBLAS's thread count changes (to the
+// bit with OPENBLAS_NUM_THREADS=1)
+constexpr double kBlasRoundingTol = 1e-12;  // relative to the largest response
+
+TEST(TissueSolver, FactorisedAheadOnAnotherThreadAnswersTheSame) {
+  const Scenario s = Block();
+  Tissue ahead(s, Pose::Identity()), on_use(s, Pose::Identity());
+  ahead.PrepareSolver();
+  ahead.PrepareSolver();  // (once)
+  // a point under the flat beside the wound
+  const GridPoint p = LocatePoint(ahead.grid(), Eigen::Vector3d(s.wound.offset_m + 0.5 * s.wound.width_m + 2.75e-3, -1.0e-3, 0.3e-3));
+  ASSERT_GE(p.hex, 0);
+  std::vector<ElasticSolver::Row> rows;
+  for (int a = 0; a < 3; ++a) rows.push_back(ahead.Solver().PointRow(p, Eigen::Vector3d::Unit(a), 0.0));
+  const Eigen::MatrixXd G_ahead = ahead.Solver().UnitResponses(rows), G = on_use.Solver().UnitResponses(rows);
+  ASSERT_EQ(G_ahead.rows(), G.rows());
+  ASSERT_GT(G.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_LE((G_ahead - G).cwiseAbs().maxCoeff(), kBlasRoundingTol * G.cwiseAbs().maxCoeff());
+}
+
 TEST(NeedleTissue, BodyPressesTheSurfaceItLiesOnAndLetsGo) {
   Posed w;
   const NeedleGeometry& g = w.s.needle;

@@ -317,6 +317,7 @@ bool AscanProcessor::PrepareNoiseFloor() {
   Impl& I = *impl_;
   const int n = I.n, ne = I.flagged;
   if (!I.plan_model || ne < kMinNoiseOnly) return false;
+  if (static_cast<size_t>(n) + 2 > NoiseFloorNormals().size()) return false;  // (a sweep longer than the table)
   // per sample: the flagged spectra's mean and variance (the variance
   // smoothed over 65 samples: the noise's σ varies with the source's
   // spectrum, over hundreds; unsmoothed, its estimate's own scatter would
