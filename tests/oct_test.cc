@@ -212,8 +212,14 @@ constexpr double kFloorContrastTol = 0.01;   // speckle contrast of the intensit
 constexpr double kFloorCorrelationTol = 0.01;  // intensity correlation of neighbouring depth bins (about 0.45 with a Hann window)
 constexpr double kGhostTol_db = 0.5;         // the B-scan mean's residue at the mirror's depth, a mean over 700 A-scans
 
-TEST(OctPhysics, NoiseOnlyAscansGetTheTransformedNoiseFloorsStatistics) {
+// (the depth crop at 0 draws bins below zero from their mirrors, at its
+// largest those past n/2; a dispersion correction widens the filter)
+class NoiseFloor : public ::testing::TestWithParam<std::tuple<int, double>> {};
+
+TEST_P(NoiseFloor, NoiseOnlyAscansGetTheTransformedNoiseFloorsStatistics) {
   Chain c(/*window=*/true, /*bscan_mean=*/true);
+  c.pc.crop_start = std::get<0>(GetParam());
+  c.pc.dispersion_a2 = std::get<1>(GetParam());
   const int ascans = 800, n = c.sweep.k_samples, depth = c.pc.depth_samples;
   const double dz = c.sweep.depth_pixel_m;
   std::vector<BeamEvents> evs(ascans);
@@ -256,7 +262,7 @@ TEST(OctPhysics, NoiseOnlyAscansGetTheTransformedNoiseFloorsStatistics) {
     for (int a = 0; a < ascans; ++a) {
       if (!noise_only[a]) continue;
       for (int d = 0; d < depth; ++d) in[d] = std::pow(10.0, db[static_cast<size_t>(a) * depth + d] / 10.0);
-      ghost += db[static_cast<size_t>(a) * depth + mirror_bin];
+      ghost += db[static_cast<size_t>(a) * depth + mirror_bin - c.pc.crop_start];
       for (int d = d_lo; d < depth; ++d) {
         const double x = db[static_cast<size_t>(a) * depth + d];
         s1 += x, s2 += x * x, i1 += in[d], i2 += in[d] * in[d], ++cnt;
@@ -294,6 +300,8 @@ TEST(OctPhysics, NoiseOnlyAscansGetTheTransformedNoiseFloorsStatistics) {
   EXPECT_TRUE(process(true, few.data(), &drawn_few) == full);
   EXPECT_EQ(drawn_few, 0);
 }
+INSTANTIATE_TEST_SUITE_P(OctPhysics, NoiseFloor,
+                         ::testing::Values(std::make_tuple(0, 0.0), std::make_tuple(18, 0.0), std::make_tuple(0, 1.5)));
 
 TEST(OctRaw, FileRoundTripsAndRejectsBadInput) {
   Chain c;
