@@ -358,12 +358,12 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     Volume8 v;
     auto scan_and_segment = [&](const ScanPattern& pattern) {
       r.pattern = pattern;
-      auto t0 = std::chrono::steady_clock::now();
-      v = ScanVolume(scanner, pattern, pc, X_WO);
-      r.scan_s += Seconds(t0);
-      t0 = std::chrono::steady_clock::now();
+      {
+        const AddElapsed clock{r.scan_s};
+        v = ScanVolume(scanner, pattern, pc, X_WO);
+      }
+      const AddElapsed clock{r.segment_s};
       r.segmentation = SegmentNeedle(v, o.segmentation);
-      r.segment_s += Seconds(t0);
     };
     scan_and_segment(grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m,
                                                o.segmentation.line_edge_margin_m + full.LateralStep_m())
@@ -620,10 +620,11 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         throw std::runtime_error(e.str());
       }
       move(q, "the centre view");
-      const auto t_jog = std::chrono::steady_clock::now();
-      const Volume8 v = ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO);
-      const SegmentationResult seg = SegmentNeedle(v, o.segmentation);
-      run.jog_s += Seconds(t_jog);
+      SegmentationResult seg;
+      {
+        const AddElapsed clock{run.jog_s};
+        seg = SegmentNeedle(ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO), o.segmentation);
+      }
       if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
       Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();
       dir.y() = 0.0;
