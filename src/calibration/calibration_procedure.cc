@@ -339,6 +339,8 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       throw std::runtime_error("calibration: " + what + ": the move there: " + e.what());
     }
   };
+  // one volume's storage for every scan the calibration takes, reused
+  Volume8 volume;
   // moves, scans, segments, registers; the record says how it went
   // a region around the needle where it is predicted: once a registered
   // view has shown the grasp (the rough views after the first are small
@@ -355,12 +357,12 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // line_edge_margin_m of a B-scan's end for a saturation line: the
     // needle is kept that much farther from the region's ends, as the
     // volume's margins keep it from the volume's)
-    Volume8 v;
+    Volume8& v = volume;
     auto scan_and_segment = [&](const ScanPattern& pattern) {
       r.pattern = pattern;
       {
         const AddElapsed clock{r.scan_s};
-        v = ScanVolume(scanner, pattern, pc, X_WO);
+        ScanVolumeInto(scanner, pattern, pc, X_WO, &v);
       }
       const AddElapsed clock{r.segment_s};
       r.segmentation = SegmentNeedle(v, o.segmentation);
@@ -623,7 +625,8 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       SegmentationResult seg;
       {
         const AddElapsed clock{run.jog_s};
-        seg = SegmentNeedle(ScanVolume(scanner, ScanPattern::Volume(s.oct), pc, X_WO), o.segmentation);
+        ScanVolumeInto(scanner, ScanPattern::Volume(s.oct), pc, X_WO, &volume);
+        seg = SegmentNeedle(volume, o.segmentation);
       }
       if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
       Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();

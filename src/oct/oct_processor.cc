@@ -511,17 +511,33 @@ void AscanProcessor::ProcessDb(const std::uint16_t* spectra, int ascans, float* 
 Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config, const Pose& X_WO,
                    const std::function<void(int, int)>& progress) {
   Volume8 v;
+  ScanVolumeInto(scanner, pattern, config, X_WO, &v, progress);
+  return v;
+}
+
+void ScanVolumeInto(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config, const Pose& X_WO,
+                    Volume8* out, const std::function<void(int, int)>& progress) {
+  Volume8& v = *out;
   v.depth = config.depth_samples;
   v.ascans = pattern.ascans;
   v.bscans = pattern.bscans;
   v.depth_pixel_m = scanner.sweep().depth_pixel_m;
   v.pattern = pattern;
   v.X_WO = X_WO;
-  v.voxels.resize(static_cast<size_t>(v.depth) * v.ascans * v.bscans);  // every voxel is written below
+  const size_t size = static_cast<size_t>(v.depth) * v.ascans * v.bscans;
+  // storage more than twice the volume's is given back (a whole volume's
+  // before a run of regions); new storage has room for a region a quarter
+  // larger (the pages beyond the volume are not touched, so not resident)
+  const bool fresh = v.voxels.capacity() < size || v.voxels.capacity() / 2 > size;
+  if (fresh) {
+    v.voxels = VoxelBuffer();  // (nothing copied into the new storage)
+    v.voxels.reserve(size + size / 4);
+  }
+  v.voxels.resize(size);  // every voxel is written below
 #ifdef __linux__
   // a volume is hundreds of MB touched once: huge pages spare most of the page faults
-  {
-    const std::uintptr_t b = reinterpret_cast<std::uintptr_t>(v.voxels.data()), e = b + v.voxels.size();
+  if (fresh) {
+    const std::uintptr_t b = reinterpret_cast<std::uintptr_t>(v.voxels.data()), e = b + v.voxels.capacity();
     const std::uintptr_t huge = 2u << 20, b2 = (b + huge - 1) & ~(huge - 1), e2 = e & ~(huge - 1);
     if (e2 > b2) madvise(reinterpret_cast<void*>(b2), e2 - b2, MADV_HUGEPAGE);
   }
@@ -540,7 +556,6 @@ Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const Proces
   if (done != v.bscans)
     throw std::runtime_error("scan: the scanner delivered " + std::to_string(done) + " of the pattern's " +
                              std::to_string(v.bscans) + " B-scans");
-  return v;
 }
 
 }  // namespace octsuture

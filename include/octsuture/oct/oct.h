@@ -214,6 +214,11 @@ struct Volume8 {
 // Acquires and processes a pattern into memory.
 Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config,
                    const Pose& X_WO, const std::function<void(int done, int total)>& progress = {});
+// The same into *v, whose voxel storage is kept and reused where it is
+// large enough (a procedure that scans one volume after another then takes
+// its memory from the system once, not at every scan; the volume is the same).
+void ScanVolumeInto(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config, const Pose& X_WO,
+                    Volume8* v, const std::function<void(int done, int total)>& progress = {});
 
 // NRRD (uint8, raw, little endian): axes depth, A-scan, B-scan; space
 // directions and origin in W in mm, from the volume's X_WO; opens in 3D
