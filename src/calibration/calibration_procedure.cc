@@ -182,6 +182,11 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
   const NeedleRegistration reg(s.needle, s.needle_cloud_spacing_m);
   const ProcessorConfig pc = ProcessorConfig::FromScenario(s.oct);
   Pose X_EN = w.X_EN_nominal, X_WO = w.X_WO;  // the estimates, refined as views come in
+  // where the desired views' regions put the needle: the rough calibration,
+  // then refined by every registered view (the planning keeps the rough one)
+  Pose X_EN_region = X_EN, X_WO_region = X_WO;
+  std::vector<double> prediction_errors;  // the desired views', in order
+  const std::vector<NeedleSurfacePoint> needle_points = SampleNeedleSurface(s.needle, 0.1e-3);
   bool grasp_seen = false;                      // X_EN estimated from a registered view
 
   // Until the first rough view has shown the grasp, the needle may sit
@@ -320,7 +325,18 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     if (clearance) *clearance = std::min(least, c);
     return true;
   };
+  // The jog's last scan, while the arm stands where it took it: the first
+  // rough view is taken from the pose the jog left the needle at, and is
+  // that scan (the arm does not move, so a second scan there would show the
+  // same needle again, in another draw of the noise)
+  struct StandingScan {
+    bool valid = false;
+    Pose X_ON, X_WO;  // where the jog sent the needle, in O as then estimated
+    JointVector q = JointVector::Zero();
+    SegmentationResult segmentation;
+  } standing;
   auto move = [&](const JointVector& q, const std::string& what, const JointVector* via = nullptr) {
+    standing.valid = false;
     const JointVector here = arm.JointPositions();
     std::vector<JointVector> path = {here};
     if (via && *via != here) path.push_back(*via);
@@ -349,7 +365,12 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
                   const std::vector<double>& slides, const JointVector* via = nullptr) {
     CalibrationViewRecord r;
     r.stage = stage, r.index = index, r.X_ON_desired = X_ON_desired, r.q_commanded = q;
-    move(q, stage + " view " + std::to_string(index), via);
+    const bool reuse = standing.valid && !grasp_seen && X_ON_desired.isApprox(standing.X_ON, 0.0) &&
+                       X_WO.isApprox(standing.X_WO, 0.0);
+    if (reuse)
+      r.q_commanded = standing.q;
+    else
+      move(q, stage + " view " + std::to_string(index), via);
     r.q_measured = arm.JointPositions();
     r.X_WE = w.robot.FramePose(r.q_measured, w.tool_link);
     const ScanPattern full = ScanPattern::Volume(s.oct);
@@ -367,9 +388,25 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       const AddElapsed clock{r.segment_s};
       r.segmentation = SegmentNeedle(v, o.segmentation);
     };
-    scan_and_segment(grasp_seen ? NeedleRegion(s.oct, s.needle, X_WO.inverse() * r.X_WE * X_EN, o.region_margin_m,
-                                               o.segmentation.line_edge_margin_m + full.LateralStep_m())
-                                : full);
+    if (reuse) {
+      r.scan_reused = true, r.pattern = full, r.segmentation = std::move(standing.segmentation);
+      standing.valid = false;
+    } else {
+      // the margin: region_margin_m until a desired view has measured how far
+      // off the prediction is; then region_error_factor times the larger of
+      // the last two views' errors, within [region_margin_min_m, region_margin_m]
+      r.region_margin_m = o.region_margin_m;
+      if (stage == "view" && !prediction_errors.empty()) {
+        double e = prediction_errors.back();
+        if (prediction_errors.size() > 1) e = std::max(e, prediction_errors[prediction_errors.size() - 2]);
+        r.region_margin_m = std::clamp(o.region_error_factor * e, std::min(o.region_margin_min_m, o.region_margin_m),
+                                       o.region_margin_m);
+      }
+      r.X_ON_predicted = stage == "view" ? X_WO_region.inverse() * r.X_WE * X_EN_region : X_WO.inverse() * r.X_WE * X_EN;
+      scan_and_segment(grasp_seen ? NeedleRegion(s.oct, s.needle, r.X_ON_predicted, r.region_margin_m,
+                                                 o.segmentation.line_edge_margin_m + full.LateralStep_m())
+                                  : full);
+    }
     // the needle (or too little of it) where the region ends: the whole volume
     if (r.pattern.kind == ScanPattern::Kind::kRegion &&
         (!r.segmentation.ok || CloudAtRegionEdge(r.segmentation.cloud_O, r.pattern, s.oct))) {
@@ -391,6 +428,21 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       r.icp_s = Seconds(t0);
       r.used = r.icp.ok;
       if (!r.icp.ok) r.message = r.icp.message;
+    }
+    if (r.used && grasp_seen) {
+      // how far the prediction put the needle from where it was seen
+      r.prediction_error_m = 0.0;
+      for (const NeedleSurfacePoint& p : needle_points)
+        r.prediction_error_m = std::max(r.prediction_error_m, (r.X_ON_predicted * p.p_N - r.icp.X_ON * p.p_N).norm());
+    }
+    if (r.used && stage == "view") {
+      prediction_errors.push_back(r.prediction_error_m);
+      std::vector<CalibrationView> seen;
+      for (const CalibrationViewRecord& u : run.views)
+        if (u.used) seen.push_back({u.X_WE, u.icp.X_ON});
+      seen.push_back({r.X_WE, r.icp.X_ON});
+      const CalibrationResult refined = RefineCalibration(seen, X_EN_region, X_WO_region, o.solver);
+      if (refined.ok) X_EN_region = refined.X_EN, X_WO_region = refined.X_WO;
     }
     if (on_view) on_view(r, v);
     // the images are for on_view; the record keeps the counts and the cloud
@@ -628,6 +680,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         ScanVolumeInto(scanner, ScanPattern::Volume(s.oct), pc, X_WO, &volume);
         seg = SegmentNeedle(volume, o.segmentation);
       }
+      standing.valid = true, standing.X_ON = X0, standing.X_WO = X_WO, standing.q = q, standing.segmentation = seg;
       if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
       Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();
       dir.y() = 0.0;
@@ -726,6 +779,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       run.rough = RefineCalibration(rv, X_EN, X_WO, o.solver);
     if (!run.rough.ok) throw std::runtime_error("calibration: rough solve: " + run.rough.message);
     X_EN = run.rough.X_EN, X_WO = run.rough.X_WO;
+    X_EN_region = X_EN, X_WO_region = X_WO;
 
     // 2. the desired poses around the centre view's orientation, each reachable and collision-free from where the
     // previous one leaves the arm (checked again before each move)

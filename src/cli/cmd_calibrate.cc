@@ -207,8 +207,11 @@ void Run(const Args& a) {
                     {"inlier_rms_m", r.icp.inlier_rms_m}, {"inlier_fraction", r.icp.inlier_fraction},
                     {"tip_points", r.icp.tip_points}, {"tip_residual_m", r.icp.tip_residual_m},
                     {"scan_s", r.scan_s}, {"segment_s", r.segment_s}, {"icp_s", r.icp_s},
-                    {"scanned", r.pattern.Describe()}, {"scanned_ascans", r.pattern.ascans * r.pattern.bscans},
-                    {"region_widened", r.region_widened}});
+                    {"scanned", r.scan_reused ? "none: the jog's last scan (" + r.pattern.Describe() + ")" : r.pattern.Describe()},
+                    {"scanned_ascans", r.scan_reused ? 0 : r.pattern.ascans * r.pattern.bscans},
+                    {"region_widened", r.region_widened}, {"scan_reused", r.scan_reused},
+                    {"region_margin_m", r.region_margin_m},
+                    {"prediction_error_m", std::isfinite(r.prediction_error_m) ? json(r.prediction_error_m) : json()}});
     }
     rec["views"] = vj;
     rec["metrics"] = m;

@@ -323,6 +323,10 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     vis.Real("calibration.lower_step_m", c.lower_step_m, mm, "and the next centre view is lowered by this (m)");
     vis.Real("calibration.region_margin_m", c.region_margin_m, mm,
              "once a view has shown the grasp, each view scans the needle's predicted footprint grown by this (m; 0: the whole volume)");
+    vis.Real("calibration.region_margin_min_m", c.region_margin_min_m, mm,
+             "once a desired view has been registered, the margin shrinks with the prediction's error, to no less than this (m)");
+    vis.Real("calibration.region_error_factor", c.region_error_factor, Between(1.0, 100.0),
+             "the margin: this times the larger of the last two desired views' prediction errors");
     SegmentationOptions& g = c.segmentation;
     f.Int("calibration.segmentation.mip_threshold", g.mip_threshold, 0, 255, "8-bit MIP level of needle metal");
     f.Int("calibration.segmentation.voxel_threshold", g.voxel_threshold, 0, 255, "8-bit level of a surface voxel under the component");

@@ -63,6 +63,14 @@ struct CalibrationSettings {
   // where the needle reaches that region's edge the view is scanned again
   // over the whole volume; 0: every view scans the whole volume
   double region_margin_m = 1.0e-3;
+  // Once a desired view has been registered, the region's prediction is the
+  // calibration refined by every registered view so far, and the margin
+  // follows how far off the prediction has been: region_error_factor times
+  // the larger of the last two desired views' errors (the farthest a point
+  // of the needle was from where ICP found it), no less than
+  // region_margin_min_m, no more than region_margin_m
+  double region_margin_min_m = 0.3e-3;
+  double region_error_factor = 2.0;
   // the rough views' registration starts also slid along the arc by these
   std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};
   SegmentationOptions segmentation;

@@ -7,6 +7,7 @@
 
 #include <cstdint>
 #include <functional>
+#include <limits>
 #include <string>
 #include <vector>
 
@@ -39,6 +40,13 @@ struct CalibrationViewRecord {
   double scan_s = 0.0, segment_s = 0.0, icp_s = 0.0;
   ScanPattern pattern;          // what was scanned last (a region, or the volume)
   bool region_widened = false;  // the needle reached the region's edge: scanned again over the volume
+  bool scan_reused = false;     // not scanned: the jog's last scan, the arm not moved since (scan_s 0)
+  // the region's prediction of the needle's pose and the margin it was grown
+  // by; once registered, the farthest the prediction put a point of the
+  // needle from where ICP found it (NaN: not predicted, or not registered)
+  Pose X_ON_predicted = Pose::Identity();
+  double region_margin_m = 0.0;
+  double prediction_error_m = std::numeric_limits<double>::quiet_NaN();
 };
 
 struct CalibrationRun {
