@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: e23f9dc7b2b2d1bfecb3508fb5758c2d14ff0e7f-dirty
-# At: 2026-12-23 23:00:59 UTC
+# From commit: 54909b039333b03030d44fe49928e76c270a0124-dirty
+# At: 2026-12-24 01:43:37 UTC
 
 name: default
 seed: 1
@@ -212,6 +212,8 @@ calibration:
   cut_off_depth_m: 2e-05
   lower_step_m: 4e-04
   region_margin_m: 0.001
+  region_margin_min_m: 3e-04
+  region_error_factor: 2.0
   segmentation:
     mip_threshold: 160
     voxel_threshold: 140
