@@ -75,7 +75,8 @@ Eigen::Vector3d NeedleTissue::DisplacementAt(const Eigen::Vector3d& X) const {
   const GridPoint gp = LocatePoint(tissue_->grid(), X, true);
   if (track_.empty() || withdrawn_) return InterpolateAt(tissue_->grid(), gp, tissue_->displacement());
   Eigen::Vector3d u = Eigen::Vector3d::Zero();
-  for (const Point& p : track_) u += InterpolateAt(tissue_->grid(), gp, p.G) * p.f;
+  for (const Point& p : track_)
+    if (p.G.size()) u += InterpolateAt(tissue_->grid(), gp, p.G) * p.f;  // (a point just made holds no force yet)
   return u;
 }
 
@@ -170,17 +171,41 @@ bool NeedleTissue::AddPoint(const Eigen::Vector3d& X, double sigma, bool suture)
     const Eigen::Vector3d inward = -SurfaceNormal_T(Xc);
     for (int i = 0; i < 80 && (p.gp = LocatePoint(tissue_->grid(), Xc)).hex < 0; ++i) Xc += 10e-6 * inward;
     if (p.gp.hex < 0) return false;  // outside the block: nothing to hold
-    const ElasticSolver& solver = tissue_->Solver();
-    std::vector<ElasticSolver::Row> rows;
-    for (int a = 0; a < 3; ++a) rows.push_back(solver.PointRow(p.gp, Eigen::Vector3d::Unit(a), 0.0));
-    p.G = solver.UnitResponses(rows);
+    if (!defer_responses_) {
+      const ElasticSolver& solver = tissue_->Solver();
+      std::vector<ElasticSolver::Row> rows;
+      for (int a = 0; a < 3; ++a) rows.push_back(solver.PointRow(p.gp, Eigen::Vector3d::Unit(a), 0.0));
+      p.G = solver.UnitResponses(rows);
+    }
   }
   if (suture) suture_rest_.push_back(X);
   track_.push_back(std::move(p));
   return true;
 }
 
+void NeedleTissue::FlushResponses() {
+  defer_responses_ = false;
+  if (!params_.deformable) return;
+  std::vector<size_t> waiting;
+  for (size_t k = 0; k < track_.size(); ++k)
+    if (track_[k].G.size() == 0) waiting.push_back(k);
+  if (waiting.empty()) return;
+  const ElasticSolver& solver = tissue_->Solver();
+  std::vector<ElasticSolver::Row> rows;
+  for (size_t k : waiting)
+    for (int a = 0; a < 3; ++a) rows.push_back(solver.PointRow(track_[k].gp, Eigen::Vector3d::Unit(a), 0.0));
+  const Eigen::MatrixXd G = solver.UnitResponses(rows);
+  for (size_t i = 0; i < waiting.size(); ++i) track_[waiting[i]].G = G.middleCols(3 * static_cast<Eigen::Index>(i), 3);
+}
+
 bool NeedleTissue::StartContact(const Eigen::Vector3d& Xc) {
+  defer_responses_ = true;
+  const bool started = StartContactPoints(Xc);
+  FlushResponses();
+  return started;
+}
+
+bool NeedleTissue::StartContactPoints(const Eigen::Vector3d& Xc) {
   if (!AddPoint(Xc, 0.0)) return false;
   track_.back().contact = true;
   // six more points on a ring of the needle's radius, on the surface around Xc
@@ -239,7 +264,26 @@ void NeedleTissue::SolveForces() {
   std::vector<char> pressed(m, 0);
   for (int k = 0; k < m; ++k) pressed[k] = track_[k].pressed;
   Eigen::VectorXd f(3 * m);
-  for (int pass = 0; pass < 8; ++pass) {
+  // The body points' contact is a linear complementarity problem (pressed:
+  // at the centreline's level, pushing; free: no force, not inside the
+  // needle) whose matrix, the flexibility's normal part with the track's
+  // equations eliminated, is positive definite. Flipping every violated
+  // point at once can cycle (close points whose loads nearly depend on each
+  // other press and release each other in turn); flipping the first
+  // violated one alone (Murty's least-index rule) ends, on such a matrix,
+  // at the one solution. Slips start as the friction needs them, once each.
+  // Body points closer than the mesh resolves (more of them along the
+  // needle than element nodes under it) make that matrix singular: each
+  // pressed point is given a contact compliance of kBodyCompliance of the
+  // largest point flexibility, which makes it definite (the surface then
+  // sits below the centreline by that compliance times the point's force:
+  // nanometres) and the solution unique.
+  constexpr double kBodyCompliance = 1e-6;
+  double compliance = 0.0;
+  for (int k = 0; k < m; ++k) compliance = std::max(compliance, S[k * m + k].diagonal().maxCoeff());
+  compliance *= kBodyCompliance;
+  const int max_passes = 8 + 4 * m;
+  for (int pass = 0; pass < max_passes; ++pass) {
     Eigen::MatrixXd A = Eigen::MatrixXd::Zero(3 * m, 3 * m);
     Eigen::VectorXd b = Eigen::VectorXd::Zero(3 * m);
     for (int k = 0; k < m; ++k) {
@@ -253,6 +297,7 @@ void NeedleTissue::SolveForces() {
           continue;
         }
         for (int j = 0; j < m; ++j) A.block<1, 3>(3 * k, 3 * j) = p.n_T.transpose() * S[k * m + j];
+        A.block<1, 3>(3 * k, 3 * k) += compliance * p.n_T.transpose();
         b[3 * k] = p.n_T.dot(Centreline_T(p.sigma) - p.X_T);
         A.block<1, 3>(3 * k + 1, 3 * k) = e1.transpose();
         A.block<1, 3>(3 * k + 2, 3 * k) = e2.transpose();
@@ -285,20 +330,21 @@ void NeedleTissue::SolveForces() {
       }
     }
     f = A.partialPivLu().solve(b);
-    bool changed = false;
+    bool changed = false, flipped = false;
     for (int k = 0; k < m; ++k) {
       const Point& p = track_[k];
       if (p.contact) continue;
       if (p.body) {
         // one-sided: a pressed point that would pull lets go; a free one the
-        // needle has come into is pressed
+        // needle has come into is pressed (the first such point only)
+        if (flipped) continue;
         if (pressed[k] && p.n_T.dot(f.segment<3>(3 * k)) > 0.0) {
           pressed[k] = 0;
-          changed = true;
+          changed = flipped = true;
         } else if (!pressed[k] &&
                    p.n_T.dot(position(k, [&](int j) { return f.segment<3>(3 * j); }) - Centreline_T(p.sigma)) > 0.0) {
           pressed[k] = 1;
-          changed = true;
+          changed = flipped = true;
         }
         continue;
       }
@@ -309,6 +355,7 @@ void NeedleTissue::SolveForces() {
       }
     }
     if (!changed) break;
+    if (pass + 1 == max_passes) ++unconverged_solves_;
   }
   for (int k = 0; k < m; ++k) {
     track_[k].f = f.segment<3>(3 * k);
@@ -351,6 +398,7 @@ bool NeedleTissue::AddBodyContacts() {
   holding.push_back(Centreline_T(0.0));
   bool added = false;
   const WoundShape& w = tissue_->wound();
+  defer_responses_ = true;  // the new points' responses in one solve, below
   for (double sigma = 2.0 * spacing; sigma <= needle_.arc_length_m; sigma += 0.25 * spacing) {
     const Eigen::Vector3d c = Centreline_T(sigma);
     if (c.y() > w.TopHeight(c.x(), c.z()) + 1e-3) continue;  // well above the tissue
@@ -367,6 +415,7 @@ bool NeedleTissue::AddBodyContacts() {
     bodies.push_back(c);
     added = true;
   }
+  FlushResponses();
   return added;
 }
 
@@ -522,6 +571,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
         Eigen::Vector3d last_inside = contact_rest_;
         bool out = false;
         Eigen::Vector3d X_out = Eigen::Vector3d::Zero();
+        defer_responses_ = true;  // the new track points' responses in one solve
         for (double sigma = sigma_entry - params_.track_spacing_m; sigma > 0.0 && !out;
              sigma -= params_.track_spacing_m) {
           const Eigen::Vector3d X = RestPointAt(Centreline_T(sigma));
@@ -532,6 +582,7 @@ void NeedleTissue::Update(const Pose& X_TN, double t) {
             last_inside = X;
           }
         }
+        FlushResponses();
         const Eigen::Vector3d X_tip = RestPointAt(tip);
         if (!out && !InsideRest(X_tip)) {
           out = true;

@@ -90,6 +90,9 @@ class NeedleTissue {
   // product over the whole mesh, so it is not done on every update
   void SyncTissue();
   bool withdrawn() const { return withdrawn_; }
+  // contact solves whose active set was still changing at the pass limit
+  // (their forces are the last pass's); 0 but for a pathological case
+  int unconverged_solves() const { return unconverged_solves_; }
 
  private:
   struct Point {
@@ -114,6 +117,11 @@ class NeedleTissue {
   double ProjectOntoNeedle(const Eigen::Vector3d& x_T, double sigma) const;  // σ of the closest centreline point, near σ
   bool AddPoint(const Eigen::Vector3d& X_T, double sigma, bool suture = true);  // false: not on the mesh
   bool StartContact(const Eigen::Vector3d& X_T);  // the indenting patch around a surface point
+  bool StartContactPoints(const Eigen::Vector3d& X_T);
+  // the unit responses of the points made since defer_responses_ was set, in
+  // one solve (a solve's cost is mostly reading the factor, once for any
+  // number of right-hand sides); clears defer_responses_
+  void FlushResponses();
   void DropContact(bool keep_centre);
   void SolveForces();
   // body points where the centreline lies in the deformed tissue away from
@@ -138,6 +146,8 @@ class NeedleTissue {
   Pose X_TN_ = Pose::Identity();
   Tip state_ = Tip::kOutside;
   bool have_prev_ = false;
+  int unconverged_solves_ = 0;
+  bool defer_responses_ = false;  // AddPoint leaves G empty (its force is 0) until FlushResponses
   Eigen::Vector3d prev_tip_rest_;   // the tip's rest-mapped position at the last update
   // a change of side the guard against map jumps refused: for how many
   // updates it has persisted, and its boundary point when it began

@@ -84,6 +84,11 @@ TEST(NeedleTissue, BodyPressesTheSurfaceItLiesOnAndLetsGo) {
   EXPECT_LT(std::hypot(F.x(), F.z()), 0.2 * F.y());
   // and the needle is nowhere deeper in the tissue than the sag between contacts
   EXPECT_LT(contact.UntrackedPenetration(), kPressedDepthTol_m);
+  // the body points' contact problem was solved (its active set settled):
+  // eleven points 0.25 mm apart over a 0.35 mm mesh, more than its nodes
+  // under them resolve, so that without the contact compliance the problem
+  // is singular and the active set cycles
+  EXPECT_EQ(contact.unconverged_solves(), 0);
   // lifted clear, the contacts let go and the surface is back at rest
   contact.Update(ArcDown(g, alpha, w.x0, 1e-3), 0.01);
   EXPECT_LT(contact.Force_T().norm(), 1e-12);
@@ -128,9 +133,13 @@ TEST(NeedleTissue, RestPointInvertsASteepIndentation) {
           << "rest point " << Xr.transpose() << " now at " << p.transpose();
     }
   }
+  // the tip's material point is the patch's centre, on the rest surface:
+  // in the block, or over it by no more than the inverse's tolerance (its
+  // side of the surface is rounding's: 5e-14 m over it, in one build)
   const Eigen::Vector3d X_tip = contact.RestPointAt(tip);
   EXPECT_LT((X_tip + contact.DisplacementAt(X_tip) - tip).norm(), kInverseTol_m);
-  EXPECT_TRUE(contact.InsideRest(X_tip));
+  EXPECT_TRUE(contact.InsideRest(X_tip) || contact.InsideRest(X_tip - kInverseTol_m * Eigen::Vector3d::UnitY()))
+      << "the tip's rest point " << X_tip.transpose() << " is outside the block";
 }
 
 // The needle turned about a fixed centre in T's xy plane, the tip travelling
