@@ -182,6 +182,7 @@ void World::Step(double t) {
                                 d->xipos[3 * needle_body_ + 2]);
       torque = (tip_W - com).cross(F_W);
       account_.max_force_n = std::max(account_.max_force_n, contact_->Force_T().norm());
+      account_.unconverged_contact_solves = contact_->unconverged_solves();
       if (++updates_ % 10 == 0) {
         account_.max_track_displacement_m = std::max(account_.max_track_displacement_m, contact_->MaxTrackDisplacement());
         double sigma = 0.0;

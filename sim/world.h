@@ -71,6 +71,7 @@ struct StitchAccount {
   std::vector<Eigen::Vector3d> suture_O;    // the suture after relaxation, true O
   double max_track_displacement_m = 0.0;
   double max_force_n = 0.0;
+  int unconverged_contact_solves = 0;        // NeedleTissue::unconverged_solves over the stitch
   double max_untracked_penetration_m = 0.0;  // NeedleTissue::UntrackedPenetration, worst over the stitch
   double untracked_sigma_m = 0.0, untracked_time_s = 0.0;
   std::string untracked_tip;                 // outside | indenting | inside, then

@@ -106,6 +106,8 @@ TEST(Insertion, RandomWoundsTiltsAndGraspsRunStably) {
     // no blow-up: no tissue point is carried as far as the block is thick
     EXPECT_LT(run.st.max_track_displacement_m, s.scene.tissue_block.size_m.z()) << "trial " << i;
     EXPECT_LT(run.st.max_force_n, 1.0) << "trial " << i;
+    // every contact solve settled its active set
+    EXPECT_EQ(run.st.unconverged_contact_solves, 0) << "trial " << i;
     // each crossing's material point is a point of the rest surface (a bite
     // is never recorded inside the tissue, whatever the contact did before)
     for (const Crossing& c : run.st.crossings)

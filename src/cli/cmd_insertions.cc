@@ -33,7 +33,7 @@ void Run(const Args& a) {
   const std::string dir = PrepareOutDir(a.common, "insertions", base);
   OutputFile csv_file(dir + "/insertions.csv");
   std::ostream& csv = csv_file.stream();
-  csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,rim_clearance_m,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m,untracked_sigma_m,untracked_time_s,untracked_tip";
+  csv << "i,seed,shape,width_m,depth_m,roll_rad,pitch_rad,ok,finite,message,wall_s,depth_fraction,rim_clearance_m,crossings,max_track_displacement_m,max_force_n,max_untracked_penetration_m,untracked_sigma_m,untracked_time_s,untracked_tip,unconverged_contact_solves";
   const char* names[] = {"right_bite", "right_exit", "left_bite", "left_exit"};
   for (const char* n : names) csv << ",moved_" << n << "_m,vs_rigid_" << n << "_m";
   csv << "\n" << std::setprecision(9);
@@ -71,7 +71,8 @@ void Run(const Args& a) {
         << s.scene.tissue_block.rpy_rad.x() << ',' << s.scene.tissue_block.rpy_rad.y() << ',' << r.ok << ',' << st.finite
         << ',' << CsvField(r.message) << ',' << r.wall_time_s << ',' << r.depth_fraction << ',' << r.rim_clearance_m << ',' << st.crossings.size() << ','
         << st.max_track_displacement_m << ',' << st.max_force_n << ',' << st.max_untracked_penetration_m
-        << ',' << st.untracked_sigma_m << ',' << st.untracked_time_s << ',' << st.untracked_tip;
+        << ',' << st.untracked_sigma_m << ',' << st.untracked_time_s << ',' << st.untracked_tip << ','
+        << st.unconverged_contact_solves;
     for (int k = 0; k < 4; ++k) {
       const bool have = r.ok && rr.ok;
       const double mv = have ? (st.p_O_crossing[k] - st.p_O_relaxed[k]).norm() : NAN;

@@ -117,6 +117,7 @@ json EvaluationJson(const sim::TrialEvaluation& e) {
             {"stitch", {{"released", st.released}, {"crossings", st.crossings.size()}, {"one_track", st.OneTrack()},
                         {"describe", st.Describe()}, {"max_force_n", st.max_force_n},
                         {"max_track_displacement_m", st.max_track_displacement_m}, {"finite", st.finite},
+                        {"unconverged_contact_solves", st.unconverged_contact_solves},
                         {"regrasps", st.regrasps}, {"regrasp_arc_m", st.regrasp_arc_m}}}};
   // each crossing of the tip: into or out of the tissue, the material
   // point at rest and where it was when crossed (T), when, in which move
