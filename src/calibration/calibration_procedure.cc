@@ -83,13 +83,18 @@ CalibrationProcedureOptions CalibrationProcedureOptions::FromScenario(const Scen
 
 ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m,
                          double extra_x_m) {
+  std::vector<Eigen::Vector3d> points;
+  for (const NeedleSurfacePoint& p : SampleNeedleSurface(g, 0.1e-3)) points.push_back(X_ON * p.p_N);
+  return PointsRegion(oct, points, margin_m, extra_x_m);
+}
+
+ScanPattern PointsRegion(const Scenario::Oct& oct, const std::vector<Eigen::Vector3d>& points_O, double margin_m,
+                         double extra_x_m) {
   const ScanPattern full = ScanPattern::Volume(oct);
-  if (!(margin_m > 0.0)) return full;
+  if (!(margin_m > 0.0) || points_O.empty()) return full;
   double x0 = INFINITY, x1 = -INFINITY, z0 = INFINITY, z1 = -INFINITY;
-  for (const NeedleSurfacePoint& p : SampleNeedleSurface(g, 0.1e-3)) {
-    const Eigen::Vector3d q = X_ON * p.p_N;
+  for (const Eigen::Vector3d& q : points_O)
     x0 = std::min(x0, q.x()), x1 = std::max(x1, q.x()), z0 = std::min(z0, q.z()), z1 = std::max(z1, q.z());
-  }
   // on the volume's raster: whole beams and B-scans, inside the volume
   const double dx = full.LateralStep_m(), dz = full.BscanStep_m();
   const double mx = margin_m + std::max(0.0, extra_x_m);
@@ -333,6 +338,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     bool valid = false;
     Pose X_ON, X_WO;  // where the jog sent the needle, in O as then estimated
     JointVector q = JointVector::Zero();
+    ScanPattern pattern;
     SegmentationResult segmentation;
   } standing;
   auto move = [&](const JointVector& q, const std::string& what, const JointVector* via = nullptr) {
@@ -389,7 +395,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       r.segmentation = SegmentNeedle(v, o.segmentation);
     };
     if (reuse) {
-      r.scan_reused = true, r.pattern = full, r.segmentation = std::move(standing.segmentation);
+      r.scan_reused = true, r.pattern = standing.pattern, r.segmentation = std::move(standing.segmentation);
       standing.valid = false;
     } else {
       // the margin: region_margin_m until a desired view has measured how far
@@ -638,6 +644,8 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // the reference's residue and mirror images lie), the next centre view
     // is lowered by lower_step_m
     double lower_m = 0.0;
+    std::vector<Eigen::Vector3d> jog_cloud_O;  // the last jog's segmented needle, and the flange then
+    Pose jog_X_WE = Pose::Identity();
     for (int jog = 0; jog < 5; ++jog) {
       JointVector q;
       std::string why, why_first;  // why_first: the view orientation's shallowest pose, the reason that matters
@@ -674,13 +682,38 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         throw std::runtime_error(e.str());
       }
       move(q, "the centre view");
+      // After the first, each jog scans a region: the last jog's segmented
+      // needle carried by the flange's move since (in O as estimated: the
+      // estimate's errors, a few tenths of a millimetre in place and 5° in
+      // turn, misplace a move of millimetres by less than region_margin_m),
+      // grown by region_margin_m; the whole volume where the needle reaches
+      // the region's edge
+      const Pose X_WE_now = w.robot.FramePose(arm.JointPositions(), w.tool_link);
+      ScanPattern pattern = ScanPattern::Volume(s.oct);
+      if (jog > 0 && !jog_cloud_O.empty()) {
+        const Pose M_O = X_WO.inverse() * X_WE_now * jog_X_WE.inverse() * X_WO;
+        std::vector<Eigen::Vector3d> moved;
+        moved.reserve(jog_cloud_O.size());
+        for (const Eigen::Vector3d& p : jog_cloud_O) moved.push_back(M_O * p);
+        pattern = PointsRegion(s.oct, moved, o.region_margin_m,
+                               o.segmentation.line_edge_margin_m + ScanPattern::Volume(s.oct).LateralStep_m());
+      }
       SegmentationResult seg;
       {
         const AddElapsed clock{run.jog_s};
-        ScanVolumeInto(scanner, ScanPattern::Volume(s.oct), pc, X_WO, &volume);
+        ScanVolumeInto(scanner, pattern, pc, X_WO, &volume);
         seg = SegmentNeedle(volume, o.segmentation);
+        if (pattern.kind == ScanPattern::Kind::kRegion && (!seg.ok || CloudAtRegionEdge(seg.cloud_O, pattern, s.oct))) {
+          ++run.jog_regions_widened;
+          pattern = ScanPattern::Volume(s.oct);
+          ScanVolumeInto(scanner, pattern, pc, X_WO, &volume);
+          seg = SegmentNeedle(volume, o.segmentation);
+        }
       }
-      standing.valid = true, standing.X_ON = X0, standing.X_WO = X_WO, standing.q = q, standing.segmentation = seg;
+      run.jog_ascans += pattern.ascans * pattern.bscans;
+      standing.valid = true, standing.X_ON = X0, standing.X_WO = X_WO, standing.q = q, standing.pattern = pattern,
+      standing.segmentation = seg;
+      jog_cloud_O = seg.cloud_O, jog_X_WE = X_WE_now;
       if (!seg.ok) throw std::runtime_error("calibration: the centre view: " + seg.message);
       Eigen::Vector3d dir = X0.linear() * Eigen::Vector3d::UnitX();
       dir.y() = 0.0;

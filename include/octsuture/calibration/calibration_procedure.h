@@ -58,6 +58,8 @@ struct CalibrationRun {
   std::vector<CalibrationViewRecord> views;  // rough ones first
   int poses_replaced = 0;         // desired poses drawn again (unreachable, colliding, outside the volume)
   int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
+  long long jog_ascans = 0;       // their A-scans (after the first, regions)
+  int jog_regions_widened = 0;    // jogs whose region was scanned again over the volume
   int rough_restarts = 0;         // rough views started again from another centre view (0 or 1)
   double wall_s = 0.0;
   // of wall_s: the jog's scans and segmentation, the planning of poses and
@@ -86,6 +88,9 @@ ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, cons
 
 // Whether a segmented cloud comes within two beams of an edge of the
 // region that is not an edge of the volume (the needle may go on past it).
+// The same around points in O (a segmented cloud, say).
+ScanPattern PointsRegion(const Scenario::Oct& oct, const std::vector<Eigen::Vector3d>& points_O, double margin_m,
+                         double extra_x_m);
 bool CloudAtRegionEdge(const std::vector<Eigen::Vector3d>& cloud_O, const ScanPattern& region, const Scenario::Oct& oct);
 
 // The views' pairs (X_WE, X_ON) from the chosen ICP pass.
