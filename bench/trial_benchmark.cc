@@ -25,7 +25,7 @@ void BM_Trial(benchmark::State& state) {
   long ascans = 0;
   for (const CalibrationViewRecord& v : e.calibration.views) {
     scan += v.scan_s, segment += v.segment_s, icp += v.icp_s;
-    ascans += static_cast<long>(v.pattern.ascans) * v.pattern.bscans;
+    if (!v.scan_reused) ascans += static_cast<long>(v.pattern.ascans) * v.pattern.bscans;  // (the last pattern scanned)
   }
   state.SetLabel(s.tissue.material);
   state.counters["calibrate_s"] = e.calibrate_s;
@@ -34,6 +34,7 @@ void BM_Trial(benchmark::State& state) {
   state.counters["calibrate_views_icp_s"] = icp;
   state.counters["calibrate_views_ascans"] = static_cast<double>(ascans);
   state.counters["calibrate_jog_s"] = e.calibration.jog_s;
+  state.counters["calibrate_jog_ascans"] = static_cast<double>(e.calibration.jog_ascans);
   state.counters["calibrate_plan_s"] = e.calibration.plan_s;
   state.counters["calibrate_move_s"] = e.calibration.move_s;
   state.counters["analyse_s"] = e.analyse_s;

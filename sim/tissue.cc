@@ -1,5 +1,10 @@
 #include "sim/tissue.h"
 
+#ifdef __linux__
+#include <pthread.h>
+#include <sched.h>
+#endif
+
 #include <stdexcept>
 
 #ifdef OCTSUTURE_HAVE_OPENBLAS
@@ -92,6 +97,14 @@ const ElasticSolver& Tissue::Solver() const {
 void Tissue::PrepareSolver() const {
   if (solver_ || pending_.valid()) return;
   pending_ = std::async(std::launch::async, [this] {
+#ifdef __linux__
+    // at idle priority: the factorisation takes a core only where the
+    // procedure leaves one free (its segmentation, registration and planning
+    // run on one thread; the scans' threads come first). The factor does not
+    // depend on when it is computed.
+    sched_param idle{};
+    pthread_setschedparam(pthread_self(), SCHED_IDLE, &idle);
+#endif
 #ifdef OCTSUTURE_HAVE_OPENBLAS
     // on one BLAS thread beside the work it overlaps (OpenBLAS's idle
     // threads spin), every core again for the solves after it
