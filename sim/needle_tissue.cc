@@ -267,11 +267,12 @@ void NeedleTissue::SolveForces() {
   // The body points' contact is a linear complementarity problem (pressed:
   // at the centreline's level, pushing; free: no force, not inside the
   // needle) whose matrix, the flexibility's normal part with the track's
-  // equations eliminated, is positive definite. Flipping every violated
-  // point at once can cycle (close points whose loads nearly depend on each
-  // other press and release each other in turn); flipping the first
-  // violated one alone (Murty's least-index rule) ends, on such a matrix,
-  // at the one solution. Slips start as the friction needs them, once each.
+  // equations eliminated, is symmetric and positive semi-definite. Flipping
+  // every violated point at once can cycle (close points whose loads nearly
+  // depend on each other press and release each other in turn); flipping
+  // the first violated one alone (Murty's least-index rule) ends, on a
+  // definite matrix, at the one solution. Slips start as the friction needs
+  // them, once each.
   // Body points closer than the mesh resolves (more of them along the
   // needle than element nodes under it) make that matrix singular: each
   // pressed point is given a contact compliance of kBodyCompliance of the

@@ -705,6 +705,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         seg = SegmentNeedle(volume, o.segmentation);
         if (pattern.kind == ScanPattern::Kind::kRegion && (!seg.ok || CloudAtRegionEdge(seg.cloud_O, pattern, s.oct))) {
           ++run.jog_regions_widened;
+          run.jog_ascans += pattern.ascans * pattern.bscans;  // (the region's, then the volume's below)
           pattern = ScanPattern::Volume(s.oct);
           ScanVolumeInto(scanner, pattern, pc, X_WO, &volume);
           seg = SegmentNeedle(volume, o.segmentation);

@@ -58,7 +58,7 @@ struct CalibrationRun {
   std::vector<CalibrationViewRecord> views;  // rough ones first
   int poses_replaced = 0;         // desired poses drawn again (unreachable, colliding, outside the volume)
   int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
-  long long jog_ascans = 0;       // their A-scans (after the first, regions)
+  long long jog_ascans = 0;       // their A-scans (after the first, regions; a widened one's region and volume)
   int jog_regions_widened = 0;    // jogs whose region was scanned again over the volume
   int rough_restarts = 0;         // rough views started again from another centre view (0 or 1)
   double wall_s = 0.0;
