@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: 54909b039333b03030d44fe49928e76c270a0124-dirty
-# At: 2026-12-24 01:43:37 UTC
+# From commit: 9b22fdfc8032b4322baf944ed004f2dc45dc7979-dirty
+# At: 2026-12-24 02:26:20 UTC
 
 name: default
 seed: 1

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=porcine_skin --out /work/main/results/studies/trials_porcine_skin_seed1 --force
-# From commit: e23f9dc7b2b2d1bfecb3508fb5758c2d14ff0e7f-dirty
-# At: 2026-12-23 23:19:12 UTC
+# From commit: 9b22fdfc8032b4322baf944ed004f2dc45dc7979-dirty
+# At: 2026-12-24 02:46:48 UTC
 
 name: default
 seed: 1
@@ -212,6 +212,8 @@ calibration:
   cut_off_depth_m: 2e-05
   lower_step_m: 4e-04
   region_margin_m: 0.001
+  region_margin_min_m: 3e-04
+  region_error_factor: 2.0
   segmentation:
     mip_threshold: 160
     voxel_threshold: 140
