@@ -60,6 +60,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed58291]="run $sc --random-wounds --trials 50 --seed 58291 --no-pictures --set tissue.material=$m"
   # the wounds of the first trial study (the default seed, seven per material)
   study[trials_${m}_seed1]="run $sc --random-wounds --trials 7 --no-pictures --set tissue.material=$m"
+  # fifteen fresh wounds; trials_${m}_seed24121_at_3277c4e holds the same command's results at 3277c4e
+  study[trials_${m}_seed24121]="run $sc --random-wounds --trials 15 --seed 24121 --no-pictures --set tissue.material=$m"
   study[grading_relaxed_random_${m}_seed64117]="grading $sc --random-wounds --trials 20 --seed 64117 --set tissue.material=$m"
   # the right exit's offset against the taper point's length (the cut tip ahead of the body)
   for t in 0.3 1.0 1.5; do
