@@ -75,6 +75,32 @@ TEST(Cli, ANegativeSeedIsRefusedNamingTheSeedOption) {
   EXPECT_EQ(ok.status, 0) << ok.output;
 }
 
+// A volume that the process's memory limit cannot hold is refused with its
+// size and pattern, not a bare std::bad_alloc (the limit: ulimit -v, which a
+// sanitizer's shadow memory cannot live under)
+TEST(Cli, AVolumeThatDoesNotFitInMemoryIsNamed) {
+#if defined(__SANITIZE_ADDRESS__)
+  GTEST_SKIP() << "AddressSanitizer reserves more address space than any ulimit -v the test could set";
+#else
+  constexpr long kLimitKb = 800000;  // the process's own ~0.5 GB, not the whole volume's 0.77 GB beside it
+  const std::string dir = testing::TempDir() + "/volume_out_of_memory";
+  std::filesystem::remove_all(dir);
+  const std::string cmd = "ulimit -v " + std::to_string(kLimitKb) + "; " + std::string(OCTSUTURE_CLI) + " scan " +
+                          kDefault + " --out " + dir + " 2>&1";
+  FILE* p = popen(cmd.c_str(), "r");
+  ASSERT_NE(p, nullptr);
+  std::string out;
+  std::array<char, 4096> buf;
+  size_t n;
+  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
+  const int st = pclose(p);
+  ASSERT_TRUE(WIFEXITED(st)) << out;
+  EXPECT_EQ(WEXITSTATUS(st), 1) << out;
+  EXPECT_NE(out.find("1327 × 800 × 725 voxels, 0.77 GB) does not fit in the memory"), std::string::npos) << out;
+  EXPECT_EQ(out.find("std::bad_alloc"), std::string::npos) << out;
+#endif
+}
+
 TEST(Cli, AReplayNeverOverwritesItsRecording) {
   const std::string dir = testing::TempDir() + "/replay_into_itself";
   std::filesystem::remove_all(dir);

@@ -8,6 +8,7 @@
 #include <ctime>
 #include <filesystem>
 #include <iostream>
+#include <new>
 
 #include "common.h"
 #include "octsuture/oct/oct.h"
@@ -187,6 +188,9 @@ int main(int argc, char** argv) {
   } catch (const CLI::ParseError& e) {
     // --help and --version succeed; every command-line error exits 1
     return app.exit(e) == 0 ? 0 : 1;
+  } catch (const std::bad_alloc&) {
+    std::cerr << "octsuture: error: out of memory (the system refused an allocation) in: " << CommandLine() << "\n";
+    return 1;
   } catch (const std::exception& e) {
     std::cerr << "octsuture: error: " << e.what() << "\n";
     return 1;

@@ -5,6 +5,8 @@
 #include <unistd.h>
 #include <cmath>
 #include <cstring>
+#include <iomanip>
+#include <new>
 #include <numbers>
 #include <sstream>
 #include <stdexcept>
@@ -531,7 +533,19 @@ void ScanVolumeInto(OctScanner& scanner, const ScanPattern& pattern, const Proce
   const bool fresh = v.voxels.capacity() < size || v.voxels.capacity() / 2 > size;
   if (fresh) {
     v.voxels = VoxelBuffer();  // (nothing copied into the new storage)
-    v.voxels.reserve(size + size / 4);
+    try {
+      try {
+        v.voxels.reserve(size + size / 4);
+      } catch (const std::bad_alloc&) {
+        v.voxels.reserve(size);  // without the room to spare
+      }
+    } catch (const std::bad_alloc&) {
+      std::ostringstream e;
+      e << "scan: the " << pattern.Describe() << " (" << v.depth << " × " << v.ascans << " × " << v.bscans << " voxels, "
+        << std::fixed << std::setprecision(2) << static_cast<double>(size) / 1e9
+        << " GB) does not fit in the memory this process may use";
+      throw std::runtime_error(e.str());
+    }
   }
   v.voxels.resize(size);  // every voxel is written below
 #ifdef __linux__
