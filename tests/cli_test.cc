@@ -20,8 +20,9 @@ struct Result {
   std::string output;  // stdout and stderr
 };
 
-Result RunCli(const std::string& args) {
-  const std::string cmd = std::string(OCTSUTURE_CLI) + " " + args + " 2>&1";
+// a whole shell command line (its own redirections); status −1 where it did
+// not start or did not exit
+Result RunShell(const std::string& cmd) {
   FILE* p = popen(cmd.c_str(), "r");
   Result r{-1, ""};
   if (!p) return r;
@@ -32,6 +33,8 @@ Result RunCli(const std::string& args) {
   r.status = WIFEXITED(st) ? WEXITSTATUS(st) : -1;
   return r;
 }
+
+Result RunCli(const std::string& args) { return RunShell(std::string(OCTSUTURE_CLI) + " " + args + " 2>&1"); }
 
 const std::string kDefault = std::string(OCTSUTURE_SOURCE_DIR) + "/scenarios/default.yaml";
 
@@ -87,15 +90,10 @@ TEST(Cli, AVolumeThatDoesNotFitInMemoryIsNamed) {
   std::filesystem::remove_all(dir);
   const std::string cmd = "ulimit -v " + std::to_string(kLimitKb) + "; " + std::string(OCTSUTURE_CLI) + " scan " +
                           kDefault + " --out " + dir + " 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string out;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) out.append(buf.data(), n);
-  const int st = pclose(p);
-  ASSERT_TRUE(WIFEXITED(st)) << out;
-  EXPECT_EQ(WEXITSTATUS(st), 1) << out;
+  const Result r = RunShell(cmd);
+  const std::string& out = r.output;
+  ASSERT_NE(r.status, -1) << out;
+  EXPECT_EQ(r.status, 1) << out;
   EXPECT_NE(out.find("1327 × 800 × 725 voxels, 0.77 GB) does not fit in the memory"), std::string::npos) << out;
   EXPECT_EQ(out.find("std::bad_alloc"), std::string::npos) << out;
 #endif
@@ -262,15 +260,10 @@ TEST(Cli, AWriteThatFailsIsAnErrorNamingTheFileAndLeavesNoTruncatedResult) {
   std::filesystem::remove_all(out);
   const std::string cmd = "sh -c 'ulimit -f 128; trap \"\" XFSZ; exec " + std::string(OCTSUTURE_CLI) + " ik " + kDefault +
                           " --out " + out + " --seed 3 --random 2000' 2>&1";
-  FILE* p = popen(cmd.c_str(), "r");
-  ASSERT_NE(p, nullptr);
-  std::string output;
-  std::array<char, 4096> buf;
-  size_t n;
-  while ((n = fread(buf.data(), 1, buf.size(), p)) > 0) output.append(buf.data(), n);
-  const int st = pclose(p);
-  ASSERT_TRUE(WIFEXITED(st)) << output;
-  EXPECT_EQ(WEXITSTATUS(st), 1) << output;
+  const Result r = RunShell(cmd);
+  const std::string& output = r.output;
+  ASSERT_NE(r.status, -1) << output;
+  EXPECT_EQ(r.status, 1) << output;
   EXPECT_NE(output.find("cannot write " + out + "/ik_random.csv"), std::string::npos) << output;
   EXPECT_EQ(output.find("wrote"), std::string::npos) << output;
   // the scenario (small) was written; the CSV is neither there nor left half-written
