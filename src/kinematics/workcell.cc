@@ -45,20 +45,28 @@ CollisionChecker::CollisionChecker(const RobotModel& model, std::vector<Obstacle
   for (const Obstacle& o : obstacles_) obstacle_is_tissue_.push_back(o.name == "tissue");
 
   // pairs: not within one rigid group, not across one revolute joint
+  std::vector<Pair> needle_env, needle_self, robot_env, robot_self;
   for (size_t i = 0; i < bodies_.size(); ++i) {
     const int gi = model.RigidGroup(bodies_[i].link);
     for (size_t j = i + 1; j < bodies_.size(); ++j) {
       const int gj = model.RigidGroup(bodies_[j].link);
       if (gi == gj || model.ParentGroup(gi) == gj || model.ParentGroup(gj) == gi) continue;
-      self_pairs_.emplace_back(static_cast<int>(i), static_cast<int>(j));
+      (bodies_[i].needle || bodies_[j].needle ? needle_self : robot_self)
+          .push_back({static_cast<int>(i), static_cast<int>(j), false, 0.0});
     }
     const bool next_to_base = model.ParentGroup(gi) == model.RigidGroup(0);
     for (size_t o = 0; o < obstacles_.size(); ++o) {
       const bool base_shape = obstacles_[o].name.find('/') != std::string::npos;
       if (base_shape && next_to_base) continue;  // link 1 turns on the base
-      env_pairs_.emplace_back(static_cast<int>(i), static_cast<int>(o));
+      if (bodies_[i].needle)
+        needle_env.push_back({static_cast<int>(i), static_cast<int>(o), true, options_.needle_padding_m});
+      else
+        robot_env.push_back({static_cast<int>(i), static_cast<int>(o), true, 0.0});
     }
   }
+  for (const std::vector<Pair>* group : {&needle_env, &needle_self, &robot_env, &robot_self})
+    pairs_.insert(pairs_.end(), group->begin(), group->end());
+  for (const Obstacle& o : obstacles_) X_BW_.push_back(o.box.X_WB.inverse());
 
   // reach of each joint: a bound on the distance from its origin to any point
   // it moves, by the triangle inequality along the chain (valid for every q)
@@ -92,20 +100,35 @@ CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_f
       r.contacts.push_back({a, b, clearance});
     }
   };
-  for (const auto& [i, j] : self_pairs_) {
-    consider(Clearance(caps[i], caps[j]), bodies_[i].name, bodies_[j].name);
-    if (stop_at_first && r.collision) return r;
-  }
-  for (const auto& [i, o] : env_pairs_) {
-    if (bodies_[i].needle && obstacle_is_tissue_[o] && options_.allow_needle_in_tissue) continue;
-    const Box& box = obstacles_[o].box;
-    // cheap rejection by bounding spheres before the exact distance
-    const Eigen::Vector3d mid = 0.5 * (caps[i].a + caps[i].b);
-    const double bound = (mid - box.X_WB.translation()).norm() - 0.5 * (caps[i].b - caps[i].a).norm() -
-                         box.half_size_m.norm() - caps[i].radius_m;
-    const double extra = bodies_[i].needle ? options_.needle_padding_m : 0.0;
-    if (bound > std::max(options_.padding_m + extra, 0.0) && bound > r.min_clearance_m) continue;
-    consider(Clearance(caps[i], box), bodies_[i].name, obstacles_[o].name, extra);
+  // A pair is passed over where a lower bound on its clearance (from the
+  // capsules' bounding spheres: their centres' distance less their half
+  // lengths and radii) clears both the padding and the least clearance so
+  // far, so that the collision, the least clearance and its pair are those
+  // of every pair computed exactly; the needle's pairs, checked first, leave
+  // few (the bounds compared squared)
+  std::vector<Eigen::Vector3d> mid(bodies_.size());
+  std::vector<double> reach(bodies_.size());
+  for (size_t i = 0; i < bodies_.size(); ++i)
+    mid[i] = 0.5 * (caps[i].a + caps[i].b), reach[i] = 0.5 * (caps[i].b - caps[i].a).norm() + caps[i].radius_m;
+  for (const Pair& p : pairs_) {
+    const Body& body = bodies_[p.body];
+    const Capsule& c = caps[p.body];
+    if (p.obstacle && body.needle && obstacle_is_tissue_[p.other] && options_.allow_needle_in_tissue) continue;
+    const double pass = std::max(std::max(options_.padding_m + p.extra, 0.0), r.min_clearance_m);  // (may be ∞)
+    double d2, at_least;  // the squared distance between the spheres' centres (or the centre and the box), its least
+    if (p.obstacle) {
+      const Eigen::Vector3d m_B = X_BW_[p.other] * mid[p.body];
+      d2 = (m_B.cwiseAbs() - obstacles_[p.other].box.half_size_m).cwiseMax(0.0).squaredNorm();
+      at_least = pass + reach[p.body];
+    } else {
+      d2 = (mid[p.body] - mid[p.other]).squaredNorm();
+      at_least = pass + reach[p.body] + reach[p.other];
+    }
+    if (at_least >= 0.0 && d2 > at_least * at_least) continue;
+    if (p.obstacle)
+      consider(Clearance(c, obstacles_[p.other].box), body.name, obstacles_[p.other].name, p.extra);
+    else
+      consider(Clearance(c, caps[p.other]), body.name, bodies_[p.other].name);
     if (stop_at_first && r.collision) return r;
   }
   return r;

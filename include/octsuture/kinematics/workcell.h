@@ -61,7 +61,7 @@ class CollisionChecker {
   const std::vector<Obstacle>& obstacles() const { return obstacles_; }
   const CollisionOptions& options() const { return options_; }
   int num_moving_bodies() const { return static_cast<int>(bodies_.size()); }
-  int num_pairs() const { return static_cast<int>(self_pairs_.size() + env_pairs_.size()); }
+  int num_pairs() const { return static_cast<int>(pairs_.size()); }
 
  private:
   struct Body {  // a capsule fixed in a link
@@ -78,8 +78,17 @@ class CollisionChecker {
   std::vector<bool> obstacle_is_tissue_;
   CollisionOptions options_;
   std::vector<Body> bodies_;
-  std::vector<std::pair<int, int>> self_pairs_;  // body, body
-  std::vector<std::pair<int, int>> env_pairs_;   // body, obstacle
+  struct Pair {
+    int body;
+    int other;      // a body (self), or an obstacle
+    bool obstacle;
+    double extra;   // more padding (the needle's against the obstacles)
+  };
+  // the needle's pairs with the obstacles first, then its pairs with the
+  // robot, then the robot's: the closest pairs come first, so that most of
+  // the rest are passed over by a bound alone (CheckImpl)
+  std::vector<Pair> pairs_;
+  std::vector<Pose> X_BW_;  // each obstacle's box frame from W
   std::vector<double> reach_m_;                  // (num_joints) bound on |p − p_joint| of any point moved by joint i
 };
 
