@@ -240,5 +240,37 @@ TEST(NeedleRegion, TheCloudAtAnInnerEdgeCallsForTheWholeVolume) {
   EXPECT_FALSE(CloudAtRegionEdge({Eigen::Vector3d(2e-3, 1e-3, 2.5e-3)}, ScanPattern::Volume(s.oct), s.oct));
 }
 
+TEST(CoarseVolume, TheWholeRasterAtTheStepNoFinerThanTheVolumes) {
+  const Scenario s;  // 800 × 725 A-scans over 10 × 10 mm
+  const ScanPattern full = ScanPattern::Volume(s.oct);
+  const ScanPattern c = CoarseVolume(s.oct, 25e-6);
+  EXPECT_EQ(c.kind, ScanPattern::Kind::kVolume);
+  EXPECT_EQ(c.ascans, 400);
+  EXPECT_EQ(c.bscans, 400);
+  EXPECT_DOUBLE_EQ(c.x0_m, full.x0_m);
+  EXPECT_DOUBLE_EQ(c.x1_m, full.x1_m);
+  EXPECT_DOUBLE_EQ(c.z0_m, full.z0_m);
+  EXPECT_DOUBLE_EQ(c.z1_m, full.z1_m);
+  EXPECT_NEAR(c.LateralStep_m(), 25e-6, 1e-12);
+  EXPECT_NEAR(c.BscanStep_m(), 25e-6, 1e-12);
+  // finer than the volume's own, or none: the volume
+  for (double step : {0.0, 5e-6, 12.5e-6}) {
+    const ScanPattern v = CoarseVolume(s.oct, step);
+    EXPECT_EQ(v.ascans, full.ascans) << step;
+    EXPECT_EQ(v.bscans, full.bscans) << step;
+  }
+  // 20 µm: 500 × 500
+  const ScanPattern d = CoarseVolume(s.oct, 20e-6);
+  EXPECT_EQ(d.ascans, 500);
+  EXPECT_EQ(d.bscans, 500);
+  // the test resolution's 400 × 360 is already 25 µm × 27.8 µm apart
+  Scenario r = s;
+  r.oct.samples.x() = 400, r.oct.samples.z() = 360;
+  EXPECT_EQ(CoarseVolume(r.oct, 25e-6).ascans, 400);
+  EXPECT_EQ(CoarseVolume(r.oct, 25e-6).bscans, 360);
+  // never fewer than two
+  EXPECT_EQ(CoarseVolume(s.oct, 1.0).ascans, 2);
+}
+
 }  // namespace
 }  // namespace octsuture

@@ -107,6 +107,19 @@ ScanPattern PointsRegion(const Scenario::Oct& oct, const std::vector<Eigen::Vect
   return ScanPattern::Region(a0 * dx, a1 * dx, b0 * dz, b1 * dz, a1 - a0, b1 - b0);
 }
 
+ScanPattern CoarseVolume(const Scenario::Oct& oct, double step_m) {
+  ScanPattern p = ScanPattern::Volume(oct);
+  if (!(step_m > 0.0)) return p;
+  // (counts rounded to the nearest: a step the volume's own up to rounding
+  // keeps the volume)
+  const auto count = [&](int n, double length) {
+    return std::clamp(static_cast<int>(std::lround(length / step_m)), std::min(n, 2), n);
+  };
+  p.ascans = count(p.ascans, p.x1_m - p.x0_m);
+  p.bscans = count(p.bscans, p.z1_m - p.z0_m);
+  return p;
+}
+
 bool CloudAtRegionEdge(const std::vector<Eigen::Vector3d>& cloud_O, const ScanPattern& region, const Scenario::Oct& oct) {
   if (region.kind != ScanPattern::Kind::kRegion) return false;
   const double rx = 2.0 * region.LateralStep_m(), rz = 2.0 * region.BscanStep_m();
@@ -682,6 +695,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         throw std::runtime_error(e.str());
       }
       move(q, "the centre view");
+      // The first jog scans the whole volume coarsely (first_jog_step_m).
       // After the first, each jog scans a region: the last jog's segmented
       // needle carried by the flange's move since (in O as estimated: the
       // estimate's errors, a few tenths of a millimetre in place and 5° in
@@ -690,6 +704,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       // the region's edge
       const Pose X_WE_now = w.robot.FramePose(arm.JointPositions(), w.tool_link);
       ScanPattern pattern = ScanPattern::Volume(s.oct);
+      if (jog == 0) pattern = CoarseVolume(s.oct, o.first_jog_step_m);
       if (jog > 0 && !jog_cloud_O.empty()) {
         const Pose M_O = X_WO.inverse() * X_WE_now * jog_X_WE.inverse() * X_WO;
         std::vector<Eigen::Vector3d> moved;
@@ -706,6 +721,13 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         if (pattern.kind == ScanPattern::Kind::kRegion && (!seg.ok || CloudAtRegionEdge(seg.cloud_O, pattern, s.oct))) {
           ++run.jog_regions_widened;
           run.jog_ascans += pattern.ascans * pattern.bscans;  // (the region's, then the volume's below)
+          pattern = ScanPattern::Volume(s.oct);
+          ScanVolumeInto(scanner, pattern, pc, X_WO, &volume);
+          seg = SegmentNeedle(volume, o.segmentation);
+        } else if (jog == 0 && !seg.ok &&
+                   (pattern.ascans < s.oct.samples.x() || pattern.bscans < s.oct.samples.z())) {
+          run.jog_scout_rescanned = true;
+          run.jog_ascans += pattern.ascans * pattern.bscans;  // (the coarse volume's, then the volume's below)
           pattern = ScanPattern::Volume(s.oct);
           ScanVolumeInto(scanner, pattern, pc, X_WO, &volume);
           seg = SegmentNeedle(volume, o.segmentation);

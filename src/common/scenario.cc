@@ -327,6 +327,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
              "once a desired view has been registered, the margin shrinks with the prediction's error, to no less than this (m)");
     vis.Real("calibration.region_error_factor", c.region_error_factor, Between(1.0, 100.0),
              "the margin: this times the larger of the last two desired views' prediction errors");
+    vis.Real("calibration.first_jog_step_m", c.first_jog_step_m, Between(0.0, 1e-3),
+             "the first jog scans the whole volume with A-scans and B-scans this far apart, no closer than the volume's (m; 0: the volume's sampling)");
     SegmentationOptions& g = c.segmentation;
     f.Int("calibration.segmentation.mip_threshold", g.mip_threshold, 0, 255, "8-bit MIP level of needle metal");
     f.Int("calibration.segmentation.voxel_threshold", g.voxel_threshold, 0, 255, "8-bit level of a surface voxel under the component");

@@ -71,6 +71,13 @@ struct CalibrationSettings {
   // region_margin_min_m, no more than region_margin_m
   double region_margin_min_m = 0.3e-3;
   double region_error_factor = 2.0;
+  // the first jog, where the needle can be anywhere in the volume, scans
+  // the whole raster with A-scans and B-scans this far apart (no closer
+  // than the volume's own): it only has to find the needle to within a
+  // fraction of a millimetre, for the next jog's region; every later scan
+  // keeps the volume's sampling.  Where it finds no needle the volume is
+  // scanned again at full sampling.  0: the volume's sampling
+  double first_jog_step_m = 25e-6;
   // the rough views' registration starts also slid along the arc by these
   std::vector<double> rough_slides_m = {-3e-3, -2e-3, -1e-3, 1e-3, 2e-3, 3e-3};
   SegmentationOptions segmentation;

@@ -60,6 +60,7 @@ struct CalibrationRun {
   int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
   long long jog_ascans = 0;       // their A-scans (after the first, regions; a widened one's region and volume)
   int jog_regions_widened = 0;    // jogs whose region was scanned again over the volume
+  bool jog_scout_rescanned = false;  // the first jog's coarse volume found no needle and was scanned again at full sampling
   int rough_restarts = 0;         // rough views started again from another centre view (0 or 1)
   double wall_s = 0.0;
   // of wall_s: the jog's scans and segmentation, the planning of poses and
@@ -86,12 +87,16 @@ std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationPro
 ScanPattern NeedleRegion(const Scenario::Oct& oct, const NeedleGeometry& g, const Pose& X_ON, double margin_m,
                          double extra_x_m = 0.0);
 
-// Whether a segmented cloud comes within two beams of an edge of the
-// region that is not an edge of the volume (the needle may go on past it).
 // The same around points in O (a segmented cloud, say).
 ScanPattern PointsRegion(const Scenario::Oct& oct, const std::vector<Eigen::Vector3d>& points_O, double margin_m,
                          double extra_x_m);
+// Whether a segmented cloud comes within two beams of an edge of the
+// region that is not an edge of the volume (the needle may go on past it).
 bool CloudAtRegionEdge(const std::vector<Eigen::Vector3d>& cloud_O, const ScanPattern& region, const Scenario::Oct& oct);
+
+// The whole volume's raster with its A-scans and B-scans at least step_m
+// apart (the volume's own sampling where that is coarser, or step_m is 0).
+ScanPattern CoarseVolume(const Scenario::Oct& oct, double step_m);
 
 // The views' pairs (X_WE, X_ON) from the chosen ICP pass.
 std::vector<CalibrationView> UsedViews(const CalibrationRun& run, bool tip_pass = true, int max_views = -1);
