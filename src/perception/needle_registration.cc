@@ -299,11 +299,19 @@ IcpResult NeedleRegistration::Register(const std::vector<Eigen::Vector3d>& cloud
 
 IcpResult NeedleRegistration::RegisterMultiStart(const std::vector<Eigen::Vector3d>& cloud_O, const Pose& X_ON_guess,
                                                  const std::vector<double>& slides_m, const IcpOptions& o) const {
-  IcpResult best = Register(cloud_O, X_ON_guess, o);
-  for (double s : slides_m) {
-    if (s == 0.0) continue;
-    // the needle turned about its circle's axis: its points move s along the arc
-    const IcpResult r = Register(cloud_O, X_ON_guess * TurnAboutCircleAxis(g_, s / g_.radius_m()), o);
+  // the needle turned about its circle's axis: its points move s along the
+  // arc; the starts registered side by side (each alone: the model and its
+  // search tree are only read), the best taken in the starts' order
+  std::vector<Pose> starts{X_ON_guess};
+  for (double s : slides_m)
+    if (s != 0.0) starts.push_back(X_ON_guess * TurnAboutCircleAxis(g_, s / g_.radius_m()));
+  std::vector<IcpResult> fits(starts.size());
+  ParallelChunks(OctThreads(), static_cast<int>(starts.size()), 1, [&](int, int i0, int i1) {
+    for (int i = i0; i < i1; ++i) fits[i] = Register(cloud_O, starts[i], o);
+  });
+  IcpResult best = fits[0];
+  for (size_t i = 1; i < fits.size(); ++i) {
+    const IcpResult& r = fits[i];
     const bool better = (r.ok && !best.ok) ||
                         (r.ok == best.ok && (r.inlier_fraction > best.inlier_fraction + 1e-3 ||
                                              (std::abs(r.inlier_fraction - best.inlier_fraction) <= 1e-3 &&

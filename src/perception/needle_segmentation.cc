@@ -9,11 +9,10 @@
 #include <stdexcept>
 
 #include <opencv2/imgproc.hpp>
-#include <pcl/filters/radius_outlier_removal.h>
-#include <pcl/filters/statistical_outlier_removal.h>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
+#include <pcl/search/kdtree.h>
 
 #include "octsuture/perception/needle_perception.h"
 #include "octsuture/output_file.h"
@@ -25,6 +24,71 @@ std::string Mm2(double m2) {
   char b[32];
   std::snprintf(b, sizeof b, "%.3f mm²", m2 * 1e6);
   return b;
+}
+
+using Cloud = pcl::PointCloud<pcl::PointXYZ>;
+
+// The points of `in` whose flag is set, in order.
+Cloud::Ptr Kept(const Cloud& in, const std::vector<char>& keep) {
+  Cloud::Ptr out(new Cloud);
+  out->reserve(in.size());
+  for (size_t i = 0; i < in.size(); ++i)
+    if (keep[i]) out->push_back(in[i]);
+  return out;
+}
+
+// Statistical outlier removal (PCL's StatisticalOutlierRemoval, on every
+// core): a point goes where its mean distance to its k nearest neighbours
+// exceeds the mean of those over the cloud by stddev_mul standard
+// deviations.  The neighbours come from PCL's own search in the same order,
+// and the sums run in the same order, so the points kept are PCL's.
+std::vector<char> StatisticalInliers(const Cloud::Ptr& cloud, int k, double stddev_mul, int threads) {
+  pcl::search::KdTree<pcl::PointXYZ> tree(false);
+  tree.setInputCloud(cloud);
+  const int n = static_cast<int>(cloud->size());
+  std::vector<float> mean_distance(n, 0.0f);
+  std::vector<char> valid(n, 0);
+  ParallelChunks(threads, n, 256, [&](int, int i0, int i1) {
+    pcl::Indices nn(k + 1);
+    std::vector<float> d2(k + 1);
+    for (int i = i0; i < i1; ++i) {
+      // (k + 1: the point itself comes first)
+      if (tree.nearestKSearch(i, k + 1, nn, d2) == 0) continue;
+      double sum = 0.0;
+      for (int j = 1; j <= k; ++j) sum += std::sqrt(d2[j]);
+      mean_distance[i] = static_cast<float>(sum / k);
+      valid[i] = 1;
+    }
+  });
+  double sum = 0.0, sum_sq = 0.0;
+  int count = 0;
+  for (int i = 0; i < n; ++i) {
+    sum += mean_distance[i], sum_sq += mean_distance[i] * mean_distance[i];
+    count += valid[i];
+  }
+  const double mean = sum / count, stddev = std::sqrt((sum_sq - sum * sum / count) / (count - 1.0));
+  const double threshold = mean + stddev_mul * stddev;
+  std::vector<char> keep(n);
+  for (int i = 0; i < n; ++i) keep[i] = !(mean_distance[i] > threshold);
+  return keep;
+}
+
+// Radius outlier removal (PCL's RadiusOutlierRemoval on a dense cloud, on
+// every core): a point stays where its min_neighbours-th nearest neighbour
+// (itself not counted) lies within radius.
+std::vector<char> RadiusInliers(const Cloud::Ptr& cloud, double radius, int min_neighbours, int threads) {
+  pcl::search::KdTree<pcl::PointXYZ> tree(false);
+  tree.setInputCloud(cloud);
+  const int n = static_cast<int>(cloud->size()), k = min_neighbours + 1;
+  const double r2 = radius * radius;
+  std::vector<char> keep(n, 0);
+  ParallelChunks(threads, n, 256, [&](int, int i0, int i1) {
+    pcl::Indices nn(k);
+    std::vector<float> d2(k);
+    for (int i = i0; i < i1; ++i)
+      keep[i] = tree.nearestKSearch(i, k, nn, d2) == k && !(r2 < d2[k - 1]);
+  });
+  return keep;
 }
 
 }  // namespace
@@ -99,55 +163,73 @@ SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& o,
   const int sat_max = std::max(1, static_cast<int>(std::lround(o.saturated_ascan_depth_m / v.depth_pixel_m)));
   const std::uint8_t T = static_cast<std::uint8_t>(std::clamp(o.voxel_threshold, 1, 255));
   const int d_min = std::clamp(static_cast<int>(std::ceil(o.min_depth_m / v.depth_pixel_m)), 0, v.depth);
-  std::vector<Eigen::Vector3d> pts;
-  std::vector<int> run(v.depth), start(v.depth);
-  std::vector<char> line(v.depth);
-  for (int b = 0; b < rows; ++b) {
-    bool any = false;
-    for (int a = 0; a < cols && !any; ++a) any = r.component[static_cast<size_t>(b) * cols + a] != 0;
-    if (!any) continue;
-    // per depth row of this B-scan: is there a run of bright voxels
-    // line_min long that starts or ends within `edge` of the B-scan's ends?
-    std::fill(run.begin(), run.end(), 0);
-    std::fill(line.begin(), line.end(), 0);
-    for (int a = 0; a < cols; ++a) {
-      const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
-      for (int d = 0; d < v.depth; ++d) {
-        if (col[d] >= T) {
-          if (run[d] == 0) start[d] = a;
-          ++run[d];
-          if (run[d] >= line_min && (start[d] <= edge)) line[d] = 1;
-        } else {
-          if (run[d] >= line_min && a - 1 >= cols - 1 - edge) line[d] = 1;
-          run[d] = 0;
+  // each B-scan on its own (on the cores the OCT's processing uses: the
+  // scans stand still meanwhile), its points in order
+  struct Bscan {
+    std::vector<Eigen::Vector3d> pts;
+    int under = 0, saturated = 0, lines = 0;
+  };
+  std::vector<Bscan> per(rows);
+  const int threads = OctThreads();
+  ParallelChunks(threads, rows, 4, [&](int, int b0, int b1) {
+    std::vector<int> run(v.depth), start(v.depth);
+    std::vector<char> line(v.depth);
+    for (int b = b0; b < b1; ++b) {
+      Bscan& out = per[b];
+      bool any = false;
+      for (int a = 0; a < cols && !any; ++a) any = r.component[static_cast<size_t>(b) * cols + a] != 0;
+      if (!any) continue;
+      // per depth row of this B-scan: is there a run of bright voxels
+      // line_min long that starts or ends within `edge` of the B-scan's ends?
+      std::fill(run.begin(), run.end(), 0);
+      std::fill(line.begin(), line.end(), 0);
+      for (int a = 0; a < cols; ++a) {
+        const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
+        for (int d = 0; d < v.depth; ++d) {
+          if (col[d] >= T) {
+            if (run[d] == 0) start[d] = a;
+            ++run[d];
+            if (run[d] >= line_min && (start[d] <= edge)) line[d] = 1;
+          } else {
+            if (run[d] >= line_min && a - 1 >= cols - 1 - edge) line[d] = 1;
+            run[d] = 0;
+          }
         }
       }
-    }
-    for (int d = 0; d < v.depth; ++d)
-      if (run[d] >= line_min) line[d] = 1;  // runs to the last A-scan
-    for (int a = 0; a < cols; ++a) {
-      if (!r.component[static_cast<size_t>(b) * cols + a]) continue;
-      const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
-      int bright = 0;
-      for (int d = 0; d < v.depth; ++d) bright += col[d] >= T;
-      r.voxels_under_component += bright;
-      if (bright > sat_max) {
-        r.removed_saturated_voxels += bright;
-        continue;
-      }
-      for (int d = d_min; d < v.depth; ++d) {
-        if (col[d] < T) continue;
-        if (line[d]) {
-          ++r.removed_line_voxels;
+      for (int d = 0; d < v.depth; ++d)
+        if (run[d] >= line_min) line[d] = 1;  // runs to the last A-scan
+      for (int a = 0; a < cols; ++a) {
+        if (!r.component[static_cast<size_t>(b) * cols + a]) continue;
+        const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
+        int bright = 0;
+        for (int d = 0; d < v.depth; ++d) bright += col[d] >= T;
+        out.under += bright;
+        if (bright > sat_max) {
+          out.saturated += bright;
           continue;
         }
-        pts.push_back(v.PointO(d, a, b));
+        for (int d = d_min; d < v.depth; ++d) {
+          if (col[d] < T) continue;
+          if (line[d]) {
+            ++out.lines;
+            continue;
+          }
+          out.pts.push_back(v.PointO(d, a, b));
+        }
       }
     }
+  });
+  size_t total = 0;
+  for (const Bscan& p : per) total += p.pts.size();
+  std::vector<Eigen::Vector3d> pts;
+  pts.reserve(total);
+  for (const Bscan& p : per) {
+    pts.insert(pts.end(), p.pts.begin(), p.pts.end());
+    r.voxels_under_component += p.under, r.removed_saturated_voxels += p.saturated, r.removed_line_voxels += p.lines;
   }
 
-  // 5. downsampling and statistical outlier removal (PCL), in mm
-  pcl::PointCloud<pcl::PointXYZ>::Ptr cloud(new pcl::PointCloud<pcl::PointXYZ>);
+  // 5. downsampling and statistical outlier removal (PCL's search), in mm
+  Cloud::Ptr cloud(new Cloud);
   cloud->reserve(pts.size());
   for (const Eigen::Vector3d& p : pts)
     cloud->push_back(pcl::PointXYZ(static_cast<float>(p.x() * 1e3), static_cast<float>(p.y() * 1e3),
@@ -157,31 +239,22 @@ SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& o,
     grid.setInputCloud(cloud);
     const float leaf = static_cast<float>(o.leaf_m * 1e3);
     grid.setLeafSize(leaf, leaf, leaf);
-    pcl::PointCloud<pcl::PointXYZ>::Ptr down(new pcl::PointCloud<pcl::PointXYZ>);
+    Cloud::Ptr down(new Cloud);
     grid.filter(*down);
     cloud = down;
   }
   if (static_cast<int>(cloud->size()) > o.outlier_neighbours) {
-    pcl::StatisticalOutlierRemoval<pcl::PointXYZ> sor;
-    sor.setInputCloud(cloud);
-    sor.setMeanK(o.outlier_neighbours);
-    sor.setStddevMulThresh(o.outlier_stddev);
-    pcl::PointCloud<pcl::PointXYZ> kept;
-    sor.filter(kept);
-    r.removed_outliers = static_cast<int>(cloud->size() - kept.size());
-    *cloud = kept;
+    Cloud::Ptr kept = Kept(*cloud, StatisticalInliers(cloud, o.outlier_neighbours, o.outlier_stddev, threads));
+    r.removed_outliers = static_cast<int>(cloud->size() - kept->size());
+    cloud = kept;
   }
   // and small isolated clusters the statistics keep (a pair of stray voxels
   // are each other's neighbours)
   if (o.isolated_radius_m > 0.0 && !cloud->empty()) {
-    pcl::RadiusOutlierRemoval<pcl::PointXYZ> ror;
-    ror.setInputCloud(cloud);
-    ror.setRadiusSearch(o.isolated_radius_m * 1e3);
-    ror.setMinNeighborsInRadius(o.isolated_min_neighbours);
-    pcl::PointCloud<pcl::PointXYZ> kept;
-    ror.filter(kept);
-    r.removed_outliers += static_cast<int>(cloud->size() - kept.size());
-    *cloud = kept;
+    Cloud::Ptr kept =
+        Kept(*cloud, RadiusInliers(cloud, o.isolated_radius_m * 1e3, o.isolated_min_neighbours, threads));
+    r.removed_outliers += static_cast<int>(cloud->size() - kept->size());
+    cloud = kept;
   }
   r.cloud_O.reserve(cloud->size());
   for (const pcl::PointXYZ& p : *cloud) r.cloud_O.emplace_back(p.x * 1e-3, p.y * 1e-3, p.z * 1e-3);

@@ -103,9 +103,12 @@ class RecordingScanner : public OctScanner {
 };
 
 // The threads the OCT's spectral synthesis and A-scan processing use where
-// they are not given one (process-wide; `--threads` on the command line).
-// Default: every core.  The images do not depend on it: each A-scan is
-// computed alone, from its own index.
+// they are not given one, and the needle segmentation's per-B-scan pass and
+// outlier filters and the registration's starts (process-wide; `--threads`
+// on the command line).
+// Default: every core.  The results do not depend on it: each A-scan is
+// computed alone, from its own index, and the segmentation and registration
+// gather their threads' parts in order.
 int OctThreads();
 void SetOctThreads(int n);  // n < 1: every core
 
