@@ -109,6 +109,7 @@ add_library(octsuture_sim
   sim/mujoco_robot.cc
   sim/tissue_mesh.cc
   sim/tissue_fem.cc
+  sim/large_alloc.cc
   sim/tissue.cc
   sim/wound.cc
   sim/scene.cc
@@ -128,7 +129,9 @@ target_link_libraries(octsuture_sim PUBLIC octsuture_core mujoco::mujoco PRIVATE
 if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
   # supernodal Cholesky for the tissue's stiffness; Eigen's own LDLᵀ otherwise
   target_include_directories(octsuture_sim PRIVATE ${CHOLMOD_INCLUDE_DIR})
-  target_link_libraries(octsuture_sim PRIVATE ${CHOLMOD_LIBRARY})
+  # (SuiteSparse_config: CHOLMOD's allocation functions, sim/large_alloc.cc)
+  find_library(SUITESPARSECONFIG_LIBRARY suitesparseconfig REQUIRED)
+  target_link_libraries(octsuture_sim PRIVATE ${CHOLMOD_LIBRARY} ${SUITESPARSECONFIG_LIBRARY})
   # OpenBLAS named right after CHOLMOD, so that in a binary that also links
   # Ceres (whose Debian build links ATLAS's libf77blas) the BLAS symbols
   # CHOLMOD calls resolve to OpenBLAS
@@ -138,6 +141,14 @@ if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
     target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_OPENBLAS)
   endif()
   target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_CHOLMOD)
+  # CHOLMOD's supernodal factorisation opens OpenMP teams (to copy and clear
+  # its supernodes): the factorisation's thread asks for one thread, so
+  # that no team's idle threads spin on the cores it is given
+  find_package(OpenMP COMPONENTS CXX)
+  if(OpenMP_CXX_FOUND)
+    target_link_libraries(octsuture_sim PRIVATE OpenMP::OpenMP_CXX)
+    target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_OPENMP)
+  endif()
 endif()
 target_compile_options(octsuture_sim PRIVATE ${OCTSUTURE_WARNINGS})
 

@@ -1,5 +1,7 @@
 #include "sim/tissue_fem.h"
 
+#include "sim/large_alloc.h"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -140,6 +142,7 @@ struct ElasticSolver::Factor {
 
 ElasticSolver::ElasticSolver(const HexGrid& grid, std::vector<ElasticMaterial> layers, std::vector<int> fixed)
     : grid_(&grid), factor_(std::make_unique<Factor>()) {
+  UseLargeAllocForCholmod();
   for (const auto& m : layers)
     if (!(m.youngs_modulus_pa > 0.0) || !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5))
       throw std::invalid_argument("tissue FEM: Young's modulus must be positive and Poisson's ratio in (−1, 0.5)");
@@ -159,7 +162,7 @@ ElasticSolver::ElasticSolver(const HexGrid& grid, std::vector<ElasticMaterial> l
   // hundred MB beside the trial's volumes)
   Eigen::SparseMatrix<double> K_free(num_free_dofs(), num_free_dofs());
   {
-    std::vector<Eigen::Triplet<double>> free;
+    std::vector<Eigen::Triplet<double>, LargeAllocator<Eigen::Triplet<double>>> free;
     free.reserve(static_cast<size_t>(grid.num_hexes()) * 300);
     for (int h = 0; h < grid.num_hexes(); ++h) {
       const auto nodes = grid.HexNodes(h);

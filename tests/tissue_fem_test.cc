@@ -1,9 +1,13 @@
 // The tissue's finite elements against analytic elasticity.
 #include <cmath>
+#include <cstdint>
+#include <cstdlib>
 #include <iostream>
+#include <vector>
 
 #include <gtest/gtest.h>
 
+#include "sim/large_alloc.h"
 #include "sim/tissue_fem.h"
 #include "sim/tissue_mesh.h"
 
@@ -11,6 +15,38 @@ namespace octsuture::sim {
 namespace {
 
 constexpr double kHertzTolerance = 0.20;  // acceptance: within 20 % of Hertz over 50–500 µm
+
+// the stiffness's and CHOLMOD's memory: small and large blocks aligned,
+// kept through realloc, zeroed by calloc, malloc's blocks freed alike
+TEST(LargeAlloc, BlocksOfEverySizeBehaveAsMallocs) {
+  for (std::size_t bytes : {std::size_t{1}, std::size_t{1000}, std::size_t{3} << 20}) {
+    auto* p = static_cast<unsigned char*>(LargeAlloc(bytes));
+    ASSERT_NE(p, nullptr) << bytes;
+    EXPECT_EQ(reinterpret_cast<std::uintptr_t>(p) % 16, 0u) << bytes;
+    for (std::size_t i = 0; i < bytes; ++i) p[i] = static_cast<unsigned char>(i * 7);
+    // grown across the 2 MB line and back: the bytes kept
+    const std::size_t grown = bytes + (std::size_t{4} << 20);
+    p = static_cast<unsigned char*>(LargeRealloc(p, grown));
+    ASSERT_NE(p, nullptr);
+    for (std::size_t i = 0; i < bytes; ++i) ASSERT_EQ(p[i], static_cast<unsigned char>(i * 7)) << bytes << " at " << i;
+    p = static_cast<unsigned char*>(LargeRealloc(p, bytes));
+    ASSERT_NE(p, nullptr);
+    for (std::size_t i = 0; i < bytes; ++i) ASSERT_EQ(p[i], static_cast<unsigned char>(i * 7)) << bytes << " at " << i;
+    LargeFree(p);
+    auto* z = static_cast<unsigned char*>(LargeCalloc(bytes, 3));
+    ASSERT_NE(z, nullptr);
+    for (std::size_t i = 0; i < 3 * bytes; ++i) ASSERT_EQ(z[i], 0) << bytes << " at " << i;
+    LargeFree(z);
+  }
+  LargeFree(nullptr);
+  LargeFree(std::malloc(64));                                        // malloc's
+  void* m = LargeRealloc(std::malloc(16), 64);                       // malloc's, grown
+  ASSERT_NE(m, nullptr);
+  LargeFree(m);
+  EXPECT_EQ(LargeCalloc(std::size_t{1} << 62, 8), nullptr);          // overflow
+  std::vector<double, LargeAllocator<double>> v(1 << 19, 1.5);       // 4 MB
+  EXPECT_DOUBLE_EQ(v.back(), 1.5);
+}
 
 TEST(TissueMesh, GradedNodesHitTheEndsAndGrade) {
   const auto x = GradedNodes(-7e-3, 7e-3, -1e-3, 1e-3, 0.1e-3, 1e-3, 1.3);

@@ -1,5 +1,8 @@
 #include <algorithm>
 #include <atomic>
+#include <condition_variable>
+#include <exception>
+#include <mutex>
 #include <cstdlib>
 #include <filesystem>
 #include <unistd.h>
@@ -14,6 +17,8 @@
 
 #include <fftw3.h>
 #ifdef __linux__
+#include <pthread.h>
+#include <sched.h>
 #include <sys/mman.h>
 #endif
 
@@ -71,11 +76,106 @@ int OctThreads() {
 
 void SetOctThreads(int n) { g_oct_threads.store(n < 1 ? 0 : n); }
 
+namespace {
+
+// Worker threads kept for RunOnThreads: a scan hands its threads work once
+// per B-scan, and starting and joining threads each time cost as much as a
+// tenth of a calibration.  One job at a time; a call made while the pool
+// runs one (from a job, or from another thread) starts threads of its own.
+class WorkerPool {
+ public:
+  ~WorkerPool() {
+    {
+      const std::lock_guard<std::mutex> lock(m_);
+      stop_ = true;
+    }
+    wake_.notify_all();
+    for (std::thread& t : workers_) t.join();
+  }
+
+  // job(1) … job(threads − 1) on the workers, job(0) here; false (nothing
+  // run) where the pool is taken.  A job's exception is rethrown here
+  // once every part has ended.
+  bool Run(int threads, const std::function<void(int)>& job) {
+    std::unique_lock<std::mutex> taken(busy_, std::try_to_lock);
+    if (!taken.owns_lock()) return false;
+    {
+      const std::lock_guard<std::mutex> lock(m_);
+      while (static_cast<int>(workers_.size()) < threads - 1) {
+        const int index = static_cast<int>(workers_.size()) + 1;
+        workers_.emplace_back([this, index] { Work(index); });
+      }
+      job_ = &job, parts_ = threads, pending_ = threads - 1, error_ = nullptr, ++generation_;
+    }
+    wake_.notify_all();
+    std::exception_ptr mine;
+    try {
+      job(0);
+    } catch (...) {
+      mine = std::current_exception();
+    }
+    std::unique_lock<std::mutex> lock(m_);
+    done_.wait(lock, [this] { return pending_ == 0; });
+    job_ = nullptr;
+    const std::exception_ptr error = mine ? mine : error_;
+    lock.unlock();
+    if (error) std::rethrow_exception(error);
+    return true;
+  }
+
+ private:
+  void Work(int index) {
+#ifdef __linux__
+    // the normal policy whichever thread started the pool (threads inherit
+    // theirs, and the tissue's factorisation runs at idle priority)
+    sched_param normal{};
+    pthread_setschedparam(pthread_self(), SCHED_OTHER, &normal);
+#endif
+    std::uint64_t seen = 0;
+    std::unique_lock<std::mutex> lock(m_);
+    for (;;) {
+      wake_.wait(lock, [&] { return stop_ || generation_ != seen; });
+      if (stop_) return;
+      seen = generation_;
+      if (index >= parts_) continue;
+      const std::function<void(int)>* job = job_;
+      lock.unlock();
+      std::exception_ptr error;
+      try {
+        (*job)(index);
+      } catch (...) {
+        error = std::current_exception();
+      }
+      lock.lock();
+      if (error && !error_) error_ = error;
+      if (--pending_ == 0) done_.notify_one();
+    }
+  }
+
+  std::mutex busy_;  // held for the whole of a Run
+  std::mutex m_;
+  std::condition_variable wake_, done_;
+  std::vector<std::thread> workers_;
+  const std::function<void(int)>* job_ = nullptr;
+  int parts_ = 0, pending_ = 0;
+  std::uint64_t generation_ = 0;
+  std::exception_ptr error_;
+  bool stop_ = false;
+};
+
+WorkerPool& Pool() {
+  static WorkerPool pool;
+  return pool;
+}
+
+}  // namespace
+
 void RunOnThreads(int threads, const std::function<void(int)>& job) {
   if (threads <= 1) {
     job(0);
     return;
   }
+  if (Pool().Run(threads, job)) return;
   std::vector<std::thread> pool;
   for (int t = 1; t < threads; ++t) pool.emplace_back(job, t);
   job(0);

@@ -112,7 +112,9 @@ class RecordingScanner : public OctScanner {
 int OctThreads();
 void SetOctThreads(int n);  // n < 1: every core
 
-// Runs job(0) … job(threads − 1), job(0) on the calling thread.
+// Runs job(0) … job(threads − 1), job(0) on the calling thread, the rest on
+// threads kept for it (or started for the call, where they are busy); an
+// exception from any part is rethrown once every part has ended.
 void RunOnThreads(int threads, const std::function<void(int)>& job);
 // Items [0, count) in chunks handed out as threads come free (a thread
 // slowed by the machine takes fewer): job(t, begin, end) on thread t.
