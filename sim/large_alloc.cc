@@ -5,9 +5,12 @@
 #include <cstdlib>
 #include <cstring>
 #include <mutex>
+#include <unordered_map>
 
+#include <malloc.h>
 #ifdef __linux__
 #include <sys/mman.h>
+#include <unistd.h>
 #endif
 #ifdef OCTSUTURE_HAVE_CHOLMOD
 #include <SuiteSparse_config.h>
@@ -16,79 +19,83 @@
 namespace octsuture::sim {
 namespace {
 
-// Every block carries its size and a tag in the 16 bytes before it: a
-// mapped block's header is the first 64 bytes of its mapping (the block
-// 64-byte aligned), a small one's the first 16 of its malloc'd chunk.
-constexpr std::uint64_t kMapped = 0x6f6374737574304dULL, kSmall = 0x6f63747375743053ULL;
-constexpr std::size_t kMappedHeader = 64, kSmallHeader = 16;
 constexpr std::size_t kLarge = std::size_t{2} << 20;
 
-std::uint64_t TagOf(const void* p) {
-  std::uint64_t tag;
-  std::memcpy(&tag, static_cast<const char*>(p) - 8, 8);
-  return tag;
+// The mapped blocks and their sizes.  A block is its mapping's first byte,
+// so only a page-aligned pointer needs looking up (any other is malloc's).
+struct Mapped {
+  std::mutex m;
+  std::unordered_map<void*, std::size_t> size;
+};
+Mapped& Blocks() {
+  static Mapped* blocks = new Mapped;  // (never destroyed: blocks may be freed during exit)
+  return *blocks;
 }
-std::size_t SizeOf(const void* p) {
-  std::uint64_t size;
-  std::memcpy(&size, static_cast<const char*>(p) - 16, 8);
-  return static_cast<std::size_t>(size);
+std::size_t PageSize() {
+#ifdef __linux__
+  static const std::size_t page = static_cast<std::size_t>(sysconf(_SC_PAGESIZE));
+  return page;
+#else
+  return 4096;
+#endif
 }
-void* Tag(char* block, std::size_t header, std::size_t bytes, std::uint64_t tag) {
-  char* p = block + header;
-  const std::uint64_t size = bytes;
-  std::memcpy(p - 16, &size, 8);
-  std::memcpy(p - 8, &tag, 8);
-  return p;
+// the size of a mapped block, 0 for malloc's
+std::size_t MappedSize(void* p) {
+  if (reinterpret_cast<std::uintptr_t>(p) % PageSize() != 0) return 0;
+  Mapped& b = Blocks();
+  const std::lock_guard<std::mutex> lock(b.m);
+  const auto it = b.size.find(p);
+  return it == b.size.end() ? 0 : it->second;
 }
 
 }  // namespace
 
 void* LargeAlloc(std::size_t bytes) {
 #ifdef __linux__
-  if (bytes >= kLarge && bytes <= std::numeric_limits<std::size_t>::max() - kMappedHeader) {
-    void* m = mmap(nullptr, bytes + kMappedHeader, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
-    if (m == MAP_FAILED) return nullptr;
-    madvise(m, bytes + kMappedHeader, MADV_HUGEPAGE);
-    return Tag(static_cast<char*>(m), kMappedHeader, bytes, kMapped);
+  if (bytes >= kLarge) {
+    void* p = mmap(nullptr, bytes, PROT_READ | PROT_WRITE, MAP_PRIVATE | MAP_ANONYMOUS, -1, 0);
+    if (p == MAP_FAILED) return nullptr;
+    madvise(p, bytes, MADV_HUGEPAGE);
+    Mapped& b = Blocks();
+    const std::lock_guard<std::mutex> lock(b.m);
+    b.size[p] = bytes;
+    return p;
   }
 #endif
-  if (bytes > std::numeric_limits<std::size_t>::max() - kSmallHeader) return nullptr;
-  void* m = std::malloc(bytes + kSmallHeader);
-  return m ? Tag(static_cast<char*>(m), kSmallHeader, bytes, kSmall) : nullptr;
+  return std::malloc(bytes);
 }
 
 void* LargeCalloc(std::size_t count, std::size_t size) {
   if (size != 0 && count > std::numeric_limits<std::size_t>::max() / size) return nullptr;
   const std::size_t bytes = count * size;
-  void* p = LargeAlloc(bytes);
-  // (a fresh mapping is zero already)
-  if (p && TagOf(p) == kSmall) std::memset(p, 0, bytes);
-  return p;
+  if (bytes < kLarge) return std::calloc(count, size);
+  return LargeAlloc(bytes);  // (a fresh mapping is zero)
 }
 
 void LargeFree(void* p) {
   if (!p) return;
-  const std::uint64_t tag = TagOf(p);
 #ifdef __linux__
-  if (tag == kMapped) {
-    munmap(static_cast<char*>(p) - kMappedHeader, SizeOf(p) + kMappedHeader);
+  if (const std::size_t size = MappedSize(p)) {
+    {
+      Mapped& b = Blocks();
+      const std::lock_guard<std::mutex> lock(b.m);
+      b.size.erase(p);
+    }
+    munmap(p, size);
     return;
   }
 #endif
-  if (tag == kSmall) {
-    std::free(static_cast<char*>(p) - kSmallHeader);
-    return;
-  }
-  std::free(p);  // from malloc
+  std::free(p);
 }
 
 void* LargeRealloc(void* p, std::size_t bytes) {
   if (!p) return LargeAlloc(bytes);
-  const std::uint64_t tag = TagOf(p);
-  if (tag != kMapped && tag != kSmall) return std::realloc(p, bytes);  // from malloc
+  const std::size_t mapped = MappedSize(p);
+  if (!mapped && bytes < kLarge) return std::realloc(p, bytes);
+  const std::size_t old = mapped ? mapped : malloc_usable_size(p);
   void* q = LargeAlloc(bytes);
   if (!q) return nullptr;  // (p kept, as realloc keeps it)
-  std::memcpy(q, p, std::min(bytes, SizeOf(p)));
+  std::memcpy(q, p, std::min(bytes, old));
   LargeFree(p);
   return q;
 }

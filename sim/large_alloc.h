@@ -1,8 +1,9 @@
 // Memory for the simulator's large blocks (the stiffness's assembly and
 // CHOLMOD's factor and work space): a block of 2 MB or more is mapped on its
-// own and marked for transparent huge pages, which the kernel gives in its
-// default (madvise) mode only to memory that asks; the block then costs one
-// page fault per 2 MB instead of 512.  Smaller blocks come from malloc.
+// own, page-aligned, and marked for transparent huge pages, which the
+// kernel gives in its default (madvise) mode only to memory that asks; the
+// block then costs one page fault per 2 MB instead of 512.  Smaller blocks
+// are malloc's own, so LargeFree and LargeRealloc also take malloc's.
 #pragma once
 
 #include <cstddef>
@@ -14,7 +15,7 @@ namespace octsuture::sim {
 void* LargeAlloc(std::size_t bytes);  // null where there is no memory
 void* LargeCalloc(std::size_t count, std::size_t size);
 void* LargeRealloc(void* p, std::size_t bytes);
-// p from the functions above, from malloc (passed to free), or null
+// p from the functions above, from malloc, or null
 void LargeFree(void* p);
 
 // CHOLMOD's allocations through the functions above, from the first call on
