@@ -75,15 +75,12 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   wo.tissue_placed = false;  // the calibration images the bare stage
   World world(rec.s, source, wo);
   ProcedureHooks hooks;
-  // the stiffness factorised while the calibration runs (its planning,
-  // segmentation and registration leave a core free), from its first
-  // registered view on: the jog's and the first view's whole volumes are
-  // behind it then, and the later views' regions a third of their size (the
-  // factorisation and a whole volume at once would need 0.6 GB more)
-  if (rec.s.errors.tissue_deformation)
-    hooks.on_calibration_view = [&](const CalibrationViewRecord& v, const Volume8&) {
-      if (v.used) world.tissue().PrepareSolver();
-    };
+  // the stiffness factorised while the calibration runs, from the start, at
+  // idle priority (Tissue::PrepareSolver): it takes what the calibration's
+  // threads leave of the two cores.  The calibration scans no whole volume
+  // at full sampling but where a region is widened, so the factorisation's
+  // 0.6 GB and its volumes fit beside each other
+  if (rec.s.errors.tissue_deformation) world.tissue().PrepareSolver();
   hooks.place_tissue = [&] { world.PlaceTissue(); };
   hooks.release_needle = [&] { world.ReleaseNeedle(); };
   hooks.open_jaws = [&] { world.OpenJaws(); };
