@@ -107,6 +107,22 @@ ScanPattern PointsRegion(const Scenario::Oct& oct, const std::vector<Eigen::Vect
   return ScanPattern::Region(a0 * dx, a1 * dx, b0 * dz, b1 * dz, a1 - a0, b1 - b0);
 }
 
+double RegionExtraX(const CalibrationProcedureOptions& o, const ScanPattern& volume) {
+  // (the segmentation takes a bright run that reaches within
+  // line_edge_margin_m of a B-scan's end for a saturation line: without the
+  // region's own line test the needle is kept that much farther from the
+  // region's ends, as the volume's margins keep it from the volume's)
+  return o.region_line_edge_fraction > 0.0 ? 0.0 : o.segmentation.line_edge_margin_m + volume.LateralStep_m();
+}
+
+SegmentationOptions RegionSegmentation(const CalibrationProcedureOptions& o, const ScanPattern& pattern,
+                                       double margin_m) {
+  SegmentationOptions so = o.segmentation;
+  if (pattern.kind == ScanPattern::Kind::kRegion && o.region_line_edge_fraction > 0.0)
+    so.line_edge_margin_m = std::min(so.line_edge_margin_m, o.region_line_edge_fraction * margin_m);
+  return so;
+}
+
 ScanPattern CoarseVolume(const Scenario::Oct& oct, double step_m) {
   ScanPattern p = ScanPattern::Volume(oct);
   if (!(step_m > 0.0)) return p;
@@ -393,10 +409,6 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     r.q_measured = arm.JointPositions();
     r.X_WE = w.robot.FramePose(r.q_measured, w.tool_link);
     const ScanPattern full = ScanPattern::Volume(s.oct);
-    // (the segmentation takes a bright run that reaches within
-    // line_edge_margin_m of a B-scan's end for a saturation line: the
-    // needle is kept that much farther from the region's ends, as the
-    // volume's margins keep it from the volume's)
     Volume8& v = volume;
     auto scan_and_segment = [&](const ScanPattern& pattern) {
       r.pattern = pattern;
@@ -405,7 +417,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         ScanVolumeInto(scanner, pattern, pc, X_WO, &v);
       }
       const AddElapsed clock{r.segment_s};
-      r.segmentation = SegmentNeedle(v, o.segmentation);
+      r.segmentation = SegmentNeedle(v, RegionSegmentation(o, pattern, r.region_margin_m));
     };
     if (reuse) {
       r.scan_reused = true, r.pattern = standing.pattern, r.segmentation = std::move(standing.segmentation);
@@ -423,7 +435,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
       }
       r.X_ON_predicted = stage == "view" ? X_WO_region.inverse() * r.X_WE * X_EN_region : X_WO.inverse() * r.X_WE * X_EN;
       scan_and_segment(grasp_seen ? NeedleRegion(s.oct, s.needle, r.X_ON_predicted, r.region_margin_m,
-                                                 o.segmentation.line_edge_margin_m + full.LateralStep_m())
+                                                 RegionExtraX(o, full))
                                   : full);
     }
     // the needle (or too little of it) where the region ends: the whole volume
@@ -710,14 +722,13 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         std::vector<Eigen::Vector3d> moved;
         moved.reserve(jog_cloud_O.size());
         for (const Eigen::Vector3d& p : jog_cloud_O) moved.push_back(M_O * p);
-        pattern = PointsRegion(s.oct, moved, o.region_margin_m,
-                               o.segmentation.line_edge_margin_m + ScanPattern::Volume(s.oct).LateralStep_m());
+        pattern = PointsRegion(s.oct, moved, o.region_margin_m, RegionExtraX(o, ScanPattern::Volume(s.oct)));
       }
       SegmentationResult seg;
       {
         const AddElapsed clock{run.jog_s};
         ScanVolumeInto(scanner, pattern, pc, X_WO, &volume);
-        seg = SegmentNeedle(volume, o.segmentation);
+        seg = SegmentNeedle(volume, RegionSegmentation(o, pattern, o.region_margin_m));
         if (pattern.kind == ScanPattern::Kind::kRegion && (!seg.ok || CloudAtRegionEdge(seg.cloud_O, pattern, s.oct))) {
           ++run.jog_regions_widened;
           run.jog_ascans += pattern.ascans * pattern.bscans;  // (the region's, then the volume's below)

@@ -327,6 +327,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
              "once a desired view has been registered, the margin shrinks with the prediction's error, to no less than this (m)");
     vis.Real("calibration.region_error_factor", c.region_error_factor, Between(1.0, 100.0),
              "the margin: this times the larger of the last two desired views' prediction errors");
+    vis.Real("calibration.region_line_edge_fraction", c.region_line_edge_fraction, Between(0.0, 1.0),
+             "in a region, a saturation line reaches within this fraction of the region's margin of its ends (0: regions grown by the segmentation's line_edge_margin_m)");
     vis.Real("calibration.first_jog_step_m", c.first_jog_step_m, Between(0.0, 1e-3),
              "the first jog scans the whole volume with A-scans and B-scans this far apart, no closer than the volume's (m; 0: the volume's sampling)");
     SegmentationOptions& g = c.segmentation;

@@ -71,6 +71,15 @@ struct CalibrationSettings {
   // region_margin_min_m, no more than region_margin_m
   double region_margin_min_m = 0.3e-3;
   double region_error_factor = 2.0;
+  // A saturation line (the B-scan mean's imprint of a clipped return) runs
+  // through every A-scan of the B-scan it was acquired in, so a region's
+  // B-scans show it from their first A-scan to their last: in a region the
+  // segmentation takes a bright run for a line only where it reaches within
+  // this fraction of the region's margin of the region's ends (the needle,
+  // predicted the margin inside, does not), and the region is not grown by
+  // the segmentation's line_edge_margin_m.  0: regions grown by
+  // line_edge_margin_m and a beam along the B-scans, lines as in a volume
+  double region_line_edge_fraction = 0.25;
   // the first jog, where the needle can be anywhere in the volume, scans
   // the whole raster with A-scans and B-scans this far apart (no closer
   // than the volume's own): it only has to find the needle to within a

@@ -94,6 +94,14 @@ ScanPattern PointsRegion(const Scenario::Oct& oct, const std::vector<Eigen::Vect
 // region that is not an edge of the volume (the needle may go on past it).
 bool CloudAtRegionEdge(const std::vector<Eigen::Vector3d>& cloud_O, const ScanPattern& region, const Scenario::Oct& oct);
 
+// How much more a region is grown along its B-scans for the segmentation's
+// saturation-line test, and the segmentation options a scan of the pattern
+// is segmented with (in a region with `margin_m`, the region's own line test:
+// CalibrationProcedureOptions::region_line_edge_fraction).
+double RegionExtraX(const CalibrationProcedureOptions& o, const ScanPattern& volume);
+SegmentationOptions RegionSegmentation(const CalibrationProcedureOptions& o, const ScanPattern& pattern,
+                                       double margin_m);
+
 // The whole volume's raster with its A-scans and B-scans at least step_m
 // apart (the volume's own sampling where that is coarser, or step_m is 0).
 ScanPattern CoarseVolume(const Scenario::Oct& oct, double step_m);
