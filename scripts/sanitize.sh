@@ -11,11 +11,15 @@ set -euo pipefail
 root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 build="$root/build-asan"
 jobs="$(nproc 2>/dev/null || echo 2)"
-if [ ! -f "$build/CMakeCache.txt" ]; then
-  cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTSUTURE_BUILD_BENCHMARKS=OFF \
-    "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer" \
-    "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" "-DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
-fi
+# EIGEN_MALLOC_ALREADY_ALIGNED=1: Eigen takes malloc's blocks as 16-byte
+# aligned in the uninstrumented libraries (PCL's clouds) and, without it,
+# not in ours (Eigen assumes nothing of a sanitizer's malloc), so a cloud
+# allocated in one and freed in the other would go through two allocation
+# schemes; AddressSanitizer's malloc is 16-byte aligned on x86-64 too.
+# (Configured every time: a tree configured with other flags is rebuilt.)
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTSUTURE_BUILD_BENCHMARKS=OFF \
+  "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1" \
+  "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" "-DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
 core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test output_file_test egm_stream_test)

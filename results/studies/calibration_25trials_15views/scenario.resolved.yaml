@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: 9b22fdfc8032b4322baf944ed004f2dc45dc7979-dirty
-# At: 2026-12-24 02:26:20 UTC
+# From commit: fb5afd44aa10f782d69010bf84bfb149cc267d04-dirty
+# At: 2026-12-24 05:47:28 UTC
 
 name: default
 seed: 1
@@ -214,6 +214,8 @@ calibration:
   region_margin_m: 0.001
   region_margin_min_m: 3e-04
   region_error_factor: 2.0
+  region_line_edge_fraction: 0.25
+  first_jog_step_m: 2.5e-05
   segmentation:
     mip_threshold: 160
     voxel_threshold: 140
