@@ -722,7 +722,11 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         std::vector<Eigen::Vector3d> moved;
         moved.reserve(jog_cloud_O.size());
         for (const Eigen::Vector3d& p : jog_cloud_O) moved.push_back(M_O * p);
-        pattern = PointsRegion(s.oct, moved, o.region_margin_m, RegionExtraX(o, ScanPattern::Volume(s.oct)));
+        // (1 mm and a beam more along the B-scans: with the margin alone
+        // 8 of 60 jogs in the 25-trial study found the needle at the
+        // region's edge and scanned the whole volume again)
+        pattern = PointsRegion(s.oct, moved, o.region_margin_m,
+                               o.segmentation.line_edge_margin_m + ScanPattern::Volume(s.oct).LateralStep_m());
       }
       SegmentationResult seg;
       {
