@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: fb5afd44aa10f782d69010bf84bfb149cc267d04-dirty
-# At: 2026-12-24 05:47:28 UTC
+# From commit: cf6eb6bd1bb5af0c766b62e5cb05ad1dd419cd5f-dirty
+# At: 2026-12-24 06:09:45 UTC
 
 name: default
 seed: 1
