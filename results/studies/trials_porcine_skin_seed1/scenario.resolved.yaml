@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=porcine_skin --out /work/main/results/studies/trials_porcine_skin_seed1 --force
-# From commit: 9b22fdfc8032b4322baf944ed004f2dc45dc7979-dirty
-# At: 2026-12-24 02:46:48 UTC
+# From commit: cf6eb6bd1bb5af0c766b62e5cb05ad1dd419cd5f-dirty
+# At: 2026-12-24 06:16:31 UTC
 
 name: default
 seed: 1
@@ -214,6 +214,8 @@ calibration:
   region_margin_m: 0.001
   region_margin_min_m: 3e-04
   region_error_factor: 2.0
+  region_line_edge_fraction: 0.25
+  first_jog_step_m: 2.5e-05
   segmentation:
     mip_threshold: 160
     voxel_threshold: 140
