@@ -141,14 +141,6 @@ if(CHOLMOD_INCLUDE_DIR AND CHOLMOD_LIBRARY)
     target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_OPENBLAS)
   endif()
   target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_CHOLMOD)
-  # CHOLMOD's supernodal factorisation opens OpenMP teams (to copy and clear
-  # its supernodes): the factorisation's thread asks for one thread, so
-  # that no team's idle threads spin on the cores it is given
-  find_package(OpenMP COMPONENTS CXX)
-  if(OpenMP_CXX_FOUND)
-    target_link_libraries(octsuture_sim PRIVATE OpenMP::OpenMP_CXX)
-    target_compile_definitions(octsuture_sim PRIVATE OCTSUTURE_HAVE_OPENMP)
-  endif()
 endif()
 target_compile_options(octsuture_sim PRIVATE ${OCTSUTURE_WARNINGS})
 

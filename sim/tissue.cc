@@ -7,10 +7,6 @@
 
 #include <stdexcept>
 
-#ifdef OCTSUTURE_HAVE_OPENMP
-#include <omp.h>
-#endif
-
 #ifdef OCTSUTURE_HAVE_OPENBLAS
 extern "C" {
 void openblas_set_num_threads(int num_threads);
@@ -118,11 +114,6 @@ void Tissue::PrepareSolver() const {
       int n;
       ~Restore() { openblas_set_num_threads(n); }
     } restore{threads};
-#endif
-#ifdef OCTSUTURE_HAVE_OPENMP
-    // and one OpenMP thread (this thread's own setting): the teams CHOLMOD
-    // opens would spin on the cores this thread is meant to have
-    omp_set_num_threads(1);
 #endif
     return std::make_unique<ElasticSolver>(grid_, layers_, fixed_);
   });
