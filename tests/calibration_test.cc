@@ -272,5 +272,21 @@ TEST(CoarseVolume, TheWholeRasterAtTheStepNoFinerThanTheVolumes) {
   EXPECT_EQ(CoarseVolume(s.oct, 1.0).ascans, 2);
 }
 
+TEST(RegionSegmentation, ARegionTestsLinesAgainstItsOwnEndsAndIsNotGrownForThem) {
+  const Scenario s;
+  CalibrationProcedureOptions o;  // the defaults: fraction 0.25, line margin 1 mm
+  const ScanPattern full = ScanPattern::Volume(s.oct);
+  const ScanPattern region = ScanPattern::Region(2e-3, 6e-3, 1e-3, 5e-3, 320, 290);
+  EXPECT_DOUBLE_EQ(RegionSegmentation(o, region, 0.3e-3).line_edge_margin_m, 0.25 * 0.3e-3);
+  EXPECT_DOUBLE_EQ(RegionSegmentation(o, full, 0.3e-3).line_edge_margin_m, o.segmentation.line_edge_margin_m);
+  EXPECT_DOUBLE_EQ(RegionExtraX(o, full), 0.0);
+  // never wider than the volume's own test
+  EXPECT_DOUBLE_EQ(RegionSegmentation(o, region, 10e-3).line_edge_margin_m, o.segmentation.line_edge_margin_m);
+  // fraction 0: the volume's test, the region grown by it and a beam
+  o.region_line_edge_fraction = 0.0;
+  EXPECT_DOUBLE_EQ(RegionSegmentation(o, region, 0.3e-3).line_edge_margin_m, o.segmentation.line_edge_margin_m);
+  EXPECT_DOUBLE_EQ(RegionExtraX(o, full), o.segmentation.line_edge_margin_m + full.LateralStep_m());
+}
+
 }  // namespace
 }  // namespace octsuture
