@@ -274,7 +274,8 @@ TEST(CoarseVolume, TheWholeRasterAtTheStepNoFinerThanTheVolumes) {
 
 TEST(RegionSegmentation, ARegionTestsLinesAgainstItsOwnEndsAndIsNotGrownForThem) {
   const Scenario s;
-  CalibrationProcedureOptions o;  // the defaults: fraction 0.25, line margin 1 mm
+  CalibrationProcedureOptions o;
+  o.region_line_edge_fraction = 0.25;  // (the default is 0; line margin 1 mm)
   const ScanPattern full = ScanPattern::Volume(s.oct);
   const ScanPattern region = ScanPattern::Region(2e-3, 6e-3, 1e-3, 5e-3, 320, 290);
   EXPECT_DOUBLE_EQ(RegionSegmentation(o, region, 0.3e-3).line_edge_margin_m, 0.25 * 0.3e-3);

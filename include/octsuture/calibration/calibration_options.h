@@ -77,9 +77,13 @@ struct CalibrationSettings {
   // segmentation takes a bright run for a line only where it reaches within
   // this fraction of the region's margin of the region's ends (the needle,
   // predicted the margin inside, does not), and the region is not grown by
-  // the segmentation's line_edge_margin_m.  0: regions grown by
-  // line_edge_margin_m and a beam along the B-scans, lines as in a volume
-  double region_line_edge_fraction = 0.25;
+  // the segmentation's line_edge_margin_m.  0 (the default): regions grown
+  // by line_edge_margin_m and a beam along the B-scans, lines as in a
+  // volume.  (At 0.25 the 25-trial study kept its accuracy and the views
+  // scanned 15 % fewer A-scans, but at the test resolution one random
+  // wound's calibration was 84 µm off in X_EN against the 60 µm allowed:
+  // Trial.*OverFiveRandomWounds.)
+  double region_line_edge_fraction = 0.0;
   // the first jog, where the needle can be anywhere in the volume, scans
   // the whole raster with A-scans and B-scans this far apart (no closer
   // than the volume's own): it only has to find the needle to within a
