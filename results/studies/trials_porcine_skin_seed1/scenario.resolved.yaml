@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=porcine_skin --out /work/main/results/studies/trials_porcine_skin_seed1 --force
-# From commit: cf6eb6bd1bb5af0c766b62e5cb05ad1dd419cd5f-dirty
-# At: 2026-12-24 06:16:31 UTC
+# From commit: a57feb1637fecb2b6b06ed74fbd05df67623727b-dirty
+# At: 2026-12-24 06:59:31 UTC
 
 name: default
 seed: 1
@@ -214,7 +214,7 @@ calibration:
   region_margin_m: 0.001
   region_margin_min_m: 3e-04
   region_error_factor: 2.0
-  region_line_edge_fraction: 0.25
+  region_line_edge_fraction: 0.0
   first_jog_step_m: 2.5e-05
   segmentation:
     mip_threshold: 160
