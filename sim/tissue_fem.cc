@@ -5,6 +5,7 @@
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <string>
 
 #include <Eigen/Cholesky>
 #include <Eigen/LU>
@@ -134,7 +135,34 @@ GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X_in, bool cla
 
 struct ElasticSolver::Factor {
 #ifdef OCTSUTURE_HAVE_CHOLMOD
-  Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> llt;
+  struct LLT : Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> {
+    cholmod_factor* factor() const { return m_cholmodFactor; }
+  };
+  LLT llt;
+  // the supernodal elimination tree (empty unless the factor is supernodal):
+  // the supernode of each permuted column, each supernode's parent (−1 at a
+  // root), and the inverse of the fill-reducing permutation
+  std::vector<int> col_super, parent, iperm;
+  void IndexSupernodes() {
+    const cholmod_factor* L = llt.factor();
+    if (!L || !L->is_super || L->itype != CHOLMOD_INT || L->xtype != CHOLMOD_REAL || !L->Perm) return;
+    const int n = static_cast<int>(L->n), ns = static_cast<int>(L->nsuper);
+    const int* super = static_cast<const int*>(L->super);
+    const int* pi = static_cast<const int*>(L->pi);
+    const int* rows = static_cast<const int*>(L->s);
+    const int* perm = static_cast<const int*>(L->Perm);
+    col_super.assign(n, 0);
+    parent.assign(ns, -1);
+    iperm.assign(n, 0);
+    for (int q = 0; q < ns; ++q)
+      for (int c = super[q]; c < super[q + 1]; ++c) col_super[c] = q;
+    // a supernode's parent holds its first row below the diagonal block
+    for (int q = 0; q < ns; ++q) {
+      const int nscol = super[q + 1] - super[q];
+      if (pi[q + 1] - pi[q] > nscol) parent[q] = col_super[rows[pi[q] + nscol]];
+    }
+    for (int k = 0; k < n; ++k) iperm[perm[k]] = k;
+  }
 #else
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> llt;
 #endif
@@ -182,6 +210,63 @@ ElasticSolver::ElasticSolver(const HexGrid& grid, std::vector<ElasticMaterial> l
   factor_->llt.compute(K_free);
   if (factor_->llt.info() != Eigen::Success)
     throw std::runtime_error("tissue FEM: stiffness factorisation failed (is the block held in place?)");
+#ifdef OCTSUTURE_HAVE_CHOLMOD
+  factor_->IndexSupernodes();
+#endif
+}
+
+Eigen::MatrixXd ElasticSolver::SolveSparse(const Eigen::SparseMatrix<double>& B) const {
+#ifdef OCTSUTURE_HAVE_CHOLMOD
+  cholmod_factor* L = factor_->llt.factor();
+  if (!factor_->parent.empty() && B.cols() > 0) {
+    // K = Pᵀ L Lᵀ P, so K⁻¹ B = Pᵀ L⁻ᵀ L⁻¹ P B. The forward solve L y = P b of
+    // a sparse b is nonzero only on the supernodes that b's rows reach in the
+    // elimination tree (each supernode's and its ancestors'): those alone are
+    // solved, a fifth of the factor for a load at a point; the back solve
+    // fills every row and is CHOLMOD's.
+    const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
+    const int* super = static_cast<const int*>(L->super);
+    const int* pi = static_cast<const int*>(L->pi);
+    const int* px = static_cast<const int*>(L->px);
+    const int* rows = static_cast<const int*>(L->s);
+    const double* x = static_cast<const double*>(L->x);
+    const std::vector<int>& col_super = factor_->col_super;
+    const std::vector<int>& parent = factor_->parent;
+    Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(n, k);
+    std::vector<char> reached(parent.size(), 0);
+    for (int c = 0; c < k; ++c)
+      for (Eigen::SparseMatrix<double>::InnerIterator it(B, c); it; ++it) {
+        const int r = factor_->iperm[it.row()];
+        Y(r, c) += it.value();
+        for (int q = col_super[r]; q >= 0 && !reached[q]; q = parent[q]) reached[q] = 1;
+      }
+    // (a supernode's columns come before its parent's)
+    for (int q = 0; q < static_cast<int>(parent.size()); ++q) {
+      if (!reached[q]) continue;
+      const int c0 = super[q], nscol = super[q + 1] - c0, nsrow = pi[q + 1] - pi[q];
+      const Eigen::Map<const Eigen::MatrixXd> Lq(x + px[q], nsrow, nscol);  // column-major, diagonal block on top
+      auto Yq = Y.middleRows(c0, nscol);
+      Lq.topRows(nscol).triangularView<Eigen::Lower>().solveInPlace(Yq);
+      if (nsrow > nscol) {
+        const Eigen::MatrixXd E = Lq.bottomRows(nsrow - nscol) * Yq;
+        const int* below = rows + pi[q] + nscol;
+        for (int i = 0; i < nsrow - nscol; ++i) Y.row(below[i]) -= E.row(i);
+      }
+    }
+    cholmod_common& common = factor_->llt.cholmod();
+    cholmod_dense Yc = Eigen::viewAsCholmod(Y);
+    cholmod_dense* X = cholmod_solve(CHOLMOD_Lt, L, &Yc, &common);
+    if (!X) throw std::runtime_error("tissue FEM: back-substitution failed (CHOLMOD status " + std::to_string(common.status) + ")");
+    const int* perm = static_cast<const int*>(L->Perm);
+    const double* xv = static_cast<const double*>(X->x);
+    Eigen::MatrixXd out(n, k);
+    for (int c = 0; c < k; ++c)
+      for (int i = 0; i < n; ++i) out(perm[i], c) = xv[static_cast<size_t>(c) * X->d + i];
+    cholmod_free_dense(&X, &common);
+    return out;
+  }
+#endif
+  return factor_->llt.solve(Eigen::MatrixXd(B));
 }
 
 ElasticSolver::~ElasticSolver() = default;
@@ -215,8 +300,7 @@ Eigen::MatrixXd ElasticSolver::Response(const std::vector<Row>& loads, const std
   for (int c0 = 0; c0 < m; c0 += kBlock) {
     const int nc = std::min(kBlock, m - c0);
     const Eigen::SparseMatrix<double> Lt = L.transpose();
-    const Eigen::MatrixXd rhs = Eigen::MatrixXd(Lt.middleCols(c0, nc));
-    const Eigen::MatrixXd G = factor_->llt.solve(rhs);
+    const Eigen::MatrixXd G = SolveSparse(Lt.middleCols(c0, nc));
     out.middleCols(c0, nc) = P * G;
   }
   return out;
@@ -225,7 +309,7 @@ Eigen::MatrixXd ElasticSolver::Response(const std::vector<Row>& loads, const std
 Eigen::MatrixXd ElasticSolver::UnitResponses(const std::vector<Row>& loads) const {
   const Eigen::SparseMatrix<double> L = FreeRows(loads);
   const Eigen::SparseMatrix<double> Lt = L.transpose();
-  const Eigen::MatrixXd G = factor_->llt.solve(Eigen::MatrixXd(Lt));
+  const Eigen::MatrixXd G = SolveSparse(Lt);
   Eigen::MatrixXd out = Eigen::MatrixXd::Zero(num_dofs(), static_cast<int>(loads.size()));
   for (int i = 0; i < num_free_dofs(); ++i) out.row(free_to_full_[i]) = G.row(i);
   return out;
@@ -249,7 +333,7 @@ void ElasticSolver::Solve(const std::vector<Row>& rows, const Eigen::VectorXd& f
   Eigen::VectorXd uf = u0;
   Eigen::VectorXd lam = Eigen::VectorXd::Zero(m);
   if (m > 0) {
-    const Eigen::MatrixXd G = factor_->llt.solve(Eigen::MatrixXd(C.transpose()));  // K⁻¹ Cᵀ
+    const Eigen::MatrixXd G = SolveSparse(C.transpose());  // K⁻¹ Cᵀ
     const Eigen::MatrixXd S = C * G;                                                // C K⁻¹ Cᵀ
     lam = S.ldlt().solve(d - C * u0);
     uf += G * lam;

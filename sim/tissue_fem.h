@@ -81,6 +81,8 @@ class ElasticSolver {
  private:
   struct Factor;
   Eigen::SparseMatrix<double> FreeRows(const std::vector<Row>& rows) const;  // (m x nfree)
+  // K⁻¹ B over the free DOFs for a sparse B (nfree x k)
+  Eigen::MatrixXd SolveSparse(const Eigen::SparseMatrix<double>& B) const;
   const HexGrid* grid_;
   std::vector<int> full_to_free_;  // −1 for fixed
   std::vector<int> free_to_full_;

@@ -212,6 +212,39 @@ struct Indenter {
   }
 };
 
+// the responses to loads at points (sparse right-hand sides, solved on the
+// supernodes they reach) against plain solves of the same loads as dense
+// force vectors, to rounding
+constexpr double kSolveAgreement = 1e-10;  // relative to the largest displacement
+
+TEST(TissueFem, SparseLoadResponsesMatchDenseSolves) {
+  const Quarter q(3e-3, 2e-3, 1.0e-3, 0.2e-3, 0.8e-3, 1.3);
+  const ElasticSolver solver(q.grid, {{100e3, 0.49}}, q.fixed);
+  std::vector<ElasticSolver::Row> loads;
+  // points inside the block, at the top and deep, in fine and coarse hexes
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(0.35e-3, -0.05e-3, 0.62e-3), Eigen::Vector3d(1.7e-3, -1.1e-3, 0.4e-3),
+                                   Eigen::Vector3d(2.9e-3, -1.9e-3, 2.6e-3)}) {
+    const GridPoint p = LocatePoint(q.grid, X);
+    ASSERT_GE(p.hex, 0);
+    for (const Eigen::Vector3d& n : {Eigen::Vector3d(1, 0, 0), Eigen::Vector3d(0, 0.6, 0.8)})
+      loads.push_back(solver.PointRow(p, n, 0.0));
+  }
+  loads.push_back({{{3 * q.grid.TopNodes()[5] + 1, 1.0}}, 0.0});  // a node's own DOF
+  const Eigen::MatrixXd G = solver.UnitResponses(loads);
+  const Eigen::MatrixXd S = solver.Response(loads, loads);
+  ASSERT_EQ(G.cols(), static_cast<int>(loads.size()));
+  for (size_t l = 0; l < loads.size(); ++l) {
+    Eigen::VectorXd f = Eigen::VectorXd::Zero(solver.num_dofs()), u;
+    for (const auto& [dof, c] : loads[l].coeffs) f[dof] += c;
+    solver.Solve({}, f, &u, nullptr);
+    const double scale = u.cwiseAbs().maxCoeff();
+    ASSERT_GT(scale, 0.0);
+    EXPECT_LT((G.col(l) - u).cwiseAbs().maxCoeff(), kSolveAgreement * scale) << "load " << l;
+    for (size_t p = 0; p < loads.size(); ++p)
+      EXPECT_NEAR(S(p, l), ElasticSolver::Apply(loads[p], u), kSolveAgreement * scale) << p << ", " << l;
+  }
+}
+
 TEST(TissueFem, SphereIndentationMatchesHertz) {
   // the default phantom block: 14 x 14 x 6 mm; the phantom's modulus
   const Quarter q(7e-3, 6e-3, 1.0e-3, 0.06e-3, 1.5e-3, 1.35);
