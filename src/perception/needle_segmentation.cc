@@ -5,14 +5,15 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <stdexcept>
 
+#include <flann/flann.hpp>
 #include <opencv2/imgproc.hpp>
 #include <pcl/filters/voxel_grid.h>
 #include <pcl/point_cloud.h>
 #include <pcl/point_types.h>
-#include <pcl/search/kdtree.h>
 
 #include "octsuture/perception/needle_perception.h"
 #include "octsuture/output_file.h"
@@ -37,26 +38,69 @@ Cloud::Ptr Kept(const Cloud& in, const std::vector<char>& keep) {
   return out;
 }
 
+// PCL's kd-tree over a cloud (pcl::KdTreeFLANN's: FLANN's single kd-tree
+// of at most 15 points a leaf over the points' x, y, z, searched exactly),
+// asked for the nearest neighbours of a stretch of the cloud's own points in
+// one FLANN search: PCL's filters search once per point, and each FLANN
+// search opens and closes an OpenMP team. Each point's neighbours and their
+// order are those of a search of its own.
+class CloudKdTree {
+ public:
+  explicit CloudKdTree(const Cloud& cloud) : xyz_(3 * cloud.size()) {
+    for (size_t i = 0; i < cloud.size(); ++i) {
+      const auto& p = cloud[i];
+      if (!std::isfinite(p.x) || !std::isfinite(p.y) || !std::isfinite(p.z))
+        throw std::invalid_argument("segmentation: a point of the needle's cloud is not finite");
+      xyz_[3 * i] = p.x, xyz_[3 * i + 1] = p.y, xyz_[3 * i + 2] = p.z;
+    }
+    if (!cloud.empty()) {
+      index_ = std::make_unique<flann::Index<flann::L2_Simple<float>>>(flann::Matrix<float>(xyz_.data(), cloud.size(), 3),
+                                                                       flann::KDTreeSingleIndexParams(15));
+      index_->buildIndex();
+    }
+  }
+  // the k nearest neighbours of points i0 … i1 − 1 and their squared
+  // distances, k per point in nn and d2; k is cut to the cloud's size and
+  // returned
+  int OwnNeighbours(int i0, int i1, int k, std::vector<int>* nn, std::vector<float>* d2) const {
+    k = std::min(k, static_cast<int>(xyz_.size() / 3));
+    const int rows = i1 - i0;
+    if (k <= 0 || rows <= 0) return std::max(k, 0);
+    nn->resize(static_cast<size_t>(rows) * k);
+    d2->resize(static_cast<size_t>(rows) * k);
+    const flann::Matrix<float> queries(const_cast<float*>(xyz_.data()) + 3 * static_cast<size_t>(i0), rows, 3);
+    flann::Matrix<int> indices(nn->data(), rows, k);
+    flann::Matrix<float> dists(d2->data(), rows, k);
+    index_->knnSearch(queries, indices, dists, k, flann::SearchParams(-1, 0.0f));
+    return k;
+  }
+
+ private:
+  std::vector<float> xyz_;
+  std::unique_ptr<flann::Index<flann::L2_Simple<float>>> index_;
+};
+
 // Statistical outlier removal (PCL's StatisticalOutlierRemoval, on every
 // core): a point goes where its mean distance to its k nearest neighbours
 // exceeds the mean of those over the cloud by stddev_mul standard
 // deviations.  The neighbours come from PCL's own search in the same order,
 // and the sums run in the same order, so the points kept are PCL's.
 std::vector<char> StatisticalInliers(const Cloud::Ptr& cloud, int k, double stddev_mul, int threads) {
-  pcl::search::KdTree<pcl::PointXYZ> tree(false);
-  tree.setInputCloud(cloud);
+  const CloudKdTree tree(*cloud);
   const int n = static_cast<int>(cloud->size());
   std::vector<float> mean_distance(n, 0.0f);
   std::vector<char> valid(n, 0);
   ParallelChunks(threads, n, 256, [&](int, int i0, int i1) {
-    pcl::Indices nn(k + 1);
-    std::vector<float> d2(k + 1);
+    std::vector<int> nn;
+    std::vector<float> d2;
+    // (k + 1: the point itself comes first; fewer in a cloud of k points or fewer)
+    const int kk = tree.OwnNeighbours(i0, i1, k + 1, &nn, &d2), m = kk - 1;
+    if (m <= 0) return;
     for (int i = i0; i < i1; ++i) {
-      // (k + 1: the point itself comes first)
-      if (tree.nearestKSearch(i, k + 1, nn, d2) == 0) continue;
+      const float* d = d2.data() + static_cast<size_t>(i - i0) * kk;
       double sum = 0.0;
-      for (int j = 1; j <= k; ++j) sum += std::sqrt(d2[j]);
-      mean_distance[i] = static_cast<float>(sum / k);
+      for (int j = 1; j <= m; ++j) sum += std::sqrt(d[j]);
+      mean_distance[i] = static_cast<float>(sum / m);
       valid[i] = 1;
     }
   });
@@ -77,16 +121,15 @@ std::vector<char> StatisticalInliers(const Cloud::Ptr& cloud, int k, double stdd
 // every core): a point stays where its min_neighbours-th nearest neighbour
 // (itself not counted) lies within radius.
 std::vector<char> RadiusInliers(const Cloud::Ptr& cloud, double radius, int min_neighbours, int threads) {
-  pcl::search::KdTree<pcl::PointXYZ> tree(false);
-  tree.setInputCloud(cloud);
+  const CloudKdTree tree(*cloud);
   const int n = static_cast<int>(cloud->size()), k = min_neighbours + 1;
   const double r2 = radius * radius;
   std::vector<char> keep(n, 0);
   ParallelChunks(threads, n, 256, [&](int, int i0, int i1) {
-    pcl::Indices nn(k);
-    std::vector<float> d2(k);
-    for (int i = i0; i < i1; ++i)
-      keep[i] = tree.nearestKSearch(i, k, nn, d2) == k && !(r2 < d2[k - 1]);
+    std::vector<int> nn;
+    std::vector<float> d2;
+    if (tree.OwnNeighbours(i0, i1, k, &nn, &d2) != k) return;
+    for (int i = i0; i < i1; ++i) keep[i] = !(r2 < d2[static_cast<size_t>(i - i0) * k + k - 1]);
   });
   return keep;
 }
