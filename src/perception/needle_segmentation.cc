@@ -16,6 +16,7 @@
 #include <pcl/point_types.h>
 
 #include "octsuture/perception/needle_perception.h"
+#include "outlier_filters.h"
 #include "octsuture/output_file.h"
 
 namespace octsuture {
@@ -38,12 +39,15 @@ Cloud::Ptr Kept(const Cloud& in, const std::vector<char>& keep) {
   return out;
 }
 
+}  // namespace
+
 // PCL's kd-tree over a cloud (pcl::KdTreeFLANN's: FLANN's single kd-tree
 // of at most 15 points a leaf over the points' x, y, z, searched exactly),
 // asked for the nearest neighbours of a stretch of the cloud's own points in
 // one FLANN search: PCL's filters search once per point, and each FLANN
 // search opens and closes an OpenMP team. Each point's neighbours and their
 // order are those of a search of its own.
+namespace {
 class CloudKdTree {
  public:
   explicit CloudKdTree(const Cloud& cloud) : xyz_(3 * cloud.size()) {
@@ -79,6 +83,7 @@ class CloudKdTree {
   std::vector<float> xyz_;
   std::unique_ptr<flann::Index<flann::L2_Simple<float>>> index_;
 };
+}  // namespace
 
 // Statistical outlier removal (PCL's StatisticalOutlierRemoval, on every
 // core): a point goes where its mean distance to its k nearest neighbours
@@ -134,7 +139,6 @@ std::vector<char> RadiusInliers(const Cloud::Ptr& cloud, double radius, int min_
   return keep;
 }
 
-}  // namespace
 
 SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& o,
                                  const std::optional<MipHalfPlane>& keep) {
