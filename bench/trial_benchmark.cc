@@ -3,8 +3,8 @@
 // the per-stage split as counters in seconds: calibration (and, within it,
 // the views' scans, segmentation and registration, the jog's scans, the
 // planning and the arm's moves), the wound scan and
-// analysis, the plan and joint path, the execution, the grading scan and
-// grade. The stages run once per material (a trial takes about a minute).
+// analysis, the plan and joint path, the execution (and, within it, the
+// wait for the tissue's factorisation), the grading scan and grade. The stages run once per material (a trial takes about a minute).
 #include <benchmark/benchmark.h>
 
 #include "sim/trial.h"
@@ -40,6 +40,7 @@ void BM_Trial(benchmark::State& state) {
   state.counters["analyse_s"] = e.analyse_s;
   state.counters["plan_s"] = e.plan_s;
   state.counters["execute_s"] = e.execute_s;
+  state.counters["execute_factorisation_wait_s"] = r.factorisation_wait_s;
   state.counters["grade_s"] = e.grade_s;
   state.counters["procedure_s"] = e.wall_s;
 }

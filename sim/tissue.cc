@@ -5,6 +5,7 @@
 #include <sched.h>
 #endif
 
+#include <chrono>
 #include <stdexcept>
 
 #ifdef OCTSUTURE_HAVE_OPENBLAS
@@ -90,7 +91,15 @@ Tissue::~Tissue() {
 std::vector<ElasticMaterial> Tissue::Layers() const { return layers_; }
 
 const ElasticSolver& Tissue::Solver() const {
-  if (!solver_) solver_ = pending_.valid() ? pending_.get() : std::make_unique<ElasticSolver>(grid_, layers_, fixed_);
+  if (!solver_) {
+    if (pending_.valid()) {
+      const auto t0 = std::chrono::steady_clock::now();
+      solver_ = pending_.get();
+      solver_wait_s_ = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    } else {
+      solver_ = std::make_unique<ElasticSolver>(grid_, layers_, fixed_);
+    }
+  }
   return *solver_;
 }
 

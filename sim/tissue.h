@@ -37,6 +37,8 @@ class Tissue {
   // the factorisation Solver() would make but for the rounding that
   // OpenBLAS's thread count changes (~1e-14 relative)
   void PrepareSolver() const;
+  // how long Solver() waited for PrepareSolver's factorisation to finish
+  double solver_wait_s() const { return solver_wait_s_; }
 
   // current displacement of every node, (3·nnode), in T; zero at rest
   const Eigen::VectorXd& displacement() const { return u_; }
@@ -61,6 +63,7 @@ class Tissue {
   std::vector<std::array<int, 3>> boundary_, top_;
   mutable std::unique_ptr<ElasticSolver> solver_;
   mutable std::future<std::unique_ptr<ElasticSolver>> pending_;  // PrepareSolver's
+  mutable double solver_wait_s_ = 0.0;
 };
 
 }  // namespace octsuture::sim

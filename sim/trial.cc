@@ -100,6 +100,7 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   }
   if (!rec.estimates.ok()) rec.message = rec.estimates.stage + ": " + rec.estimates.message;
   rec.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - wall0).count();
+  rec.factorisation_wait_s = world.tissue().solver_wait_s();
   return rec;
 }
 

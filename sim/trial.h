@@ -54,6 +54,9 @@ struct TrialRecord {
   ProcedureRecord estimates;  // the pipeline
   TrialEvaluation evaluation;  // against truth
   double wall_s = 0.0;
+  // how long the execution waited for the tissue's factorisation (begun at
+  // the trial's start, beside the calibration)
+  double factorisation_wait_s = 0.0;
   bool complete() const { return outcome == TrialOutcome::kComplete; }
 };
 

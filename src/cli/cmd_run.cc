@@ -156,7 +156,7 @@ json TrialJson(const sim::TrialRecord& r) {
           {"message", r.message}, {"material", r.s.tissue.material},
           {"wound", {{"shape", r.s.wound.shape}, {"width_m", r.s.wound.width_m}, {"depth_m", r.s.wound.depth_m},
                      {"tilt_rpy_rad", Vec(r.s.scene.tissue_block.rpy_rad)}}},
-          {"wall_s", r.wall_s}, {"estimates", EstimatesJson(r.estimates)}, {"evaluation", EvaluationJson(r.evaluation)}};
+          {"wall_s", r.wall_s}, {"factorisation_wait_s", r.factorisation_wait_s}, {"estimates", EstimatesJson(r.estimates)}, {"evaluation", EvaluationJson(r.evaluation)}};
 }
 
 void Run(const Args& a) {
