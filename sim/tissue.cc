@@ -1,10 +1,5 @@
 #include "sim/tissue.h"
 
-#ifdef __linux__
-#include <pthread.h>
-#include <sched.h>
-#endif
-
 #include <chrono>
 #include <stdexcept>
 
@@ -106,14 +101,10 @@ const ElasticSolver& Tissue::Solver() const {
 void Tissue::PrepareSolver() const {
   if (solver_ || pending_.valid()) return;
   pending_ = std::async(std::launch::async, [this] {
-#ifdef __linux__
-    // at idle priority: the factorisation takes a core only where the
-    // procedure leaves one free (its segmentation, registration and planning
-    // run on one thread; the scans' threads come first). The factor does not
-    // depend on when it is computed.
-    sched_param idle{};
-    pthread_setschedparam(pthread_self(), SCHED_IDLE, &idle);
-#endif
+    // (at the priority of the calibration's threads, which it shares the
+    // cores with: at idle priority it got too little of them and the
+    // execution waited about 2 s for it with a core idle. The factor does not
+    // depend on when it is computed.)
 #ifdef OCTSUTURE_HAVE_OPENBLAS
     // on one BLAS thread beside the work it overlaps (OpenBLAS's idle
     // threads spin), every core again for the solves after it

@@ -75,9 +75,9 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   wo.tissue_placed = false;  // the calibration images the bare stage
   World world(rec.s, source, wo);
   ProcedureHooks hooks;
-  // the stiffness factorised while the calibration runs, from the start, at
-  // idle priority (Tissue::PrepareSolver): it takes what the calibration's
-  // threads leave of the two cores.  The calibration scans no whole volume
+  // the stiffness factorised while the calibration runs, from the start, on
+  // a thread of its own (Tissue::PrepareSolver) that shares the two cores
+  // with the calibration's threads.  The calibration scans no whole volume
   // at full sampling but where a region is widened, so the factorisation's
   // 0.6 GB and its volumes fit beside each other
   if (rec.s.errors.tissue_deformation) world.tissue().PrepareSolver();
