@@ -458,6 +458,59 @@ TEST(OctNrrd, SizesAndValuesAreCheckedBeforeTheVolumeIsAllocated) {
   EXPECT_NE(mutant("\"ascans\":3", "\"ascans\":true").find("pattern.ascans"), std::string::npos);
 }
 
+// A scanner of one reflector per A-scan, its depth set by the A-scan's index.
+class ReflectorScanner : public OctScanner {
+ public:
+  ReflectorScanner() : chain_(true, false) {}
+  const SweepModel& sweep() const override { return chain_.sweep; }
+  const ProcessorConfig& config() const { return chain_.pc; }
+  void Acquire(const ScanPattern& p, const RawSink& sink) override {
+    const int n = chain_.sweep.k_samples;
+    std::vector<std::uint16_t> raw(static_cast<size_t>(p.ascans) * n);
+    for (int b = 0; b < p.bscans; ++b) {
+      for (int a = 0; a < p.ascans; ++a) {
+        BeamEvents ev;
+        ev.reflectors.push_back({(0.5e-3 + 20e-6 * ((a + 3 * b) % 50)), 0.3});
+        chain_.synth->Synthesize(ev, static_cast<std::uint64_t>(b) * 1000 + a, *chain_.scratch, raw.data() + static_cast<size_t>(a) * n);
+      }
+      sink(b, raw.data(), p.ascans, nullptr);
+    }
+  }
+
+ private:
+  Chain chain_;
+};
+
+// ScanVolumeInto keeps a volume's storage from scan to scan (its pages are
+// then not faulted in and zeroed again), grows it at least twofold, and
+// gives the same voxels as a volume scanned afresh
+TEST(OctVolume, StorageIsKeptAcrossScansAndTheVoxelsAreAFreshScans) {
+  ReflectorScanner scanner;
+  const ProcessorConfig& pc = scanner.config();
+  const ScanPattern big = ScanPattern::Region(0.0, 1e-3, 0.0, 1e-3, 12, 6);
+  const ScanPattern small = ScanPattern::Region(0.0, 1e-3, 0.0, 0.5e-3, 10, 4);
+  const ScanPattern bigger = ScanPattern::Region(0.0, 1e-3, 0.0, 2e-3, 12, 9);
+  Volume8 v;
+  ScanVolumeInto(scanner, small, pc, Pose::Identity(), &v);
+  const size_t first = v.voxels.capacity();
+  ScanVolumeInto(scanner, big, pc, Pose::Identity(), &v);
+  const size_t grown = v.voxels.capacity();
+  EXPECT_GE(grown, 2 * first);
+  const std::uint8_t* storage = v.voxels.data();
+  for (const ScanPattern& p : {small, big, small}) {
+    ScanVolumeInto(scanner, p, pc, Pose::Identity(), &v);
+    EXPECT_EQ(v.voxels.data(), storage) << p.Describe();
+    EXPECT_EQ(v.voxels.capacity(), grown) << p.Describe();
+    const Volume8 fresh = ScanVolume(scanner, p, pc, Pose::Identity());
+    ASSERT_EQ(v.voxels.size(), fresh.voxels.size()) << p.Describe();
+    EXPECT_TRUE(std::equal(v.voxels.begin(), v.voxels.end(), fresh.voxels.begin())) << p.Describe();
+    EXPECT_EQ(v.ascans, p.ascans);
+    EXPECT_EQ(v.bscans, p.bscans);
+  }
+  ScanVolumeInto(scanner, bigger, pc, Pose::Identity(), &v);
+  EXPECT_GE(v.voxels.capacity(), 2 * grown);
+}
+
 TEST(OctPattern, RejectsEmptyOrInvertedPatterns) {
   EXPECT_THROW(ScanPattern::Bscan(1e-3, 1e-3, 0.0, 0.0, 100), std::invalid_argument);
   EXPECT_THROW(ScanPattern::Bscan(1e-3, 1e-3, 0.0, 1e-3, 0), std::invalid_argument);

@@ -627,15 +627,23 @@ void ScanVolumeInto(OctScanner& scanner, const ScanPattern& pattern, const Proce
   v.pattern = pattern;
   v.X_WO = X_WO;
   const size_t size = static_cast<size_t>(v.depth) * v.ascans * v.bscans;
-  // storage more than twice the volume's is given back (a whole volume's
-  // before a run of regions); new storage has room for a region a quarter
-  // larger (the pages beyond the volume are not touched, so not resident)
-  const bool fresh = v.voxels.capacity() < size || v.voxels.capacity() / 2 > size;
+  // The storage is kept from scan to scan, so that its pages, once touched,
+  // are not faulted in and zeroed again. New storage has room for a volume a
+  // quarter larger and at least twice the storage before (the pages beyond
+  // the volume are not touched, so not resident); storage is given back
+  // where it is more than twice the volume's and more than 512 MB larger (a
+  // whole volume's before a run of regions: the calibration's regions,
+  // 80-430 MB in a default trial, share one).
+  constexpr size_t kGiveBack = size_t{512} << 20;
+  const size_t capacity = v.voxels.capacity();
+  const bool give_back = capacity / 2 > size && capacity - size > kGiveBack;
+  const bool fresh = capacity < size || give_back;
   if (fresh) {
+    const size_t room = give_back ? size + size / 4 : std::max(size + size / 4, 2 * capacity);
     v.voxels = VoxelBuffer();  // (nothing copied into the new storage)
     try {
       try {
-        v.voxels.reserve(size + size / 4);
+        v.voxels.reserve(room);
       } catch (const std::bad_alloc&) {
         v.voxels.reserve(size);  // without the room to spare
       }
