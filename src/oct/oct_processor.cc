@@ -278,6 +278,34 @@ OCTSUTURE_CLONES void FilterNoise(const float* g_re, const float* g_im, const st
   for (int i = 0; i < nd; ++i) interleaved[2 * i] = out_re[i], interleaved[2 * i + 1] = out_im[i];
 }
 
+// FilterNoise and PowerToU8 in one pass, a block of bins at a time held in
+// the cache: the same sums in the same order, straight to 8 bits
+OCTSUTURE_CLONES void FilterNoiseToU8(const float* g_re, const float* g_im, const std::complex<float>* kernel, int half,
+                                      const float* common_re, const float* common_im, int nd, float lo, float scale,
+                                      std::uint8_t* out) {
+  constexpr int kBlock = 256;
+  float re[kBlock], im[kBlock];
+  for (int b0 = 0; b0 < nd; b0 += kBlock) {
+    const int nb = std::min(kBlock, nd - b0);
+    for (int i = 0; i < nb; ++i) re[i] = common_re[b0 + i], im[i] = common_im[b0 + i];
+    for (int j = -half; j <= half; ++j) {
+      const float kr = kernel[j + half].real(), ki = kernel[j + half].imag();
+      const float* gr = g_re + b0 + half - j;
+      const float* gi = g_im + b0 + half - j;
+      for (int i = 0; i < nb; ++i) {
+        re[i] += kr * gr[i] - ki * gi[i];
+        im[i] += kr * gi[i] + ki * gr[i];
+      }
+    }
+    for (int i = 0; i < nb; ++i) {
+      int v = static_cast<int>((FastDb(re[i] * re[i] + im[i] * im[i]) - lo) * scale + 256.5f) - 256;
+      v = v < 0 ? 0 : v;
+      v = v > 255 ? 255 : v;
+      out[b0 + i] = static_cast<std::uint8_t>(v);
+    }
+  }
+}
+
 // out = x / √2 for both parts (the half-spectrum's complex bins from unit normals)
 OCTSUTURE_CLONES void ScaleCopy(const float* re, const float* im, int cnt, float* out_re, float* out_im) {
   constexpr float kInvSqrt2 = 0.70710678118654752f;
@@ -337,6 +365,7 @@ struct AscanProcessor::Impl {
   std::vector<std::complex<float>> kernel;  // taps −J … J of the transform of window × σ, over √n
   int half = 0;                             // J
   std::vector<float> common;                // the flagged A-scans' common part, the kept bins, interleaved
+  std::vector<float> common_re, common_im;  // the same, split
   struct Scratch {
     float* in = nullptr;
     fftwf_complex* cin = nullptr;
@@ -474,6 +503,8 @@ bool AscanProcessor::PrepareNoiseFloor() {
   fftwf_execute_dft(I.plan_model, I.model_in, I.model_out);
   I.common.resize(2 * depth);
   for (int d = 0; d < depth; ++d) I.common[2 * d] = I.model_out[c0 + d][0], I.common[2 * d + 1] = I.model_out[c0 + d][1];
+  I.common_re.resize(depth), I.common_im.resize(depth);
+  for (int d = 0; d < depth; ++d) I.common_re[d] = I.model_out[c0 + d][0], I.common_im[d] = I.model_out[c0 + d][1];
   return true;
 }
 
@@ -561,13 +592,14 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
             s.g_re[i] = kInvSqrt2 * g_re[m], s.g_im[i] = sign * kInvSqrt2 * g_im[m];
           }
         }
-        FilterNoise(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common.data(), depth, s.o_re.data(),
-                    s.o_im.data(), &s.out[c0][0]);
         Out* o = out + static_cast<size_t>(a) * depth;
         if constexpr (std::is_same_v<Out, float>) {
+          FilterNoise(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common.data(), depth, s.o_re.data(),
+                      s.o_im.data(), &s.out[c0][0]);
           PowerToDb(&s.out[c0][0], depth, o);
         } else {
-          PowerToU8(&s.out[c0][0], depth, db0, per_db, o);
+          FilterNoiseToU8(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common_re.data(), I.common_im.data(),
+                          depth, db0, per_db, o);
         }
         continue;
       }
