@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 15 --seed 24121 --no-pictures --set tissue.material=phantom --out /work/main/results/studies/trials_phantom_seed24121 --force
-# From commit: a57feb1637fecb2b6b06ed74fbd05df67623727b-dirty
-# At: 2026-12-24 07:01:29 UTC
+# From commit: d4c40a809dc22890ff92483480a959aa299bb7d7-dirty
+# At: 2026-12-24 08:26:38 UTC
 
 name: default
 seed: 24121

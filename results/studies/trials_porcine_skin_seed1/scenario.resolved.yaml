@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture run /work/main/scenarios/default.yaml --random-wounds --trials 7 --no-pictures --set tissue.material=porcine_skin --out /work/main/results/studies/trials_porcine_skin_seed1 --force
-# From commit: a57feb1637fecb2b6b06ed74fbd05df67623727b-dirty
-# At: 2026-12-24 06:59:31 UTC
+# From commit: d4c40a809dc22890ff92483480a959aa299bb7d7-dirty
+# At: 2026-12-24 08:25:08 UTC
 
 name: default
 seed: 1
