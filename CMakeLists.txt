@@ -46,6 +46,7 @@ add_library(octsuture_core
   src/kinematics/needle.cc
   src/kinematics/workcell.cc
   src/common/scenario.cc
+  src/common/yaml_file.cc
   src/common/progress.cc
   src/common/output_file.cc
   src/oct/oct_processor.cc

@@ -228,6 +228,10 @@ Override ParseOverride(const std::string& key_equals_value);  // throws on "no '
 
 // Defaults, then the file (unless path is empty), then the overrides; validated.
 Scenario LoadScenario(const std::string& path, const std::vector<Override>& overrides = {});
+// The same with each override's origin named in its errors (origins[i], e.g.
+// "campaigns/x.yaml:12: axes.tissue.material[1]") instead of "--set key=value".
+Scenario LoadScenario(const std::string& path, const std::vector<Override>& overrides,
+                      const std::vector<std::string>& origins);
 // The scenario as YAML, every key present; a header comment says where it came from.
 std::string ScenarioToYaml(const Scenario& s, const std::string& header_comment = "");
 void WriteScenario(const Scenario& s, const std::string& path, const std::string& header_comment = "");

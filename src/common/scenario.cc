@@ -16,6 +16,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include "octsuture/oct/oct.h"
+#include "yaml_file.h"
 
 #ifndef OCTSUTURE_SOURCE_DIR
 #define OCTSUTURE_SOURCE_DIR "."
@@ -30,6 +31,12 @@ std::string ProjectPath(const std::string& relative) {
 }
 
 namespace {
+
+using yaml_file::Cut;
+using yaml_file::Quoted;
+using yaml_file::Shown;
+using yaml_file::Suggest;
+using yaml_file::Where;
 
 constexpr double kInf = std::numeric_limits<double>::infinity();
 
@@ -383,29 +390,6 @@ void VisitScenario(Scenario& s, Visitor& vis) {
 
 // ---- reading
 
-std::string Where(const std::string& file, const YAML::Mark& m) {
-  if (m.is_null()) return file;
-  return file + ":" + std::to_string(m.line + 1);
-}
-
-// text from a file as an error message shows it: at most 80 characters
-std::string Cut(const std::string& text) { return text.size() <= 80 ? text : text.substr(0, 77) + "..."; }
-
-// 'text' (built by appending: GCC 12 warns falsely of overlapping copies in "'" + text)
-std::string Quoted(const std::string& text) {
-  std::string q = "'";
-  q += text;
-  q += '\'';
-  return q;
-}
-
-std::string Shown(const YAML::Node& n) {
-  if (n.IsScalar()) return Quoted(Cut(n.Scalar()));
-  if (n.IsSequence()) return "a list";
-  if (n.IsMap()) return "a map";
-  return "nothing";
-}
-
 // dotted path lookup without creating nodes
 YAML::Node Find(const YAML::Node& root, const std::string& key) {
   YAML::Node n;
@@ -522,31 +506,6 @@ struct KeyLister : Visitor {
   void IntVector(const std::string& k, long long*, int, long long, long long, const char* d) override { keys.emplace_back(k, d); }
 };
 
-// Levenshtein distance, for "did you mean"
-size_t EditDistance(const std::string& a, const std::string& b) {
-  std::vector<size_t> prev(b.size() + 1), cur(b.size() + 1);
-  for (size_t j = 0; j <= b.size(); ++j) prev[j] = j;
-  for (size_t i = 1; i <= a.size(); ++i) {
-    cur[0] = i;
-    for (size_t j = 1; j <= b.size(); ++j)
-      cur[j] = std::min({prev[j] + 1, cur[j - 1] + 1, prev[j - 1] + (a[i - 1] == b[j - 1] ? 0 : 1)});
-    std::swap(prev, cur);
-  }
-  return prev[b.size()];
-}
-
-std::string Suggest(const std::string& key, const std::set<std::string>& known) {
-  std::string best;
-  size_t best_d = 4;  // suggest only near misses
-  for (const auto& k : known) {
-    // the distance is at least the lengths' difference: a long key costs nothing
-    if ((key.size() > k.size() ? key.size() - k.size() : k.size() - key.size()) >= best_d) continue;
-    const size_t d = EditDistance(key, k);
-    if (d < best_d) best_d = d, best = k;
-  }
-  return best.empty() ? "" : " (did you mean '" + best + "'?)";
-}
-
 void CheckKeys(const YAML::Node& node, const std::string& prefix, const std::set<std::string>& leaves,
                const std::set<std::string>& branches, const std::string& file,
                const std::map<std::string, std::string>& override_origin) {
@@ -653,88 +612,12 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
     fail("materials.porcine_skin.epidermis_thickness_m", "must be under half the wound depth");
 }
 
-// A scenario file is a few kilobytes; this bounds what the YAML parser is given.
-constexpr std::uintmax_t kMaxScenarioBytes = 1u << 20;
-
-// The documents of a YAML text, counted to 2 at most.  yaml-cpp 0.7's own
-// LoadAll never returns on some malformed texts (a leading ','): the parser
-// hands back an empty document at the same place forever; here that is an
-// error at that place.
-int CountDocuments(const std::string& text, const std::string& path) {
-  struct Starts : YAML::EventHandler {
-    std::vector<YAML::Mark> at;
-    void OnDocumentStart(const YAML::Mark& m) override { at.push_back(m); }
-    void OnDocumentEnd() override {}
-    void OnNull(const YAML::Mark&, YAML::anchor_t) override {}
-    void OnAlias(const YAML::Mark&, YAML::anchor_t) override {}
-    void OnScalar(const YAML::Mark&, const std::string&, YAML::anchor_t, const std::string&) override {}
-    void OnSequenceStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
-    void OnSequenceEnd() override {}
-    void OnMapStart(const YAML::Mark&, const std::string&, YAML::anchor_t, YAML::EmitterStyle::value) override {}
-    void OnMapEnd() override {}
-  } starts;
-  std::istringstream in(text);
-  YAML::Parser parser(in);
-  int docs = 0;
-  while (docs < 2 && parser.HandleNextDocument(starts)) {
-    ++docs;
-    const size_t n = starts.at.size();
-    if (n >= 2 && starts.at[n - 1].pos == starts.at[n - 2].pos)
-      throw std::runtime_error(path + ":" + std::to_string(starts.at[n - 1].line + 1) + ":" +
-                               std::to_string(starts.at[n - 1].column + 1) + ": malformed YAML (nothing can be read there)");
-  }
-  return docs;
-}
-
-// text with something in it besides blanks, comments and document markers
-bool HasContent(const std::string& text) {
-  std::istringstream in(text);
-  std::string line;
-  while (std::getline(in, line)) {
-    const size_t a = line.find_first_not_of(" \t\r");
-    if (a == std::string::npos || line[a] == '#') continue;
-    const std::string t = line.substr(a, line.find_last_not_of(" \t\r") + 1 - a);
-    if (t != "---" && t != "...") return true;
-  }
-  return false;
-}
-
-Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
+Scenario Load(const std::string& path, const std::vector<Override>& overrides, const std::vector<std::string>& origins) {
   const std::string file = path.empty() ? "(defaults)" : path;
-  YAML::Node root(YAML::NodeType::Map);
-  if (!path.empty()) {
-    std::error_code status_ec;
-    const std::filesystem::file_status st = std::filesystem::status(path, status_ec);
-    if (status_ec && status_ec != std::errc::no_such_file_or_directory)
-      throw std::runtime_error(path + ": cannot read scenario file (" + status_ec.message() + ")");
-    if (!std::filesystem::exists(st)) throw std::runtime_error(path + ": scenario file not found");
-    // a FIFO or a device would block or never end
-    if (!std::filesystem::is_regular_file(st)) throw std::runtime_error(path + ": not a regular file");
-    std::error_code ec;
-    const std::uintmax_t bytes = std::filesystem::file_size(path, ec);
-    if (ec) throw std::runtime_error(path + ": cannot read scenario file (" + ec.message() + ")");
-    if (bytes > kMaxScenarioBytes)
-      throw std::runtime_error(path + ": " + std::to_string(bytes) + " bytes; a scenario file is at most " +
-                               std::to_string(kMaxScenarioBytes) + " bytes");
-    std::ifstream f(path, std::ios::binary);
-    std::stringstream text;
-    if (!f || !(text << f.rdbuf())) {
-      if (bytes > 0) throw std::runtime_error(path + ": cannot read scenario file");
-    }
-    try {
-      // a second document would be ignored: refused
-      if (const int docs = CountDocuments(text.str(), path); docs > 1)
-        throw std::runtime_error(path + ": more than one YAML document ('---'); a scenario is one document");
-      root = YAML::Load(text.str());
-    } catch (const YAML::ParserException& e) {
-      throw std::runtime_error(path + ":" + std::to_string(e.mark.line + 1) + ": malformed YAML: " + e.msg);
-    }
-    if (root.IsNull()) {
-      // an empty file (or comments only): all defaults; anything else that reads as nothing is refused
-      if (HasContent(text.str())) throw std::runtime_error(path + ": malformed YAML (it reads as no value at all)");
-      root = YAML::Node(YAML::NodeType::Map);
-    }
-  }
+  // (a scenario file is a few kilobytes; this bounds what the YAML parser is given)
+  constexpr std::uintmax_t kMaxScenarioBytes = 1u << 20;
+  YAML::Node root = path.empty() ? YAML::Node(YAML::NodeType::Map)
+                                 : yaml_file::ReadOneDocument(path, "scenario file", "a scenario", kMaxScenarioBytes);
 
   Scenario s;
   KeyLister lister;
@@ -748,8 +631,9 @@ Scenario Load(const std::string& path, const std::vector<Override>& overrides) {
   CheckKeys(root, "", leaves, branches, file, {});
 
   std::map<std::string, std::string> origin;
-  for (const auto& [key, value] : overrides) {
-    const std::string where = "--set " + key + "=" + value;
+  for (size_t i = 0; i < overrides.size(); ++i) {
+    const auto& [key, value] = overrides[i];
+    const std::string where = i < origins.size() ? origins[i] : "--set " + key + "=" + value;
     if (!leaves.count(key)) throw std::runtime_error(where + ": unknown key '" + Cut(key) + "'" + Suggest(key, leaves));
     YAML::Node v;
     try {
@@ -811,7 +695,12 @@ Override ParseOverride(const std::string& kv) {
 }
 
 Scenario LoadScenario(const std::string& path, const std::vector<Override>& overrides) {
-  return Load(path, overrides);
+  return Load(path, overrides, {});
+}
+
+Scenario LoadScenario(const std::string& path, const std::vector<Override>& overrides,
+                      const std::vector<std::string>& origins) {
+  return Load(path, overrides, origins);
 }
 
 std::string ScenarioToYaml(const Scenario& s_in, const std::string& header) {
