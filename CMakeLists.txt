@@ -186,6 +186,7 @@ add_executable(octsuture
   src/cli/cmd_regrade.cc
   src/cli/cmd_replan.cc
   src/cli/grading_picture.cc
+  src/cli/trial_records.cc
 )
 # octsuture_sim before octsuture_calibration: OpenBLAS (CHOLMOD's) ahead of Ceres' ATLAS BLAS
 target_link_libraries(octsuture PRIVATE octsuture_core octsuture_sim octsuture_trial octsuture_hil octsuture_calibration octsuture_procedure CLI11::CLI11 nlohmann_json::nlohmann_json)
