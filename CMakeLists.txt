@@ -47,6 +47,7 @@ add_library(octsuture_core
   src/kinematics/workcell.cc
   src/common/scenario.cc
   src/common/yaml_file.cc
+  src/common/campaign.cc
   src/common/progress.cc
   src/common/output_file.cc
   src/oct/oct_processor.cc
@@ -186,6 +187,7 @@ add_executable(octsuture
   src/cli/cmd_regrade.cc
   src/cli/cmd_replan.cc
   src/cli/grading_picture.cc
+  src/cli/cmd_campaign.cc
   src/cli/trial_records.cc
 )
 # octsuture_sim before octsuture_calibration: OpenBLAS (CHOLMOD's) ahead of Ceres' ATLAS BLAS

@@ -303,7 +303,8 @@ std::string WithoutTimes(const std::string& text, bool csv) {
       continue;
     }
     if (line.find("\"timings_s\"") != std::string::npos) in_timings = true;
-    if (in_timings || line.find("\"wall_s\"") != std::string::npos) {
+    if (in_timings || line.find("\"wall_s\"") != std::string::npos ||
+        line.find("\"factorisation_wait_s\"") != std::string::npos) {
       if (in_timings && line.find('}') != std::string::npos) in_timings = false;
       continue;
     }
@@ -337,6 +338,53 @@ TEST(Cli, ScanAndRunGiveTheSameBytesOnOneAndTwoThreads) {
   const Result bad = RunCli("scan " + kDefault + " --threads 0 --out " + out + "/0");
   EXPECT_EQ(bad.status, 1) << bad.output;
   EXPECT_NE(bad.output.find("--threads"), std::string::npos) << bad.output;
+}
+
+// A campaign's local engine: one process per trial, records written whole;
+// a rerun runs only the trials without a record and those whose process
+// died, and leaves the others as they were; the merged records are those of
+// an uninterrupted run (times aside)
+TEST(Cli, ACampaignResumesOnlyWhatIsMissingOrCrashed) {
+  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_campaign";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  const std::string file = out + "/tiny.yaml";
+  std::ofstream(file) << "name: tiny\nbase: " << kDefault
+                      << "\nseed: 5\ntrials_per_cell: 2\n"
+                         "set:\n  oct.samples: [400, 1327, 360]\n  calibration.views: 6\n";
+  const std::string dir = out + "/run";
+  const Result first = RunCli("campaign run " + file + " --out " + dir + " --jobs 2");
+  ASSERT_EQ(first.status, 0) << first.output;
+  const Result merged = RunCli("campaign merge " + dir);
+  ASSERT_EQ(merged.status, 0) << merged.output;
+  const std::string csv = WithoutTimes(ReadFile(dir + "/trials.csv"), true);
+  EXPECT_EQ(std::count(csv.begin(), csv.end(), '\n'), 3) << csv;  // the header and two trials
+  const std::string kept = ReadFile(dir + "/trials/c000_t0000.json");
+  ASSERT_FALSE(kept.empty());
+  // trial 1's record gone (a killed trial), then marked as a process that died
+  for (int pass = 0; pass < 2; ++pass) {
+    std::filesystem::remove(dir + "/trials/c000_t0001.json");
+    if (pass == 1) std::ofstream(dir + "/trials/c000_t0001.json") << "{\"cell\": 0, \"index\": 1, \"crashed\": true}\n";
+    const Result status = RunCli("campaign status " + dir);
+    EXPECT_NE(status.output.find(pass == 0 ? "1 not run" : "1 crashed"), std::string::npos) << status.output;
+    const Result again = RunCli("campaign run " + file + " --out " + dir);
+    ASSERT_EQ(again.status, 0) << again.output;
+    EXPECT_NE(again.output.find("1 done before, 1 to run"), std::string::npos) << again.output;
+    EXPECT_EQ(ReadFile(dir + "/trials/c000_t0000.json"), kept) << "a finished trial was touched";
+    ASSERT_EQ(RunCli("campaign merge " + dir).status, 0);
+    EXPECT_EQ(WithoutTimes(ReadFile(dir + "/trials.csv"), true), csv) << "pass " << pass;
+  }
+  // another campaign into the same folder is refused, the folder untouched
+  std::ofstream(out + "/other.yaml") << "name: tiny\nbase: " << kDefault << "\nseed: 6\ntrials_per_cell: 2\n";
+  const Result other = RunCli("campaign run " + out + "/other.yaml --out " + dir);
+  EXPECT_EQ(other.status, 1) << other.output;
+  EXPECT_NE(other.output.find("holds another campaign"), std::string::npos) << other.output;
+  // a bad campaign file starts nothing
+  std::ofstream(out + "/bad.yaml") << "name: tiny\nbase: " << kDefault << "\nseed: 6\ntrials_per_cell: 2\naxes:\n  tissue.material: []\n";
+  const Result bad = RunCli("campaign run " + out + "/bad.yaml --out " + out + "/bad");
+  EXPECT_EQ(bad.status, 1) << bad.output;
+  EXPECT_NE(bad.output.find("bad.yaml:6"), std::string::npos) << bad.output;
+  EXPECT_FALSE(std::filesystem::exists(out + "/bad"));
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {

@@ -1,0 +1,404 @@
+// octsuture campaign: Monte Carlo campaigns over a grid of scenarios.
+//
+//   campaign run CAMPAIGN.yaml [--out DIR] [--jobs N]   one process per trial, N at a time; a rerun resumes
+//   campaign status DIR                                 what is done, per cell
+//   campaign merge DIR                                  every trial's record into DIR/trials.{csv,json}, summary.json
+//
+// The output folder holds a copy of the campaign file and of its base
+// scenario (the trials run from these), trials/cCCC_tIIII.{json,csv} (each
+// trial's record, written atomically when the trial ends) and
+// logs/cCCC_tIIII.log (what the trial's process printed).
+#include <CLI/CLI.hpp>
+#include <nlohmann/json.hpp>
+
+#include <fcntl.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <csignal>
+#include <cstring>
+#include <filesystem>
+#include <fstream>
+#include <iomanip>
+#include <iostream>
+#include <map>
+#include <sstream>
+#include <thread>
+
+#include "common.h"
+#include "octsuture/campaign.h"
+#include "octsuture/output_file.h"
+#include "octsuture/oct/oct.h"
+#include "octsuture/progress.h"
+#include "trial_records.h"
+
+extern char** environ;
+
+namespace octsuture::cli {
+namespace {
+
+namespace fs = std::filesystem;
+using nlohmann::json;
+
+std::string TrialName(int cell, int index) {
+  char b[48];
+  std::snprintf(b, sizeof b, "c%03d_t%04d", cell, index);
+  return b;
+}
+std::string RecordPath(const std::string& dir, int cell, int index) { return dir + "/trials/" + TrialName(cell, index) + ".json"; }
+std::string RowPath(const std::string& dir, int cell, int index) { return dir + "/trials/" + TrialName(cell, index) + ".csv"; }
+std::string LogPath(const std::string& dir, int cell, int index) { return dir + "/logs/" + TrialName(cell, index) + ".log"; }
+
+std::string ReadBytes(const std::string& path) {
+  std::ifstream f(path, std::ios::binary);
+  if (!f) throw std::runtime_error(path + ": cannot read");
+  std::stringstream s;
+  s << f.rdbuf();
+  return s.str();
+}
+
+// the campaign of an output folder, from its own copies
+Campaign FolderCampaign(const std::string& dir) {
+  if (!fs::is_regular_file(dir + "/campaign.yaml") || !fs::is_regular_file(dir + "/base.yaml"))
+    throw std::runtime_error(dir + ": not a campaign folder (no campaign.yaml and base.yaml; `octsuture campaign run` makes one)");
+  return LoadCampaign(dir + "/campaign.yaml", dir + "/base.yaml");
+}
+
+// A trial's state in the folder: no record, a record, or a record the
+// engine wrote for a process that died (run again on resume).
+enum class TrialState { kMissing, kDone, kCrashed };
+TrialState StateOf(const std::string& dir, int cell, int index, json* record = nullptr) {
+  const std::string p = RecordPath(dir, cell, index);
+  if (!fs::exists(p)) return TrialState::kMissing;
+  json j;
+  try {
+    j = json::parse(ReadBytes(p));
+  } catch (const std::exception&) {
+    return TrialState::kCrashed;  // (records are written whole; a damaged one is run again)
+  }
+  if (record) *record = j;
+  return j.value("crashed", false) ? TrialState::kCrashed : TrialState::kDone;
+}
+
+// the record and CSV row of a trial that produced no TrialRecord (its
+// scenario did not load, its process died)
+void WriteFailure(const std::string& dir, const Campaign& c, int cell, int index, const std::string& stage,
+                  const std::string& message, bool crashed) {
+  sim::TrialRecord r;
+  try {
+    r.s = c.TrialScenario(cell, index);
+  } catch (const std::exception&) {
+    r.s = LoadScenario(c.base);
+    r.s.seed = c.TrialSeed(cell, index);
+  }
+  r.outcome = sim::TrialOutcome::kFailed;
+  r.message = stage + ": " + message;
+  r.estimates.stage = stage;
+  r.estimates.message = message;
+  json j = {{"cell", cell}, {"index", index}, {"cell_label", c.CellLabel(cell)}, {"seed", r.s.seed},
+            {"outcome", "failed"}, {"stage", stage}, {"message", message}, {"crashed", crashed}};
+  WriteFileAtomically(RowPath(dir, cell, index), std::to_string(cell) + "," + std::to_string(index) + "," +
+                                                     TrialCsvRow(cell * c.trials_per_cell + index, r) + "\n");
+  WriteFileAtomically(RecordPath(dir, cell, index), j.dump(1) + "\n");
+}
+
+// ---- campaign trial (one trial, in its own process)
+
+struct TrialArgs {
+  std::string dir;
+  int cell = 0, index = 0;
+};
+
+void RunOneTrial(const TrialArgs& a) {
+  const Campaign c = FolderCampaign(a.dir);
+  if (a.cell < 0 || a.cell >= c.cells() || a.index < 0 || a.index >= c.trials_per_cell)
+    throw std::runtime_error(a.dir + ": the campaign has no trial " + std::to_string(a.index) + " in cell " +
+                             std::to_string(a.cell) + " (" + std::to_string(c.cells()) + " cells of " +
+                             std::to_string(c.trials_per_cell) + ")");
+  Scenario s;
+  try {
+    s = c.TrialScenario(a.cell, a.index);
+  } catch (const std::exception& e) {
+    WriteFailure(a.dir, c, a.cell, a.index, "setup", e.what(), false);
+    return;
+  }
+  std::cerr << TrialName(a.cell, a.index) << " (" << c.CellLabel(a.cell) << "; seed " << s.seed << ", "
+            << s.tissue.material << ", " << s.wound.shape << " wound " << s.wound.width_m * 1e3 << " x "
+            << s.wound.depth_m * 1e3 << " mm)\n";
+  sim::TrialOptions opt;
+  opt.on_stage = [](const std::string& st) { std::cerr << "  " << st << "...\n"; };
+  const sim::TrialRecord r = sim::RunTrial(s, a.dir + "/base.yaml", opt);
+  const int trial = a.cell * c.trials_per_cell + a.index;
+  json j = {{"cell", a.cell}, {"index", a.index}, {"cell_label", c.CellLabel(a.cell)}, {"seed", s.seed},
+            {"outcome", sim::TrialOutcomeName(r.outcome)}, {"stage", r.estimates.stage}, {"message", r.message},
+            {"crashed", false}, {"record", TrialJson(r)}};
+  j["record"]["trial"] = trial;
+  // the row first: a record names a finished trial
+  WriteFileAtomically(RowPath(a.dir, a.cell, a.index),
+                      std::to_string(a.cell) + "," + std::to_string(a.index) + "," + TrialCsvRow(trial, r) + "\n");
+  WriteFileAtomically(RecordPath(a.dir, a.cell, a.index), j.dump(1) + "\n");
+  std::cerr << "  " << (r.complete() ? std::string("complete") : std::string(sim::TrialOutcomeName(r.outcome)) + ": " + r.message)
+            << " (" << r.wall_s << " s)\n";
+}
+
+// ---- campaign run (the local engine)
+
+struct RunArgs {
+  std::string campaign;
+  std::string out;
+  int jobs = 1;
+};
+
+// the output folder, made with the campaign's copies or checked to hold this campaign
+std::string PrepareCampaignFolder(const Campaign& c, const std::string& out) {
+  const std::string dir = out.empty() ? ProjectPath("results/campaigns/" + c.name) : out;
+  const std::string campaign_bytes = ReadBytes(c.file), base_bytes = ReadBytes(c.base);
+  std::error_code ec;
+  if (fs::exists(dir, ec) && !fs::is_directory(dir, ec)) throw std::runtime_error(dir + ": --out names a file, not a folder");
+  if (fs::exists(dir + "/campaign.yaml")) {
+    if (ReadBytes(dir + "/campaign.yaml") != campaign_bytes)
+      throw std::runtime_error(dir + " holds another campaign (its campaign.yaml differs from " + c.file +
+                               "); resume it with the same file, or choose another --out");
+    if (!fs::exists(dir + "/base.yaml") || ReadBytes(dir + "/base.yaml") != base_bytes)
+      throw std::runtime_error(dir + ": its base.yaml differs from the campaign's base scenario " + c.base +
+                               " (changed since the campaign began); choose another --out");
+  } else if (fs::is_directory(dir, ec) && !fs::is_empty(dir, ec)) {
+    throw std::runtime_error(dir + ": not a campaign folder and not empty; choose another --out");
+  }
+  fs::create_directories(dir + "/trials", ec);
+  if (ec) throw std::runtime_error(dir + ": cannot make the output folder (--out): " + ec.message());
+  fs::create_directories(dir + "/logs", ec);
+  if (ec) throw std::runtime_error(dir + "/logs: " + ec.message());
+  if (!fs::exists(dir + "/campaign.yaml")) {
+    WriteFileAtomically(dir + "/base.yaml", base_bytes);
+    WriteFileAtomically(dir + "/campaign.yaml", campaign_bytes);  // (last: it marks the folder a campaign's)
+  }
+  return dir;
+}
+
+std::string SignalName(int sig) {
+  const char* d = strsignal(sig);
+  return std::to_string(sig) + (d ? std::string(" (") + d + ")" : std::string());
+}
+
+// the last lines of a file, for a failure's message
+std::string Tail(const std::string& path, int lines) {
+  std::ifstream f(path);
+  std::vector<std::string> all;
+  for (std::string l; std::getline(f, l);) all.push_back(l);
+  std::string out;
+  for (size_t i = all.size() > static_cast<size_t>(lines) ? all.size() - lines : 0; i < all.size(); ++i)
+    out += (out.empty() ? "" : " | ") + all[i].substr(0, 200);
+  return out;
+}
+
+struct Child {
+  int cell, index;
+  std::chrono::steady_clock::time_point start;
+};
+
+void RunCampaign(const RunArgs& a) {
+  const Campaign given = LoadCampaign(a.campaign);
+  const std::string dir = PrepareCampaignFolder(given, a.out);
+  const Campaign c = FolderCampaign(dir);
+  std::vector<std::pair<int, int>> todo;
+  int done_before = 0;
+  for (int cell = 0; cell < c.cells(); ++cell)
+    for (int i = 0; i < c.trials_per_cell; ++i) {
+      if (StateOf(dir, cell, i) == TrialState::kDone) ++done_before;
+      else todo.emplace_back(cell, i);
+    }
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = std::max(1, std::min(a.jobs, static_cast<int>(todo.size())));
+  const int threads = std::max(1, cores / jobs);
+  std::cerr << "campaign " << c.name << ": " << c.cells() << " cells x " << c.trials_per_cell << " trials = " << c.trials()
+            << "; " << done_before << " done before, " << todo.size() << " to run, " << jobs << " at a time ("
+            << threads << " thread" << (threads > 1 ? "s" : "") << " each); folder " << dir << "\n";
+  if (todo.empty()) {
+    std::cout << "campaign " << c.name << ": every trial has its record in " << dir << "/trials\n";
+    return;
+  }
+  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  // each trial's process: the same binary, one BLAS thread (the results do
+  // not depend on the number of processes), its output into its log
+  std::vector<std::string> env_strings;
+  for (char** e = environ; *e; ++e)
+    if (std::strncmp(*e, "OPENBLAS_NUM_THREADS=", 21) != 0) env_strings.emplace_back(*e);
+  env_strings.emplace_back("OPENBLAS_NUM_THREADS=1");
+  std::vector<char*> envp;
+  for (auto& s : env_strings) envp.push_back(s.data());
+  envp.push_back(nullptr);
+
+  std::map<pid_t, Child> running;
+  std::map<std::string, int> outcomes;
+  size_t next = 0;
+  int finished = 0;
+  const auto t0 = std::chrono::steady_clock::now();
+  auto start_one = [&](int cell, int index) {
+    const std::string log = LogPath(dir, cell, index);
+    std::vector<std::string> args = {self, "campaign", "trial", dir, "--cell", std::to_string(cell),
+                                     "--index", std::to_string(index), "--threads", std::to_string(threads)};
+    std::vector<char*> argv;
+    for (auto& s : args) argv.push_back(s.data());
+    argv.push_back(nullptr);
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, log.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    pid_t pid = 0;
+    const int rc = posix_spawn(&pid, self.c_str(), &fa, nullptr, argv.data(), envp.data());
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0) throw std::runtime_error("campaign: cannot start a trial's process (" + self + "): " + std::strerror(rc));
+    running[pid] = {cell, index, std::chrono::steady_clock::now()};
+  };
+  while (next < todo.size() || !running.empty()) {
+    while (next < todo.size() && static_cast<int>(running.size()) < jobs) {
+      start_one(todo[next].first, todo[next].second);
+      ++next;
+    }
+    int status = 0;
+    const pid_t pid = waitpid(-1, &status, 0);
+    if (pid < 0) {
+      if (errno == EINTR) continue;
+      throw std::runtime_error(std::string("campaign: waiting for the trials' processes: ") + std::strerror(errno));
+    }
+    const auto it = running.find(pid);
+    if (it == running.end()) continue;
+    const Child ch = it->second;
+    running.erase(it);
+    const double secs = std::chrono::duration<double>(std::chrono::steady_clock::now() - ch.start).count();
+    json rec;
+    TrialState st = StateOf(dir, ch.cell, ch.index, &rec);
+    if (st != TrialState::kDone) {
+      const std::string how = WIFSIGNALED(status) ? "killed by signal " + SignalName(WTERMSIG(status))
+                                                  : "exited with status " + std::to_string(WEXITSTATUS(status));
+      WriteFailure(dir, c, ch.cell, ch.index, "process",
+                   how + " without a record; its log (" + LogPath(dir, ch.cell, ch.index) + ") ends: " +
+                       Tail(LogPath(dir, ch.cell, ch.index), 3),
+                   true);
+      StateOf(dir, ch.cell, ch.index, &rec);
+    }
+    const std::string outcome = rec.value("outcome", std::string("failed"));
+    ++outcomes[outcome];
+    ++finished;
+    const double elapsed = std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+    const double eta = elapsed / finished * static_cast<double>(todo.size() - finished);
+    std::ostringstream line;
+    line << "[" << done_before + finished << "/" << c.trials() << "] " << TrialName(ch.cell, ch.index) << " "
+         << outcome;
+    if (outcome != "complete") line << " (" << rec.value("stage", std::string()) << ")";
+    line << " in " << Progress::FormatSeconds(secs) << ";";
+    for (const auto& [k, n] : outcomes) line << " " << n << " " << k << ",";
+    line << " " << running.size() << " running";
+    if (finished < static_cast<int>(todo.size())) line << ", ETA " << Progress::FormatSeconds(eta);
+    std::cerr << line.str() << "\n";
+  }
+  std::cout << "campaign " << c.name << ": " << finished << " trials run";
+  for (const auto& [k, n] : outcomes) std::cout << ", " << n << " " << k;
+  std::cout << "; records in " << dir << "/trials (`octsuture campaign merge " << dir << "` gathers them)\n";
+}
+
+// ---- campaign status
+
+void Status(const std::string& dir) {
+  const Campaign c = FolderCampaign(dir);
+  int total_done = 0, total_crashed = 0;
+  std::cout << "campaign " << c.name << " (" << dir << "): " << c.cells() << " cells x " << c.trials_per_cell
+            << " trials\n";
+  for (int cell = 0; cell < c.cells(); ++cell) {
+    std::map<std::string, int> outcomes;
+    int missing = 0, crashed = 0;
+    for (int i = 0; i < c.trials_per_cell; ++i) {
+      json rec;
+      switch (StateOf(dir, cell, i, &rec)) {
+        case TrialState::kMissing: ++missing; break;
+        case TrialState::kCrashed: ++crashed; break;
+        case TrialState::kDone: ++outcomes[rec.value("outcome", std::string("failed"))]; break;
+      }
+    }
+    int done = 0;
+    for (const auto& [k, n] : outcomes) done += n;
+    total_done += done, total_crashed += crashed;
+    std::cout << "  cell " << cell << " (" << c.CellLabel(cell) << "): " << done << " of " << c.trials_per_cell << " done";
+    for (const auto& [k, n] : outcomes) std::cout << ", " << n << " " << k;
+    if (crashed) std::cout << ", " << crashed << " crashed (run again on resume)";
+    if (missing) std::cout << ", " << missing << " not run";
+    std::cout << "\n";
+  }
+  std::cout << total_done << " of " << c.trials() << " trials done";
+  if (total_crashed) std::cout << ", " << total_crashed << " crashed";
+  std::cout << "\n";
+}
+
+// ---- campaign merge
+
+void Merge(const std::string& dir) {
+  const Campaign c = FolderCampaign(dir);
+  std::vector<std::string> missing;
+  json trials = json::array();
+  std::string csv = "cell,index," + TrialCsvHeader() + "\n";
+  json cells = json::array();
+  for (int cell = 0; cell < c.cells(); ++cell) {
+    std::map<std::string, int> outcomes;
+    for (int i = 0; i < c.trials_per_cell; ++i) {
+      json rec;
+      if (StateOf(dir, cell, i, &rec) == TrialState::kMissing) {
+        missing.push_back(TrialName(cell, i));
+        continue;
+      }
+      ++outcomes[rec.value("outcome", std::string("failed"))];
+      trials.push_back(rec);
+      csv += ReadBytes(RowPath(dir, cell, i));
+    }
+    json values = json::object();
+    const std::vector<int> v = c.CellValues(cell);
+    for (size_t a = 0; a < c.axes.size(); ++a) values[c.axes[a].key] = c.axes[a].values[v[a]];
+    cells.push_back({{"cell", cell}, {"label", c.CellLabel(cell)}, {"values", values}, {"outcomes", outcomes}});
+  }
+  if (!missing.empty())
+    throw std::runtime_error(dir + ": " + std::to_string(missing.size()) + " trials have no record yet (first " +
+                             missing.front() + "); run the campaign to its end first");
+  WriteFileAtomically(dir + "/trials.csv", csv);
+  WriteFileAtomically(dir + "/trials.json", trials.dump(1) + "\n");
+  const json summary = {{"campaign", c.name}, {"cells", cells}, {"trials", c.trials()}};
+  WriteFileAtomically(dir + "/summary.json", summary.dump(2) + "\n");
+  std::cout << "wrote " << dir << "/trials.csv, trials.json, summary.json (" << c.trials() << " trials)\n";
+}
+
+const Register reg{{"campaign",
+                    "Monte Carlo campaigns: a grid of scenarios, one process per trial, resumable (run, status, merge)",
+                    [](CLI::App* sub) {
+                      sub->require_subcommand(1);
+                      auto r = std::make_shared<RunArgs>();
+                      CLI::App* run = sub->add_subcommand("run", "run a campaign's trials, N at a time; a rerun into the same folder resumes");
+                      run->add_option("campaign", r->campaign, "campaign YAML file (campaigns/*.yaml)")->required();
+                      run->add_option("--out", r->out, "output folder (default: results/campaigns/<name>)");
+                      run->add_option("--jobs", r->jobs, "trials run at once, each in its own process (default 1)")
+                          ->check(CLI::Range(1, 256));
+                      run->callback([r] { RunCampaign(*r); });
+
+                      auto t = std::make_shared<TrialArgs>();
+                      CLI::App* trial = sub->add_subcommand("trial", "run one trial of a campaign folder (what `campaign run` starts)");
+                      trial->group("");  // (not listed: the engines call it)
+                      trial->add_option("dir", t->dir, "the campaign's output folder")->required()->check(CLI::ExistingDirectory);
+                      trial->add_option("--cell", t->cell, "the cell")->required()->check(CLI::NonNegativeNumber);
+                      trial->add_option("--index", t->index, "the trial's index in its cell")->required()->check(CLI::NonNegativeNumber);
+                      trial->add_option_function<int>("--threads", [](int n) { SetOctThreads(n); }, "threads (default: every core)")
+                          ->check(CLI::Range(1, 256));
+                      trial->callback([t] { RunOneTrial(*t); });
+
+                      auto sd = std::make_shared<std::string>();
+                      CLI::App* status = sub->add_subcommand("status", "what a campaign folder holds, per cell");
+                      status->add_option("dir", *sd, "the campaign's output folder")->required()->check(CLI::ExistingDirectory);
+                      status->callback([sd] { Status(*sd); });
+
+                      auto md = std::make_shared<std::string>();
+                      CLI::App* merge = sub->add_subcommand("merge", "every trial's record into trials.csv, trials.json and summary.json");
+                      merge->add_option("dir", *md, "the campaign's output folder")->required()->check(CLI::ExistingDirectory);
+                      merge->callback([md] { Merge(*md); });
+                    }}};
+
+}  // namespace
+}  // namespace octsuture::cli

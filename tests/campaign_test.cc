@@ -1,0 +1,135 @@
+// Campaign files: the grid, the trials' seeds and scenarios, and every kind
+// of bad file refused with the file and the key named.
+#include <filesystem>
+#include <fstream>
+#include <set>
+#include <string>
+
+#include <gtest/gtest.h>
+
+#include "octsuture/campaign.h"
+
+namespace octsuture {
+namespace {
+
+const std::string kBase = OCTSUTURE_SOURCE_DIR "/scenarios/default.yaml";
+
+// a campaign file in a fresh temporary folder
+std::string Write(const std::string& name, const std::string& text) {
+  const std::filesystem::path dir = std::filesystem::temp_directory_path() / "octsuture_campaign_test";
+  std::filesystem::create_directories(dir);
+  const std::string path = (dir / name).string();
+  std::ofstream(path) << text;
+  return path;
+}
+
+std::string Header(const std::string& base = kBase) {
+  return "name: grid\nbase: " + base + "\nseed: 7\ntrials_per_cell: 3\n";
+}
+
+// the error LoadCampaign throws ("" if none)
+std::string ErrorOf(const std::string& path) {
+  try {
+    (void)LoadCampaign(path);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+TEST(Campaign, AxesCrossIntoCellsWithTheirOwnSeedsAndScenarios) {
+  const std::string path = Write("grid.yaml", Header() +
+                                                  "set:\n  calibration.views: 6\n"
+                                                  "axes:\n  tissue.material: [phantom, porcine_skin]\n"
+                                                  "  grasp.error.arc_position_m: [0, 0.5e-3]\n");
+  const Campaign c = LoadCampaign(path);
+  ASSERT_EQ(c.cells(), 4);
+  EXPECT_EQ(c.trials(), 12);
+  EXPECT_EQ(c.CellLabel(0), "tissue.material=phantom, grasp.error.arc_position_m=0");
+  EXPECT_EQ(c.CellLabel(3), "tissue.material=porcine_skin, grasp.error.arc_position_m=0.5e-3");
+  EXPECT_EQ(c.CellValues(2), (std::vector<int>{1, 0}));  // the first axis slowest
+  std::set<std::uint64_t> seeds;
+  for (int cell = 0; cell < c.cells(); ++cell)
+    for (int i = 0; i < c.trials_per_cell; ++i) {
+      const std::uint64_t s = c.TrialSeed(cell, i);
+      EXPECT_LE(s, 0x7fffffffffffffffULL);
+      seeds.insert(s);
+      EXPECT_EQ(s, LoadCampaign(path).TrialSeed(cell, i));  // a function of the campaign alone
+    }
+  EXPECT_EQ(seeds.size(), 12u);
+  const Scenario s = c.TrialScenario(3, 2);
+  EXPECT_EQ(s.tissue.material, "porcine_skin");
+  EXPECT_DOUBLE_EQ(s.grasp.error.arc_position_m, 0.5e-3);
+  EXPECT_EQ(s.calibration.views, 6);
+  EXPECT_EQ(s.seed, c.TrialSeed(3, 2));
+  // another campaign seed, other trial seeds
+  const Campaign other = LoadCampaign(Write("grid_seed8.yaml", "name: grid\nbase: " + kBase + "\nseed: 8\ntrials_per_cell: 3\n"));
+  EXPECT_NE(other.TrialSeed(0, 0), c.TrialSeed(0, 0));
+}
+
+TEST(Campaign, RandomWoundsAreDrawnInTheirRangesFromTheTrialsSeed) {
+  const std::string path = Write("wounds.yaml", Header() +
+                                                    "wounds:\n  random: true\n  shapes: [v, notch]\n"
+                                                    "  width_m: [3.0e-3, 4.0e-3]\n  depth_m: [1.5e-3, 2.0e-3]\n"
+                                                    "  tilt_rad: 0.1\n");
+  const Campaign c = LoadCampaign(path);
+  std::set<std::string> shapes;
+  for (int i = 0; i < c.trials_per_cell; ++i) {
+    const Scenario s = c.TrialScenario(0, i);
+    shapes.insert(s.wound.shape);
+    EXPECT_TRUE(s.wound.shape == "v" || s.wound.shape == "notch") << s.wound.shape;
+    EXPECT_GE(s.wound.width_m, 3.0e-3);
+    EXPECT_LE(s.wound.width_m, 4.0e-3);
+    EXPECT_GE(s.wound.depth_m, 1.5e-3);
+    EXPECT_LE(s.wound.depth_m, 2.0e-3);
+    EXPECT_LE(std::abs(s.scene.tissue_block.rpy_rad.x()), 0.1);
+    EXPECT_LE(std::abs(s.scene.tissue_block.rpy_rad.y()), 0.1);
+    const Scenario again = c.TrialScenario(0, i);
+    EXPECT_EQ(again.wound.width_m, s.wound.width_m);
+    EXPECT_EQ(again.scene.tissue_block.rpy_rad, s.scene.tissue_block.rpy_rad);
+  }
+}
+
+// each bad file: refused, naming the file and the key
+struct Bad {
+  const char* what;
+  std::string text;
+  std::vector<std::string> says;  // the error holds each
+};
+
+TEST(Campaign, BadFilesAreRefusedNamingTheFileAndTheKey) {
+  const std::vector<Bad> cases = {
+      {"unknown key", Header() + "trails: 3\n", {"bad_0.yaml:5", "unknown key 'trails'"}},
+      {"misspelt key", "name: grid\nbase: " + kBase + "\nseed: 7\ntrials_per_cel: 3\n",
+       {"bad_1.yaml:4", "unknown key 'trials_per_cel'", "did you mean 'trials_per_cell'"}},
+      {"empty axis", Header() + "axes:\n  tissue.material: []\n",
+       {"bad_2.yaml:6", "axes.tissue.material", "at least one value"}},
+      {"axis over no key", Header() + "axes:\n  tissue.materail: [phantom]\n",
+       {"bad_3.yaml:6", "no scenario has the key 'tissue.materail'", "did you mean 'tissue.material'"}},
+      {"out-of-range value", Header() + "axes:\n  robot.repeatability_m: [1e-5, -2e-5]\n",
+       {"bad_4.yaml:6", "axes.robot.repeatability_m[1]", "robot.repeatability_m"}},
+      {"value of a wrong type", Header() + "axes:\n  tissue.material: [phantom, 12]\n",
+       {"bad_5.yaml:6", "axes.tissue.material[1]", "tissue.material"}},
+      {"base that does not load", Header("/nonexistent/scenario.yaml"),
+       {"bad_6.yaml:2", "key 'base'", "the base scenario does not load", "/nonexistent/scenario.yaml"}},
+      {"trials out of range", "name: grid\nbase: " + kBase + "\nseed: 7\ntrials_per_cell: 0\n",
+       {"bad_7.yaml:4", "trials_per_cell", "[1, 100000]"}},
+      {"axis not a list", Header() + "axes:\n  tissue.material: phantom\n",
+       {"bad_8.yaml:6", "axes.tissue.material", "expected a list"}},
+      {"key both fixed and an axis", Header() + "set:\n  tissue.material: phantom\naxes:\n  tissue.material: [phantom]\n",
+       {"bad_9.yaml:8", "also under 'set'"}},
+      {"the seed as an axis", Header() + "axes:\n  seed: [1, 2]\n", {"bad_10.yaml:6", "axes.seed"}},
+      {"missing key", "name: grid\nbase: " + kBase + "\nseed: 7\n", {"bad_11.yaml", "'trials_per_cell' is missing"}},
+      {"bad wound range", Header() + "wounds:\n  random: true\n  width_m: [4e-3, 3e-3]\n",
+       {"bad_12.yaml:7", "wounds.width_m", "low end exceeds"}},
+  };
+  for (size_t i = 0; i < cases.size(); ++i) {
+    const std::string path = Write("bad_" + std::to_string(i) + ".yaml", cases[i].text);
+    const std::string e = ErrorOf(path);
+    ASSERT_FALSE(e.empty()) << cases[i].what << ": accepted";
+    for (const std::string& s : cases[i].says) EXPECT_NE(e.find(s), std::string::npos) << cases[i].what << ": " << e;
+  }
+}
+
+}  // namespace
+}  // namespace octsuture
