@@ -8,6 +8,10 @@
 #include <sstream>
 #include <string>
 #include <vector>
+#include <chrono>
+#include <thread>
+
+#include <unistd.h>
 
 #include <sys/wait.h>
 
@@ -385,6 +389,53 @@ TEST(Cli, ACampaignResumesOnlyWhatIsMissingOrCrashed) {
   EXPECT_EQ(bad.status, 1) << bad.output;
   EXPECT_NE(bad.output.find("bad.yaml:6"), std::string::npos) << bad.output;
   EXPECT_FALSE(std::filesystem::exists(out + "/bad"));
+}
+
+// The SLURM engine for real: a one-node cluster on this machine
+// (tests/slurm_cluster.sh: munged, slurmctld and slurmd on a generated
+// slurm.conf, this host as controller and node), a two-trial campaign
+// submitted with sbatch as a job array, its records merged: the same as the
+// local engine's (times aside)
+TEST(Cli, ACampaignRunsAsASlurmJobArrayOnAOneNodeCluster) {
+  if (geteuid() != 0) GTEST_SKIP() << "not root: the one-node SLURM cluster needs munged and slurmd run as root";
+  for (const char* b : {"sbatch", "slurmctld", "slurmd", "munged"})
+    if (RunShell(std::string("command -v ") + b + " >/dev/null").status != 0)
+      GTEST_SKIP() << b << " is not installed (Debian's slurm-wlm and munge; scripts/setup.sh installs them)";
+  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_slurm";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  const std::string cluster = out + "/cluster", script = std::string(OCTSUTURE_SOURCE_DIR) + "/tests/slurm_cluster.sh";
+  const Result up = RunShell(script + " start " + cluster + " 2>&1");
+  ASSERT_EQ(up.status, 0) << up.output;
+  const std::string env = "SLURM_CONF=" + cluster + "/slurm.conf ";
+  struct Stop {
+    std::string cmd;
+    ~Stop() { RunShell(cmd); }
+  } stop{script + " stop " + cluster + " 2>&1"};
+  const std::string file = out + "/tiny.yaml";
+  std::ofstream(file) << "name: tiny\nbase: " << kDefault
+                      << "\nseed: 11\ntrials_per_cell: 2\n"
+                         "set:\n  oct.samples: [400, 1327, 360]\n  calibration.views: 6\n"
+                         "resources:\n  cpus: 1\n  memory_gb: 2\n  time_min: 10\n";
+  const Result submitted = RunShell(env + OCTSUTURE_CLI + " campaign run " + file + " --out " + out + "/slurm --engine slurm 2>&1");
+  ASSERT_EQ(submitted.status, 0) << submitted.output;
+  EXPECT_NE(submitted.output.find("submitted SLURM job"), std::string::npos) << submitted.output;
+  EXPECT_TRUE(std::filesystem::exists(out + "/slurm/slurm/campaign.sbatch"));
+  // the local engine meanwhile, for the records to compare with
+  const Result local = RunCli("campaign run " + file + " --out " + out + "/local --jobs 1");
+  ASSERT_EQ(local.status, 0) << local.output;
+  std::string status;
+  for (int i = 0; i < 240; ++i) {  // (up to 2 minutes more)
+    status = RunShell(env + OCTSUTURE_CLI + " campaign status " + out + "/slurm 2>&1").output;
+    if (status.find("2 of 2 trials done") != std::string::npos) break;
+    std::this_thread::sleep_for(std::chrono::milliseconds(500));
+  }
+  ASSERT_NE(status.find("2 of 2 trials done"), std::string::npos) << status << ReadFile(cluster + "/log/slurmctld.log");
+  ASSERT_EQ(RunCli("campaign merge " + out + "/slurm").status, 0);
+  ASSERT_EQ(RunCli("campaign merge " + out + "/local").status, 0);
+  const std::string a = WithoutTimes(ReadFile(out + "/slurm/trials.csv"), true);
+  EXPECT_GT(a.size(), 200u);
+  EXPECT_EQ(a, WithoutTimes(ReadFile(out + "/local/trials.csv"), true)) << "the SLURM engine's records differ from the local one's";
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {

@@ -1,6 +1,7 @@
 // octsuture campaign: Monte Carlo campaigns over a grid of scenarios.
 //
 //   campaign run CAMPAIGN.yaml [--out DIR] [--jobs N]   one process per trial, N at a time; a rerun resumes
+//   campaign run CAMPAIGN.yaml --engine slurm [--shards K]  an sbatch job array instead
 //   campaign status DIR                                 what is done, per cell
 //   campaign merge DIR                                  every trial's record into DIR/trials.{csv,json}, summary.json
 //
@@ -17,6 +18,7 @@
 #include <unistd.h>
 
 #include <chrono>
+#include <cmath>
 #include <csignal>
 #include <cstring>
 #include <filesystem>
@@ -129,7 +131,15 @@ void RunOneTrial(const TrialArgs& a) {
             << s.wound.depth_m * 1e3 << " mm)\n";
   sim::TrialOptions opt;
   opt.on_stage = [](const std::string& st) { std::cerr << "  " << st << "...\n"; };
-  const sim::TrialRecord r = sim::RunTrial(s, a.dir + "/base.yaml", opt);
+  sim::TrialRecord r;
+  try {
+    r = sim::RunTrial(s, a.dir + "/base.yaml", opt);
+  } catch (const std::exception& e) {
+    // (a trial that throws fails the same way again: a record, not a crash to rerun)
+    std::cerr << "  failed: " << e.what() << "\n";
+    WriteFailure(a.dir, c, a.cell, a.index, "trial", e.what(), false);
+    return;
+  }
   const int trial = a.cell * c.trials_per_cell + a.index;
   json j = {{"cell", a.cell}, {"index", a.index}, {"cell_label", c.CellLabel(a.cell)}, {"seed", s.seed},
             {"outcome", sim::TrialOutcomeName(r.outcome)}, {"stage", r.estimates.stage}, {"message", r.message},
@@ -149,6 +159,8 @@ struct RunArgs {
   std::string campaign;
   std::string out;
   int jobs = 1;
+  std::string engine = "local";
+  int shards = 0;  // SLURM array tasks (0: one per trial)
 };
 
 // the output folder, made with the campaign's copies or checked to hold this campaign
@@ -199,28 +211,25 @@ struct Child {
   std::chrono::steady_clock::time_point start;
 };
 
-void RunCampaign(const RunArgs& a) {
-  const Campaign given = LoadCampaign(a.campaign);
-  const std::string dir = PrepareCampaignFolder(given, a.out);
-  const Campaign c = FolderCampaign(dir);
+// the trials of the campaign without a finished record, in order
+std::vector<std::pair<int, int>> TrialsToRun(const std::string& dir, const Campaign& c, int* done) {
   std::vector<std::pair<int, int>> todo;
-  int done_before = 0;
+  *done = 0;
   for (int cell = 0; cell < c.cells(); ++cell)
     for (int i = 0; i < c.trials_per_cell; ++i) {
-      if (StateOf(dir, cell, i) == TrialState::kDone) ++done_before;
+      if (StateOf(dir, cell, i) == TrialState::kDone) ++*done;
       else todo.emplace_back(cell, i);
     }
-  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
-  const int jobs = std::max(1, std::min(a.jobs, static_cast<int>(todo.size())));
-  const int threads = std::max(1, cores / jobs);
-  std::cerr << "campaign " << c.name << ": " << c.cells() << " cells x " << c.trials_per_cell << " trials = " << c.trials()
-            << "; " << done_before << " done before, " << todo.size() << " to run, " << jobs << " at a time ("
-            << threads << " thread" << (threads > 1 ? "s" : "") << " each); folder " << dir << "\n";
-  if (todo.empty()) {
-    std::cout << "campaign " << c.name << ": every trial has its record in " << dir << "/trials\n";
-    return;
-  }
-  const std::string self = fs::read_symlink("/proc/self/exe").string();
+  return todo;
+}
+
+std::string Self() { return fs::read_symlink("/proc/self/exe").string(); }
+
+// Runs the trials, each as its own process, `jobs` at a time, each on
+// `threads` threads; a line per finished trial
+void RunTrials(const std::string& dir, const Campaign& c, const std::vector<std::pair<int, int>>& todo, int jobs,
+               int threads, int done_before) {
+  const std::string self = Self();
   // each trial's process: the same binary, one BLAS thread (the results do
   // not depend on the number of processes), its output into its log
   std::vector<std::string> env_strings;
@@ -230,7 +239,6 @@ void RunCampaign(const RunArgs& a) {
   std::vector<char*> envp;
   for (auto& s : env_strings) envp.push_back(s.data());
   envp.push_back(nullptr);
-
   std::map<pid_t, Child> running;
   std::map<std::string, int> outcomes;
   size_t next = 0;
@@ -300,6 +308,118 @@ void RunCampaign(const RunArgs& a) {
   std::cout << "; records in " << dir << "/trials (`octsuture campaign merge " << dir << "` gathers them)\n";
 }
 
+
+// ---- the SLURM engine
+
+// a word for a shell, single-quoted
+std::string ShellQuoted(const std::string& w) {
+  std::string q = "'";
+  for (char ch : w) q += ch == '\'' ? std::string("'\\''") : std::string(1, ch);
+  return q + "'";
+}
+
+// a command's standard output and exit status
+std::pair<int, std::string> Capture(const std::string& cmd) {
+  FILE* p = popen((cmd + " 2>&1").c_str(), "r");
+  if (!p) return {-1, "cannot run: " + cmd};
+  std::string out;
+  char buf[4096];
+  for (size_t n; (n = fread(buf, 1, sizeof buf, p)) > 0;) out.append(buf, n);
+  const int st = pclose(p);
+  return {WIFEXITED(st) ? WEXITSTATUS(st) : -1, out};
+}
+
+// Writes DIR/slurm/campaign.sbatch, a job array of `shards` tasks (each the
+// trials whose number modulo shards is its index, run by `campaign shard`),
+// and submits it with sbatch. The nodes must share DIR and see this binary.
+void SubmitToSlurm(const std::string& dir_in, const Campaign& c, const std::vector<std::pair<int, int>>& todo,
+                   int done_before, int shards_wanted) {
+  const std::string dir = fs::absolute(dir_in).lexically_normal().string();
+  if (todo.empty()) {
+    std::cout << "campaign " << c.name << ": every trial has its record in " << dir << "/trials; nothing to submit\n";
+    return;
+  }
+  const int n = static_cast<int>(todo.size());
+  // shards over all the campaign's trials (a shard skips those done), as
+  // many as asked, at most one per trial left
+  const int shards = std::max(1, std::min(shards_wanted > 0 ? shards_wanted : n, n));
+  const int per_shard = (c.trials() + shards - 1) / shards;
+  const long long minutes = static_cast<long long>(c.resources.time_min) * per_shard;
+  fs::create_directories(dir + "/slurm");
+  std::ostringstream job;
+  job << "#!/bin/bash\n"
+      << "# octsuture campaign " << c.name << ": " << n << " trials to run (" << done_before << " done before) in "
+      << shards << " array tasks\n"
+      << "#SBATCH --job-name=octsuture-" << c.name << "\n"
+      << "#SBATCH --array=0-" << shards - 1 << "\n"
+      << "#SBATCH --ntasks=1\n"
+      << "#SBATCH --cpus-per-task=" << c.resources.cpus << "\n"
+      << "#SBATCH --mem=" << static_cast<long long>(std::ceil(c.resources.memory_gb * 1024.0)) << "M\n"
+      << "#SBATCH --time=" << minutes << "\n"
+      << "#SBATCH --output=" << dir << "/logs/slurm_%A_%a.log\n"
+      << "exec " << ShellQuoted(Self()) << " campaign shard " << ShellQuoted(dir)
+      << " --shard \"$SLURM_ARRAY_TASK_ID\" --shards " << shards << " --threads " << c.resources.cpus << "\n";
+  const std::string script = dir + "/slurm/campaign.sbatch";
+  WriteFileAtomically(script, job.str());
+  const auto [status, out] = Capture("sbatch --parsable " + ShellQuoted(script));
+  if (status != 0)
+    throw std::runtime_error("campaign: sbatch " + script + " failed (status " + std::to_string(status) + "): " +
+                             out.substr(0, 400) + (status == 127 ? " (is SLURM installed here?)" : ""));
+  std::string id = out.substr(0, out.find_first_of(";\n"));
+  {
+    std::ofstream jobs(dir + "/slurm/jobs", std::ios::app);
+    jobs << id << "\n";
+  }
+  std::cout << "campaign " << c.name << ": submitted SLURM job " << id << " (" << shards << " array tasks, " << n
+            << " trials, " << c.resources.cpus << " CPUs and " << c.resources.memory_gb << " GB each); "
+            << "`octsuture campaign status " << dir << "` follows it, `campaign merge " << dir << "` gathers it\n";
+}
+
+void RunCampaign(const RunArgs& a) {
+  const Campaign given = LoadCampaign(a.campaign);
+  const std::string dir = PrepareCampaignFolder(given, a.out);
+  const Campaign c = FolderCampaign(dir);
+  int done_before = 0;
+  const std::vector<std::pair<int, int>> todo = TrialsToRun(dir, c, &done_before);
+  if (a.engine == "slurm") {
+    SubmitToSlurm(dir, c, todo, done_before, a.shards);
+    return;
+  }
+  const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  const int jobs = std::max(1, std::min(a.jobs, static_cast<int>(todo.size())));
+  const int threads = std::max(1, cores / jobs);
+  std::cerr << "campaign " << c.name << ": " << c.cells() << " cells x " << c.trials_per_cell << " trials = " << c.trials()
+            << "; " << done_before << " done before, " << todo.size() << " to run, " << jobs << " at a time ("
+            << threads << " thread" << (threads > 1 ? "s" : "") << " each); folder " << dir << "\n";
+  if (todo.empty()) {
+    std::cout << "campaign " << c.name << ": every trial has its record in " << dir << "/trials\n";
+    return;
+  }
+  RunTrials(dir, c, todo, jobs, threads, done_before);
+}
+
+// ---- campaign shard (one SLURM array task)
+
+struct ShardArgs {
+  std::string dir;
+  int shard = 0, shards = 1, threads = 0;
+};
+
+void RunShard(const ShardArgs& a) {
+  if (a.shards < 1 || a.shard < 0 || a.shard >= a.shards)
+    throw std::runtime_error("campaign shard: --shard " + std::to_string(a.shard) + " is not in [0, --shards " +
+                             std::to_string(a.shards) + ")");
+  const Campaign c = FolderCampaign(a.dir);
+  int done = 0;
+  std::vector<std::pair<int, int>> mine;
+  for (const auto& [cell, i] : TrialsToRun(a.dir, c, &done))
+    if ((cell * c.trials_per_cell + i) % a.shards == a.shard) mine.emplace_back(cell, i);
+  const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
+  std::cerr << "campaign " << c.name << ", shard " << a.shard << " of " << a.shards << ": " << mine.size()
+            << " trials to run on " << threads << " threads\n";
+  if (!mine.empty()) RunTrials(a.dir, c, mine, 1, threads, done);
+}
+
 // ---- campaign status
 
 void Status(const std::string& dir) {
@@ -330,6 +450,17 @@ void Status(const std::string& dir) {
   std::cout << total_done << " of " << c.trials() << " trials done";
   if (total_crashed) std::cout << ", " << total_crashed << " crashed";
   std::cout << "\n";
+  if (std::ifstream jobs(dir + "/slurm/jobs"); jobs) {
+    std::string ids, id;
+    while (std::getline(jobs, id))
+      if (!id.empty()) ids += (ids.empty() ? "" : ",") + id;
+    if (!ids.empty()) {
+      const auto [st, out] = Capture("squeue -h -j " + ShellQuoted(ids) + " -o '%i %T %R'");
+      std::cout << "SLURM jobs " << ids << ": "
+                << (st == 0 ? (out.empty() ? std::string("none queued or running\n") : "\n" + out)
+                            : "squeue failed: " + out.substr(0, 200) + "\n");
+    }
+  }
 }
 
 // ---- campaign merge
@@ -377,7 +508,22 @@ const Register reg{{"campaign",
                       run->add_option("--out", r->out, "output folder (default: results/campaigns/<name>)");
                       run->add_option("--jobs", r->jobs, "trials run at once, each in its own process (default 1)")
                           ->check(CLI::Range(1, 256));
+                      run->add_option("--engine", r->engine,
+                                      "local (the trials on this machine) or slurm (an sbatch job array; the "
+                                      "cluster's nodes must share the output folder)")
+                          ->check(CLI::IsMember({"local", "slurm"}));
+                      run->add_option("--shards", r->shards, "SLURM array tasks (default: one per trial)")
+                          ->check(CLI::Range(1, 1000000));
                       run->callback([r] { RunCampaign(*r); });
+
+                      auto sh = std::make_shared<ShardArgs>();
+                      CLI::App* shard = sub->add_subcommand("shard", "run one SLURM array task's trials (what the job script starts)");
+                      shard->group("");
+                      shard->add_option("dir", sh->dir, "the campaign's output folder")->required()->check(CLI::ExistingDirectory);
+                      shard->add_option("--shard", sh->shard, "this task's index")->required();
+                      shard->add_option("--shards", sh->shards, "the number of tasks")->required();
+                      shard->add_option("--threads", sh->threads, "threads per trial (default: every core)")->check(CLI::Range(1, 256));
+                      shard->callback([sh] { RunShard(*sh); });
 
                       auto t = std::make_shared<TrialArgs>();
                       CLI::App* trial = sub->add_subcommand("trial", "run one trial of a campaign folder (what `campaign run` starts)");
