@@ -1,6 +1,7 @@
 // The command-line tool as a user meets it.
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstdio>
 #include <filesystem>
 #include <fstream>
@@ -377,6 +378,42 @@ TEST(Cli, ACampaignResumesOnlyWhatIsMissingOrCrashed) {
     EXPECT_EQ(ReadFile(dir + "/trials/c000_t0000.json"), kept) << "a finished trial was touched";
     ASSERT_EQ(RunCli("campaign merge " + dir).status, 0);
     EXPECT_EQ(WithoutTimes(ReadFile(dir + "/trials.csv"), true), csv) << "pass " << pass;
+  }
+  // the tables: the true 3-D RMSE over all four points against one computed
+  // here from the merged CSV, inside its own bootstrap interval
+  const Result tables = RunCli("campaign tables " + dir);
+  ASSERT_EQ(tables.status, 0) << tables.output;
+  {
+    std::istringstream rows(ReadFile(dir + "/trials.csv"));
+    std::string line;
+    std::getline(rows, line);
+    std::vector<std::string> head;
+    for (std::stringstream h(line); std::getline(h, line, ',');) head.push_back(line);
+    double sum = 0.0;
+    int n = 0;
+    while (std::getline(rows, line)) {
+      std::vector<std::string> f;
+      for (std::stringstream r(line); std::getline(r, line, ',');) f.push_back(line);
+      if (f[std::find(head.begin(), head.end(), "outcome") - head.begin()] != "complete") continue;
+      for (const char* p : {"right_bite", "right_exit", "left_bite", "left_exit"}) {
+        const double e = std::stod(f[std::find(head.begin(), head.end(), std::string(p) + "_truth_3d_m") - head.begin()]);
+        sum += e * e, ++n;
+      }
+    }
+    ASSERT_GT(n, 0);
+    const double expected_mm = std::sqrt(sum / n) * 1e3;
+    const std::string t = ReadFile(dir + "/tables/tables.csv");
+    const std::string key = "phantom,truth,total,3d,";
+    const size_t at = t.find(key);
+    ASSERT_NE(at, std::string::npos) << t;
+    std::stringstream values(t.substr(at + key.size()));
+    double rmse = 0, lo = 0, hi = 0;
+    char comma = 0;
+    values >> rmse >> comma >> lo >> comma >> hi;
+    EXPECT_NEAR(rmse, expected_mm, 0.0005) << t;  // (the table's three decimals)
+    EXPECT_LE(lo, rmse);
+    EXPECT_GE(hi, rmse);
+    EXPECT_TRUE(std::filesystem::exists(dir + "/tables/tables.md") && std::filesystem::exists(dir + "/tables/tables.tex"));
   }
   // another campaign into the same folder is refused, the folder untouched
   std::ofstream(out + "/other.yaml") << "name: tiny\nbase: " << kDefault << "\nseed: 6\ntrials_per_cell: 2\n";
