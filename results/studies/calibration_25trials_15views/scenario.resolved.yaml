@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: a57feb1637fecb2b6b06ed74fbd05df67623727b-dirty
-# At: 2026-12-24 06:51:30 UTC
+# From commit: 1ed7f3a5bb4d432d06745df058a702f7b4796910-dirty
+# At: 2026-12-24 08:59:42 UTC
 
 name: default
 seed: 1
