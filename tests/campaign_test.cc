@@ -50,7 +50,7 @@ TEST(Campaign, AxesCrossIntoCellsWithTheirOwnSeedsAndScenarios) {
   EXPECT_EQ(c.CellValues(2), (std::vector<int>{1, 0}));  // the first axis slowest
   std::set<std::uint64_t> seeds;
   for (int cell = 0; cell < c.cells(); ++cell)
-    for (int i = 0; i < c.trials_per_cell; ++i) {
+    for (int i = 0; i < c.TrialsIn(cell); ++i) {
       const std::uint64_t s = c.TrialSeed(cell, i);
       EXPECT_LE(s, 0x7fffffffffffffffULL);
       seeds.insert(s);
@@ -67,6 +67,20 @@ TEST(Campaign, AxesCrossIntoCellsWithTheirOwnSeedsAndScenarios) {
   EXPECT_NE(other.TrialSeed(0, 0), c.TrialSeed(0, 0));
 }
 
+// the paper's 12 phantom and 13 porcine-skin trials: a count per cell
+TEST(Campaign, TrialsPerCellMayDifferByCell) {
+  const Campaign c = LoadCampaign(Write("per_cell.yaml", "name: paper\nbase: " + kBase +
+                                                            "\nseed: 3\ntrials_per_cell: [12, 13]\n"
+                                                            "axes:\n  tissue.material: [phantom, porcine_skin]\n"));
+  EXPECT_EQ(c.TrialsIn(0), 12);
+  EXPECT_EQ(c.TrialsIn(1), 13);
+  EXPECT_EQ(c.trials(), 25);
+  EXPECT_EQ(c.TrialNumber(1, 0), 12);
+  EXPECT_EQ(c.TrialNumber(1, 12), 24);
+  EXPECT_EQ(c.TrialScenario(1, 12).tissue.material, "porcine_skin");
+  EXPECT_THROW((void)c.TrialScenario(0, 12), std::out_of_range);
+}
+
 TEST(Campaign, RandomWoundsAreDrawnInTheirRangesFromTheTrialsSeed) {
   const std::string path = Write("wounds.yaml", Header() +
                                                     "wounds:\n  random: true\n  shapes: [v, notch]\n"
@@ -74,7 +88,7 @@ TEST(Campaign, RandomWoundsAreDrawnInTheirRangesFromTheTrialsSeed) {
                                                     "  tilt_rad: 0.1\n");
   const Campaign c = LoadCampaign(path);
   std::set<std::string> shapes;
-  for (int i = 0; i < c.trials_per_cell; ++i) {
+  for (int i = 0; i < c.TrialsIn(0); ++i) {
     const Scenario s = c.TrialScenario(0, i);
     shapes.insert(s.wound.shape);
     EXPECT_TRUE(s.wound.shape == "v" || s.wound.shape == "notch") << s.wound.shape;
@@ -122,6 +136,9 @@ TEST(Campaign, BadFilesAreRefusedNamingTheFileAndTheKey) {
       {"missing key", "name: grid\nbase: " + kBase + "\nseed: 7\n", {"bad_11.yaml", "'trials_per_cell' is missing"}},
       {"bad wound range", Header() + "wounds:\n  random: true\n  width_m: [4e-3, 3e-3]\n",
        {"bad_12.yaml:7", "wounds.width_m", "low end exceeds"}},
+      {"a count per cell for other cells", "name: grid\nbase: " + kBase + "\nseed: 7\ntrials_per_cell: [3, 4, 5]\n"
+                                            "axes:\n  tissue.material: [phantom, porcine_skin]\n",
+       {"bad_13.yaml:4", "trials_per_cell", "3 counts for 2 cells"}},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     const std::string path = Write("bad_" + std::to_string(i) + ".yaml", cases[i].text);

@@ -41,7 +41,9 @@ struct Campaign {
   std::string name;      // 1-64 of [A-Za-z0-9._-]
   std::string base;      // the base scenario file (relative paths taken from the campaign file's folder)
   std::uint64_t seed = 0;
-  int trials_per_cell = 1;
+  // trials per cell: one number for every cell, or one per cell
+  // (`trials_per_cell: [12, 13]`)
+  std::vector<int> cell_trials{1};
   std::vector<Override> set;            // applied to the base before the axes
   std::vector<std::string> set_origins;
   std::vector<CampaignAxis> axes;       // crossed in this order, the first slowest
@@ -49,7 +51,11 @@ struct Campaign {
   CampaignResources resources;
 
   int cells() const;
-  int trials() const { return cells() * trials_per_cell; }
+  int trials() const;                 // in all cells
+  int TrialsIn(int cell) const;       // in one
+  int MaxTrialsPerCell() const;
+  // trial `index` of cell `cell` numbered over the campaign (cell by cell)
+  int TrialNumber(int cell, int index) const;
   // per axis, the index of cell c's value
   std::vector<int> CellValues(int cell) const;
   // "tissue.material=phantom, grasp.error.arc_position_m=0.5e-3" ("(the base)" without axes)

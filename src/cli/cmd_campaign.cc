@@ -108,7 +108,7 @@ void WriteFailure(const std::string& dir, const Campaign& c, int cell, int index
   json j = {{"cell", cell}, {"index", index}, {"cell_label", c.CellLabel(cell)}, {"seed", r.s.seed},
             {"outcome", "failed"}, {"stage", stage}, {"message", message}, {"crashed", crashed}};
   WriteFileAtomically(RowPath(dir, cell, index), std::to_string(cell) + "," + std::to_string(index) + "," +
-                                                     TrialCsvRow(cell * c.trials_per_cell + index, r) + "\n");
+                                                     TrialCsvRow(c.TrialNumber(cell, index), r) + "\n");
   WriteFileAtomically(RecordPath(dir, cell, index), j.dump(1) + "\n");
 }
 
@@ -121,10 +121,10 @@ struct TrialArgs {
 
 void RunOneTrial(const TrialArgs& a) {
   const Campaign c = FolderCampaign(a.dir);
-  if (a.cell < 0 || a.cell >= c.cells() || a.index < 0 || a.index >= c.trials_per_cell)
+  if (a.cell < 0 || a.cell >= c.cells() || a.index < 0 || a.index >= c.TrialsIn(a.cell))
     throw std::runtime_error(a.dir + ": the campaign has no trial " + std::to_string(a.index) + " in cell " +
-                             std::to_string(a.cell) + " (" + std::to_string(c.cells()) + " cells of " +
-                             std::to_string(c.trials_per_cell) + ")");
+                             std::to_string(a.cell) + " (" + std::to_string(c.cells()) + " cells" +
+                             (a.cell >= 0 && a.cell < c.cells() ? ", that one of " + std::to_string(c.TrialsIn(a.cell)) + " trials" : std::string()) + ")");
   Scenario s;
   try {
     s = c.TrialScenario(a.cell, a.index);
@@ -146,7 +146,7 @@ void RunOneTrial(const TrialArgs& a) {
     WriteFailure(a.dir, c, a.cell, a.index, "trial", e.what(), false);
     return;
   }
-  const int trial = a.cell * c.trials_per_cell + a.index;
+  const int trial = c.TrialNumber(a.cell, a.index);
   json j = {{"cell", a.cell}, {"index", a.index}, {"cell_label", c.CellLabel(a.cell)}, {"seed", s.seed},
             {"outcome", sim::TrialOutcomeName(r.outcome)}, {"stage", r.estimates.stage}, {"message", r.message},
             {"crashed", false}, {"record", TrialJson(r)}};
@@ -222,7 +222,7 @@ std::vector<std::pair<int, int>> TrialsToRun(const std::string& dir, const Campa
   std::vector<std::pair<int, int>> todo;
   *done = 0;
   for (int cell = 0; cell < c.cells(); ++cell)
-    for (int i = 0; i < c.trials_per_cell; ++i) {
+    for (int i = 0; i < c.TrialsIn(cell); ++i) {
       if (StateOf(dir, cell, i) == TrialState::kDone) ++*done;
       else todo.emplace_back(cell, i);
     }
@@ -394,7 +394,7 @@ void RunCampaign(const RunArgs& a) {
   const int cores = static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   const int jobs = std::max(1, std::min(a.jobs, static_cast<int>(todo.size())));
   const int threads = std::max(1, cores / jobs);
-  std::cerr << "campaign " << c.name << ": " << c.cells() << " cells x " << c.trials_per_cell << " trials = " << c.trials()
+  std::cerr << "campaign " << c.name << ": " << c.cells() << " cells, " << c.trials() << " trials"
             << "; " << done_before << " done before, " << todo.size() << " to run, " << jobs << " at a time ("
             << threads << " thread" << (threads > 1 ? "s" : "") << " each); folder " << dir << "\n";
   if (todo.empty()) {
@@ -419,7 +419,7 @@ void RunShard(const ShardArgs& a) {
   int done = 0;
   std::vector<std::pair<int, int>> mine;
   for (const auto& [cell, i] : TrialsToRun(a.dir, c, &done))
-    if ((cell * c.trials_per_cell + i) % a.shards == a.shard) mine.emplace_back(cell, i);
+    if (c.TrialNumber(cell, i) % a.shards == a.shard) mine.emplace_back(cell, i);
   const int threads = a.threads > 0 ? a.threads : static_cast<int>(std::max(1u, std::thread::hardware_concurrency()));
   std::cerr << "campaign " << c.name << ", shard " << a.shard << " of " << a.shards << ": " << mine.size()
             << " trials to run on " << threads << " threads\n";
@@ -431,12 +431,11 @@ void RunShard(const ShardArgs& a) {
 void Status(const std::string& dir) {
   const Campaign c = FolderCampaign(dir);
   int total_done = 0, total_crashed = 0;
-  std::cout << "campaign " << c.name << " (" << dir << "): " << c.cells() << " cells x " << c.trials_per_cell
-            << " trials\n";
+  std::cout << "campaign " << c.name << " (" << dir << "): " << c.cells() << " cells, " << c.trials() << " trials\n";
   for (int cell = 0; cell < c.cells(); ++cell) {
     std::map<std::string, int> outcomes;
     int missing = 0, crashed = 0;
-    for (int i = 0; i < c.trials_per_cell; ++i) {
+    for (int i = 0; i < c.TrialsIn(cell); ++i) {
       json rec;
       switch (StateOf(dir, cell, i, &rec)) {
         case TrialState::kMissing: ++missing; break;
@@ -447,7 +446,7 @@ void Status(const std::string& dir) {
     int done = 0;
     for (const auto& [k, n] : outcomes) done += n;
     total_done += done, total_crashed += crashed;
-    std::cout << "  cell " << cell << " (" << c.CellLabel(cell) << "): " << done << " of " << c.trials_per_cell << " done";
+    std::cout << "  cell " << cell << " (" << c.CellLabel(cell) << "): " << done << " of " << c.TrialsIn(cell) << " done";
     for (const auto& [k, n] : outcomes) std::cout << ", " << n << " " << k;
     if (crashed) std::cout << ", " << crashed << " crashed (run again on resume)";
     if (missing) std::cout << ", " << missing << " not run";
@@ -479,7 +478,7 @@ void Merge(const std::string& dir) {
   json cells = json::array();
   for (int cell = 0; cell < c.cells(); ++cell) {
     std::map<std::string, int> outcomes;
-    for (int i = 0; i < c.trials_per_cell; ++i) {
+    for (int i = 0; i < c.TrialsIn(cell); ++i) {
       json rec;
       if (StateOf(dir, cell, i, &rec) == TrialState::kMissing) {
         missing.push_back(TrialName(cell, i));
@@ -593,7 +592,7 @@ void Tables(const std::string& dir) {
   std::vector<std::string> missing;
   for (int cell = 0; cell < c.cells(); ++cell) {
     by_cell[cell].title = "cell " + std::to_string(cell) + ": " + c.CellLabel(cell);
-    for (int i = 0; i < c.trials_per_cell; ++i) {
+    for (int i = 0; i < c.TrialsIn(cell); ++i) {
       json rec;
       if (StateOf(dir, cell, i, &rec) != TrialState::kDone) {
         missing.push_back(TrialName(cell, i));

@@ -1,5 +1,6 @@
 #include "octsuture/campaign.h"
 
+#include <algorithm>
 #include <cmath>
 #include <filesystem>
 #include <limits>
@@ -125,6 +126,25 @@ int Campaign::cells() const {
   return n;
 }
 
+int Campaign::TrialsIn(int cell) const {
+  if (cell < 0 || cell >= cells()) throw std::out_of_range("campaign: no cell " + std::to_string(cell));
+  return cell_trials.size() == 1 ? cell_trials[0] : cell_trials[static_cast<size_t>(cell)];
+}
+
+int Campaign::trials() const {
+  int n = 0;
+  for (int cell = 0; cell < cells(); ++cell) n += TrialsIn(cell);
+  return n;
+}
+
+int Campaign::MaxTrialsPerCell() const { return *std::max_element(cell_trials.begin(), cell_trials.end()); }
+
+int Campaign::TrialNumber(int cell, int index) const {
+  int n = 0;
+  for (int c = 0; c < cell; ++c) n += TrialsIn(c);
+  return n + index;
+}
+
 std::vector<int> Campaign::CellValues(int cell) const {
   if (cell < 0 || cell >= cells()) throw std::out_of_range("campaign: no cell " + std::to_string(cell));
   std::vector<int> v(axes.size());
@@ -152,8 +172,8 @@ std::uint64_t Campaign::TrialSeed(int cell, int index) const {
 }
 
 Scenario Campaign::TrialScenario(int cell, int index) const {
-  if (index < 0 || index >= trials_per_cell)
-    throw std::out_of_range("campaign: trial " + std::to_string(index) + " of " + std::to_string(trials_per_cell));
+  if (index < 0 || index >= TrialsIn(cell))
+    throw std::out_of_range("campaign: trial " + std::to_string(index) + " of " + std::to_string(TrialsIn(cell)));
   std::vector<Override> ov = set;
   std::vector<std::string> where = set_origins;
   const std::vector<int> v = CellValues(cell);
@@ -214,7 +234,6 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
     }
   }
   c.seed = static_cast<std::uint64_t>(p.Integer(root["seed"], "seed", 0, std::numeric_limits<long long>::max()));
-  c.trials_per_cell = static_cast<int>(p.Integer(root["trials_per_cell"], "trials_per_cell", 1, kMaxTrialsPerCell));
 
   const std::vector<std::pair<std::string, std::string>> keys = ScenarioKeys();
   std::set<std::string> known;
@@ -261,8 +280,22 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
       c.axes.push_back(std::move(a));
     }
   }
-  if (static_cast<long long>(c.cells()) * c.trials_per_cell > kMaxTrials)
-    p.Fail(root, "", "the campaign has " + std::to_string(static_cast<long long>(c.cells()) * c.trials_per_cell) +
+  {
+    const YAML::Node t = root["trials_per_cell"];
+    c.cell_trials.clear();
+    if (t.IsSequence()) {
+      if (static_cast<int>(t.size()) != c.cells())
+        p.Fail(t, "trials_per_cell", "a list of " + std::to_string(t.size()) + " counts for " + std::to_string(c.cells()) +
+                                         " cells; give one count per cell, or one number for all");
+      for (size_t i = 0; i < t.size(); ++i)
+        c.cell_trials.push_back(
+            static_cast<int>(p.Integer(t[i], "trials_per_cell[" + std::to_string(i) + "]", 1, kMaxTrialsPerCell)));
+    } else {
+      c.cell_trials.push_back(static_cast<int>(p.Integer(t, "trials_per_cell", 1, kMaxTrialsPerCell)));
+    }
+  }
+  if (static_cast<long long>(c.cells()) * c.MaxTrialsPerCell() > kMaxTrials)
+    p.Fail(root, "", "the campaign has up to " + std::to_string(static_cast<long long>(c.cells()) * c.MaxTrialsPerCell()) +
                          " trials; at most " + std::to_string(kMaxTrials));
   if (const YAML::Node w = root["wounds"]) {
     p.CheckMap(w, "wounds", {"random", "shapes", "width_m", "depth_m", "tilt_rad"});
