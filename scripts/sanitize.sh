@@ -2,7 +2,7 @@
 # The test suite built with AddressSanitizer and UndefinedBehaviorSanitizer
 # (GCC) into build-asan/, and run; any report fails the test that made it.
 #
-#   scripts/sanitize.sh           the fast tests of the core and the bench links (61; as CI runs them:
+#   scripts/sanitize.sh           the fast tests of the core (the campaign files too) and the bench links (as CI runs them:
 #                                 a clean build of these takes about 3 min on 2 cores)
 #   scripts/sanitize.sh --unit    every fast test (ctest -L unit; with the calibration, perception and
 #                                 planning libraries: about 8 min to build on 2 cores)
@@ -22,7 +22,7 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTSUTURE_BUILD
   "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" "-DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test output_file_test egm_stream_test)
+core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test campaign_test output_file_test egm_stream_test)
 case "${1:-}" in
   --all)
     cmake --build "$build" -j "$jobs" >/dev/null
