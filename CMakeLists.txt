@@ -203,7 +203,7 @@ if(OCTSUTURE_BUILD_TESTS)
 endif()
 
 if(OCTSUTURE_FUZZ)
-  foreach(reader scenario urdf octraw nrrd)
+  foreach(reader scenario campaign urdf octraw nrrd)
     add_executable(fuzz_${reader} fuzz/fuzz_${reader}.cc)
     target_link_libraries(fuzz_${reader} PRIVATE octsuture_core)
     target_compile_options(fuzz_${reader} PRIVATE -fsanitize=fuzzer)

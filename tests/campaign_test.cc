@@ -136,9 +136,19 @@ TEST(Campaign, BadFilesAreRefusedNamingTheFileAndTheKey) {
       {"missing key", "name: grid\nbase: " + kBase + "\nseed: 7\n", {"bad_11.yaml", "'trials_per_cell' is missing"}},
       {"bad wound range", Header() + "wounds:\n  random: true\n  width_m: [4e-3, 3e-3]\n",
        {"bad_12.yaml:7", "wounds.width_m", "low end exceeds"}},
+      {"too many cells", Header() + "axes:\n  robot.repeatability_m: [" + [] {
+         std::string v;
+         for (int i = 0; i < 17; ++i) v += (i ? ", " : "") + std::to_string(i) + "e-6";
+         return v;
+       }() + "]\n  grasp.error.arc_position_m: [" + [] {
+         std::string v;
+         for (int i = 0; i < 17; ++i) v += (i ? ", " : "") + std::to_string(i) + "e-5";
+         return v;
+       }() + "]\n",
+       {"bad_13.yaml:7", "289 cells", "at most 256"}},
       {"a count per cell for other cells", "name: grid\nbase: " + kBase + "\nseed: 7\ntrials_per_cell: [3, 4, 5]\n"
                                             "axes:\n  tissue.material: [phantom, porcine_skin]\n",
-       {"bad_13.yaml:4", "trials_per_cell", "3 counts for 2 cells"}},
+       {"bad_14.yaml:4", "trials_per_cell", "3 counts for 2 cells"}},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     const std::string path = Write("bad_" + std::to_string(i) + ".yaml", cases[i].text);

@@ -24,6 +24,9 @@ using yaml_file::Where;
 
 constexpr std::uintmax_t kMaxCampaignBytes = 1u << 20;
 constexpr int kMaxTrialsPerCell = 100000;
+// cells: every one's scenario is loaded before the campaign starts (about
+// 2 ms each); a larger grid is better split into campaigns
+constexpr long long kMaxCells = 256;
 constexpr long long kMaxTrials = 10000000;  // cells × trials per cell
 
 // a node's value as YAML text, lists and maps in flow style ("[1, 2]")
@@ -278,6 +281,11 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
         a.origins.push_back(Where(path, v.Mark()) + ": " + where_key + "[" + std::to_string(i) + "]");
       }
       c.axes.push_back(std::move(a));
+      long long cells = 1;
+      for (const auto& ax : c.axes) cells *= static_cast<long long>(ax.values.size());
+      if (cells > kMaxCells)
+        p.Fail(kv.first, where_key, "the axes so far cross into " + std::to_string(cells) + " cells; a campaign has at most " +
+                                        std::to_string(kMaxCells) + " (split it into campaigns)");
     }
   }
   {
