@@ -415,6 +415,12 @@ TEST(Cli, ACampaignResumesOnlyWhatIsMissingOrCrashed) {
     EXPECT_GE(hi, rmse);
     EXPECT_TRUE(std::filesystem::exists(dir + "/tables/tables.md") && std::filesystem::exists(dir + "/tables/tables.tex"));
   }
+  // a second engine into the folder while one holds it is refused
+  {
+    const Result held = RunShell("flock " + dir + "/.engine.lock " + OCTSUTURE_CLI + " campaign run " + file + " --out " + dir + " 2>&1");
+    EXPECT_EQ(held.status, 1) << held.output;
+    EXPECT_NE(held.output.find("another `octsuture campaign run` is running into this folder"), std::string::npos) << held.output;
+  }
   // another campaign into the same folder is refused, the folder untouched
   std::ofstream(out + "/other.yaml") << "name: tiny\nbase: " << kDefault << "\nseed: 6\ntrials_per_cell: 2\n";
   const Result other = RunCli("campaign run " + out + "/other.yaml --out " + dir);

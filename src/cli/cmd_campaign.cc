@@ -15,6 +15,7 @@
 
 #include <fcntl.h>
 #include <spawn.h>
+#include <sys/file.h>
 #include <sys/wait.h>
 #include <unistd.h>
 
@@ -381,9 +382,33 @@ void SubmitToSlurm(const std::string& dir_in, const Campaign& c, const std::vect
             << "`octsuture campaign status " << dir << "` follows it, `campaign merge " << dir << "` gathers it\n";
 }
 
+// An exclusive lock on DIR/.engine.lock for as long as it lives: one engine
+// at a time runs or submits a folder's trials (two would run the same ones).
+// The lock goes with the process, however it ends.
+class EngineLock {
+ public:
+  explicit EngineLock(const std::string& dir) : path_(dir + "/.engine.lock") {
+    fd_ = ::open(path_.c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+    if (fd_ < 0) throw std::runtime_error(path_ + ": cannot open the engine's lock: " + std::strerror(errno));
+    if (::flock(fd_, LOCK_EX | LOCK_NB) != 0) {
+      ::close(fd_);
+      throw std::runtime_error(dir + ": another `octsuture campaign run` is running into this folder (" + path_ +
+                               " is held); wait for it or stop it first");
+    }
+  }
+  ~EngineLock() { ::close(fd_); }
+  EngineLock(const EngineLock&) = delete;
+  EngineLock& operator=(const EngineLock&) = delete;
+
+ private:
+  std::string path_;
+  int fd_ = -1;
+};
+
 void RunCampaign(const RunArgs& a) {
   const Campaign given = LoadCampaign(a.campaign);
   const std::string dir = PrepareCampaignFolder(given, a.out);
+  const EngineLock lock(dir);
   const Campaign c = FolderCampaign(dir);
   int done_before = 0;
   const std::vector<std::pair<int, int>> todo = TrialsToRun(dir, c, &done_before);
