@@ -264,8 +264,9 @@ OCTSUTURE_CLONES void AccumulateSquares(const std::uint16_t* x, int n, std::uint
 // out = common + Σ_j kernel_j · g[· + J − j] (split complex), the noise
 // floor's depth bins from the white draws g
 OCTSUTURE_CLONES void FilterNoise(const float* g_re, const float* g_im, const std::complex<float>* kernel, int half,
-                                  const float* common, int nd, float* out_re, float* out_im, float* interleaved) {
-  for (int i = 0; i < nd; ++i) out_re[i] = common[2 * i], out_im[i] = common[2 * i + 1];
+                                  const float* common_re, const float* common_im, int nd, float* out_re, float* out_im,
+                                  float* interleaved) {
+  for (int i = 0; i < nd; ++i) out_re[i] = common_re[i], out_im[i] = common_im[i];
   for (int j = -half; j <= half; ++j) {
     const float kr = kernel[j + half].real(), ki = kernel[j + half].imag();
     const float* gr = g_re + half - j;
@@ -364,8 +365,7 @@ struct AscanProcessor::Impl {
   int flagged = 0, var_count = 0;
   std::vector<std::complex<float>> kernel;  // taps −J … J of the transform of window × σ, over √n
   int half = 0;                             // J
-  std::vector<float> common;                // the flagged A-scans' common part, the kept bins, interleaved
-  std::vector<float> common_re, common_im;  // the same, split
+  std::vector<float> common_re, common_im;  // the flagged A-scans' common part, the kept bins
   struct Scratch {
     float* in = nullptr;
     fftwf_complex* cin = nullptr;
@@ -501,8 +501,6 @@ bool AscanProcessor::PrepareNoiseFloor() {
     I.model_in[i][0] = c.real(), I.model_in[i][1] = c.imag();
   }
   fftwf_execute_dft(I.plan_model, I.model_in, I.model_out);
-  I.common.resize(2 * depth);
-  for (int d = 0; d < depth; ++d) I.common[2 * d] = I.model_out[c0 + d][0], I.common[2 * d + 1] = I.model_out[c0 + d][1];
   I.common_re.resize(depth), I.common_im.resize(depth);
   for (int d = 0; d < depth; ++d) I.common_re[d] = I.model_out[c0 + d][0], I.common_im[d] = I.model_out[c0 + d][1];
   return true;
@@ -594,7 +592,7 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
         }
         Out* o = out + static_cast<size_t>(a) * depth;
         if constexpr (std::is_same_v<Out, float>) {
-          FilterNoise(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common.data(), depth, s.o_re.data(),
+          FilterNoise(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common_re.data(), I.common_im.data(), depth, s.o_re.data(),
                       s.o_im.data(), &s.out[c0][0]);
           PowerToDb(&s.out[c0][0], depth, o);
         } else {
