@@ -91,6 +91,24 @@ TrialState StateOf(const std::string& dir, int cell, int index, json* record = n
   return j.value("crashed", false) ? TrialState::kCrashed : TrialState::kDone;
 }
 
+// A trial's CSV row, then its record (a record names a finished trial):
+// its place in the campaign, its outcome, and the trial's own record where
+// it produced one
+void WriteTrial(const std::string& dir, const Campaign& c, int cell, int index, const sim::TrialRecord& r,
+                bool crashed, const json* record) {
+  const int trial = c.TrialNumber(cell, index);
+  json j = {{"cell", cell}, {"index", index}, {"cell_label", c.CellLabel(cell)}, {"seed", r.s.seed},
+            {"outcome", sim::TrialOutcomeName(r.outcome)}, {"stage", r.estimates.stage},
+            {"message", record ? r.message : r.estimates.message}, {"crashed", crashed}};
+  if (record) {
+    j["record"] = *record;
+    j["record"]["trial"] = trial;
+  }
+  WriteFileAtomically(RowPath(dir, cell, index),
+                      std::to_string(cell) + "," + std::to_string(index) + "," + TrialCsvRow(trial, r) + "\n");
+  WriteFileAtomically(RecordPath(dir, cell, index), j.dump(1) + "\n");
+}
+
 // the record and CSV row of a trial that produced no TrialRecord (its
 // scenario did not load, its process died)
 void WriteFailure(const std::string& dir, const Campaign& c, int cell, int index, const std::string& stage,
@@ -106,11 +124,7 @@ void WriteFailure(const std::string& dir, const Campaign& c, int cell, int index
   r.message = stage + ": " + message;
   r.estimates.stage = stage;
   r.estimates.message = message;
-  json j = {{"cell", cell}, {"index", index}, {"cell_label", c.CellLabel(cell)}, {"seed", r.s.seed},
-            {"outcome", "failed"}, {"stage", stage}, {"message", message}, {"crashed", crashed}};
-  WriteFileAtomically(RowPath(dir, cell, index), std::to_string(cell) + "," + std::to_string(index) + "," +
-                                                     TrialCsvRow(c.TrialNumber(cell, index), r) + "\n");
-  WriteFileAtomically(RecordPath(dir, cell, index), j.dump(1) + "\n");
+  WriteTrial(dir, c, cell, index, r, crashed, nullptr);
 }
 
 // ---- campaign trial (one trial, in its own process)
@@ -147,15 +161,8 @@ void RunOneTrial(const TrialArgs& a) {
     WriteFailure(a.dir, c, a.cell, a.index, "trial", e.what(), false);
     return;
   }
-  const int trial = c.TrialNumber(a.cell, a.index);
-  json j = {{"cell", a.cell}, {"index", a.index}, {"cell_label", c.CellLabel(a.cell)}, {"seed", s.seed},
-            {"outcome", sim::TrialOutcomeName(r.outcome)}, {"stage", r.estimates.stage}, {"message", r.message},
-            {"crashed", false}, {"record", TrialJson(r)}};
-  j["record"]["trial"] = trial;
-  // the row first: a record names a finished trial
-  WriteFileAtomically(RowPath(a.dir, a.cell, a.index),
-                      std::to_string(a.cell) + "," + std::to_string(a.index) + "," + TrialCsvRow(trial, r) + "\n");
-  WriteFileAtomically(RecordPath(a.dir, a.cell, a.index), j.dump(1) + "\n");
+  const json record = TrialJson(r);
+  WriteTrial(a.dir, c, a.cell, a.index, r, false, &record);
   std::cerr << "  " << (r.complete() ? std::string("complete") : std::string(sim::TrialOutcomeName(r.outcome)) + ": " + r.message)
             << " (" << r.wall_s << " s)\n";
 }
