@@ -18,6 +18,7 @@ namespace octsuture {
 namespace {
 
 using yaml_file::Cut;
+using yaml_file::FormatNumber;
 using yaml_file::Shown;
 using yaml_file::Suggest;
 using yaml_file::Where;
@@ -197,15 +198,13 @@ Scenario Campaign::TrialScenario(int cell, int index) const {
     const double depth = wounds.depth_lo_m + u(rng) * (wounds.depth_hi_m - wounds.depth_lo_m);
     const double roll = wounds.tilt_rad * (2.0 * u(rng) - 1.0), pitch = wounds.tilt_rad * (2.0 * u(rng) - 1.0);
     Scenario probe = LoadScenario(base, ov, where);  // (the block's yaw as the cell has it)
-    std::ostringstream rpy;
-    rpy.precision(17);
-    rpy << "[" << roll << ", " << pitch << ", " << probe.scene.tissue_block.rpy_rad.z() << "]";
     const std::string drawn = file + ": wounds (trial " + std::to_string(index) + " of cell " + std::to_string(cell) + ")";
-    std::ostringstream w, d;
-    w.precision(17), d.precision(17);
-    w << width, d << depth;
-    for (const auto& [k, val] : std::vector<Override>{{"wound.shape", shape}, {"wound.width_m", w.str()},
-                                                       {"wound.depth_m", d.str()}, {"scene.tissue_block.rpy_rad", rpy.str()}}) {
+    for (const auto& [k, val] : std::vector<Override>{
+             {"wound.shape", shape},
+             {"wound.width_m", FormatNumber(width)},
+             {"wound.depth_m", FormatNumber(depth)},
+             {"scene.tissue_block.rpy_rad", "[" + FormatNumber(roll) + ", " + FormatNumber(pitch) + ", " +
+                                                FormatNumber(probe.scene.tissue_block.rpy_rad.z()) + "]"}}) {
       ov.emplace_back(k, val);
       where.push_back(drawn + " " + k + "=" + val);
     }
@@ -343,11 +342,10 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
       if (c.wounds.random) {
         Campaign extreme = c;
         extreme.wounds.random = false;
-        std::ostringstream w, d, t;
-        w.precision(17), d.precision(17), t.precision(17);
-        w << c.wounds.width_hi_m, d << c.wounds.depth_hi_m, t << "[" << c.wounds.tilt_rad << ", " << -c.wounds.tilt_rad << ", 0]";
-        for (const auto& [k, v] : std::vector<Override>{{"wound.width_m", w.str()}, {"wound.depth_m", d.str()},
-                                                        {"scene.tissue_block.rpy_rad", t.str()}}) {
+        const std::string tilt = "[" + FormatNumber(c.wounds.tilt_rad) + ", " + FormatNumber(-c.wounds.tilt_rad) + ", 0.0]";
+        for (const auto& [k, v] : std::vector<Override>{{"wound.width_m", FormatNumber(c.wounds.width_hi_m)},
+                                                        {"wound.depth_m", FormatNumber(c.wounds.depth_hi_m)},
+                                                        {"scene.tissue_block.rpy_rad", tilt}}) {
           extreme.set.emplace_back(k, v);
           extreme.set_origins.push_back(Where(path, root["wounds"].Mark()) + ": wounds (the widest and deepest wound drawn) " + k + "=" + v);
         }

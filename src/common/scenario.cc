@@ -33,6 +33,7 @@ std::string ProjectPath(const std::string& relative) {
 namespace {
 
 using yaml_file::Cut;
+using yaml_file::FormatNumber;
 using yaml_file::Quoted;
 using yaml_file::Shown;
 using yaml_file::Suggest;
@@ -652,14 +653,6 @@ Scenario Load(const std::string& path, const std::vector<Override>& overrides, c
 }
 
 // ---- writing
-
-std::string FormatNumber(double x) {
-  char buf[64];
-  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, x);  // shortest text that reads back exactly
-  std::string t(buf, ptr);
-  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // keep it a float for readers
-  return t;
-}
 
 struct Writer : Visitor {
   YAML::Node root{YAML::NodeType::Map};

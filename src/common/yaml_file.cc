@@ -1,6 +1,7 @@
 #include "yaml_file.h"
 
 #include <algorithm>
+#include <charconv>
 #include <filesystem>
 #include <fstream>
 #include <sstream>
@@ -70,6 +71,14 @@ std::string Quoted(const std::string& text) {
   q += text;
   q += '\'';
   return q;
+}
+
+std::string FormatNumber(double x) {
+  char buf[64];
+  const auto [ptr, ec] = std::to_chars(buf, buf + sizeof buf, x);  // shortest text that reads back exactly
+  std::string t(buf, ptr);
+  if (t.find_first_of(".eEn") == std::string::npos) t += ".0";  // keep it a float for readers
+  return t;
 }
 
 std::string Shown(const YAML::Node& n) {

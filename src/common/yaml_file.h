@@ -26,6 +26,9 @@ std::string Cut(const std::string& text);
 std::string Quoted(const std::string& text);
 // a node as an error shows it: its text cut, or "a list", "a map", "nothing"
 std::string Shown(const YAML::Node& n);
+// a number as YAML text that reads back to the same double (the shortest
+// such; a float for readers: "2.0", not "2")
+std::string FormatNumber(double x);
 // " (did you mean 'k'?)" for a near miss among known, else ""
 std::string Suggest(const std::string& key, const std::set<std::string>& known);
 
