@@ -51,7 +51,7 @@ InsertionResult RunInsertion(World& world, const InsertionOptions& opt) {
   const Workcell& w = world.workcell();
   const TrialTruth& truth = world.truth();
   const Tissue& tissue = world.tissue();
-  const NeedleGeometry& g = s.needle;
+  const NeedleGeometry& g = truth.needle;  // the true needle, as the scripted stitch is made from the truth
   const double r = g.radius_m();
   // The stitch frame S: in the B-scan plane (z = −z_O), x along the
   // unwounded surface's line in that plane, y up from it (as T's when the

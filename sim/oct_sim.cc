@@ -536,13 +536,24 @@ double GeomHit(int type, const mjtNum* pos, const mjtNum* mat, const mjtNum* siz
 
 }  // namespace
 
-void SimOctScanner::TraceInto(const Eigen::Vector2d& lat, BeamEvents* ev) const {
+Eigen::Vector2d SimOctScanner::TrueLateral(const Eigen::Vector2d& lat) const {
+  if (!s_.errors.scanner_geometry) return lat;
+  const auto& g = s_.oct.galvo;
+  const double fx = s_.oct.field_of_view_m.x(), fz = s_.oct.field_of_view_m.z();
+  const double u = (lat.x() - 0.5 * fx) / (0.5 * fx), v = (lat.y() - 0.5 * fz) / (0.5 * fz);
+  const double z = lat.y() + g.nonlinearity * fz * v * v * v;
+  const double x = lat.x() + g.nonlinearity * fx * u * u * u + g.axis_skew_rad * (z - 0.5 * fz);
+  return {x, z};
+}
+
+void SimOctScanner::TraceInto(const Eigen::Vector2d& commanded, BeamEvents* ev) const {
   const World& w = *world_;
   const auto& op = s_.oct.optics;
   ev->clear();
+  const Eigen::Vector2d lat = TrueLateral(commanded);
   // the beam in O, then W
   Eigen::Vector3d o_O, d_O;
-  if (op.geometry == "fan") {
+  if (op.geometry == "fan" || s_.errors.scanner_geometry) {
     const Eigen::Vector3d pivot(0.5 * s_.oct.field_of_view_m.x(), -op.fan_pivot_m, 0.5 * s_.oct.field_of_view_m.z());
     d_O = (Eigen::Vector3d(lat.x(), 0.0, lat.y()) - pivot).normalized();
     o_O = pivot + d_O * (op.fan_pivot_m - op.beam_start_m);

@@ -102,6 +102,10 @@ class SimOctScanner : public OctScanner {
   // taken in (Acquire takes in the world — deformed tissue, arm, suture —
   // when it starts; Refresh does it on demand)
   BeamEvents Trace(const Eigen::Vector2d& lateral_O);
+  // where the beam commanded to lateral (x_O, z_O) meets the zero-delay
+  // plane: the commanded place itself, or with errors.scanner_geometry the
+  // place the galvanometers' errors (oct.galvo) move it to
+  Eigen::Vector2d TrueLateral(const Eigen::Vector2d& lateral_O) const;
   void Refresh();
   void set_threads(int n) { threads_ = n < 1 ? 0 : n; }  // 0: OctThreads()
   // without the tissue block (a calibration on the bare stage)

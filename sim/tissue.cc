@@ -26,7 +26,7 @@ Pose TissueFrameInBench(const Scenario& s) {
 Tissue::Tissue(const Scenario& s, const Pose& X_WT)
     : X_WT_(X_WT),
       size_T_(s.scene.tissue_block.size_m.x(), s.scene.tissue_block.size_m.z(), s.scene.tissue_block.size_m.y()),
-      wound_(s.wound, s.tissue, s.seed) {
+      wound_(s.wound, s.tissue, s.seed, s.errors.wound_variation) {
   const auto& m = s.tissue.mesh;
   const double hx = 0.5 * size_T_.x(), hz = 0.5 * size_T_.z();
   const double margin = 1.5e-3;  // fine mesh beyond the wound's rims

@@ -26,6 +26,9 @@ class Tissue {
   ~Tissue();
 
   const Pose& X_WT() const { return X_WT_; }
+  // the block moved on the stage (settling): its frame, and with it every
+  // node, the wound and the deformation, rigidly
+  void SetX_WT(const Pose& X_WT) { X_WT_ = X_WT; }
   const WoundShape& wound() const { return wound_; }
   const HexGrid& grid() const { return grid_; }
   const Eigen::Vector3d& size_T() const { return size_T_; }  // x, y (thickness), z extents

@@ -44,7 +44,10 @@ void Evaluate(const ProcedureRecord& p, World& world, TrialEvaluation* e) {
     e->X_WO_error_rad = RotationError(c.X_WO, e->truth.X_WO);
   }
   if (!p.wound_bscan.voxels.empty()) {
-    e->true_wound = TrueWoundAlongBscan(world.tissue(), e->truth.X_WO, p.wound_bscan.pattern);
+    // where the block was when it was scanned (before any settling)
+    const Pose X_WO_seen = world.tissue_settled() ? Pose(world.tissue().X_WT() * world.placed_X_WT().inverse() * e->truth.X_WO)
+                                                  : e->truth.X_WO;
+    e->true_wound = TrueWoundAlongBscan(world.tissue(), X_WO_seen, p.wound_bscan.pattern);
     if (p.wound.ok && e->true_wound.ok) {
       e->has_keypoints = true;
       e->keypoint_error_m = {(p.wound.start.p_O - e->true_wound.start_O).norm(),

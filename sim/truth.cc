@@ -16,7 +16,20 @@ TrialTruth SampleTruth(const Scenario& s, const Workcell& w) {
     t.grasp.tilt_rad += s.grasp.error.tilt_rad * u(rng);
     t.grasp.twist_rad += s.grasp.error.twist_rad * u(rng);
   }
-  t.X_EN = w.X_ED * GraspToX_DN(s.needle, t.grasp);
+  t.needle = s.needle;
+  if (s.errors.needle_manufacture) {
+    std::mt19937_64 nr(s.seed ^ 0x6e6565646c65ULL);
+    const double radius = s.needle.radius_m() * (1.0 + s.needle_manufacture.radius_fraction * u(nr));
+    t.needle.arc_length_m = s.needle.arc_length_m * (1.0 + s.needle_manufacture.arc_length_fraction * u(nr));
+    t.needle.set_radius_m = radius;
+  }
+  if (s.errors.tissue_settling) {
+    std::mt19937_64 sr(s.seed ^ 0x736574746c65ULL);
+    const double sink = s.tissue.settling.sink_m * 0.5 * (1.0 + u(sr));
+    const double sx = s.tissue.settling.shift_m * u(sr), sz = s.tissue.settling.shift_m * u(sr);
+    t.tissue_settle_T = Eigen::Vector3d(sx, -sink, sz);
+  }
+  t.X_EN = w.X_ED * GraspToX_DN(t.needle, t.grasp);
   const Eigen::Vector3d dp(u(rng), u(rng), u(rng));
   Eigen::Vector3d axis(gauss(rng), gauss(rng), gauss(rng));
   axis.normalize();

@@ -14,6 +14,10 @@ struct TrialTruth {
   Pose X_EN;        // true needle frame in the flange frame
   Pose X_WO;        // true OCT frame in W
   KinematicErrors kinematics;  // the true arm's parameters against the URDF's (empty: none)
+  NeedleGeometry needle;       // the true needle (the model where errors.needle_manufacture is off)
+  // the tissue block's settling before the insertion, in T (zero where
+  // errors.tissue_settling is off): the block's frame moves by it
+  Eigen::Vector3d tissue_settle_T = Eigen::Vector3d::Zero();
 };
 
 // Grasp: uniform within grasp.error around the nominal (when errors.grasp);
@@ -22,7 +26,12 @@ struct TrialTruth {
 // errors (when errors.robot_accuracy): per joint, its origin shift uniform
 // per axis, its zero offset uniform, its axis tilted by a uniform angle
 // about a uniform direction perpendicular to it — from a stream of their
-// own, so that switching them leaves the other draws as they were.
+// own, so that switching them leaves the other draws as they were; so are
+// the true needle's radius and length (errors.needle_manufacture: each the
+// model's times 1 + a uniform draw within ±needle_manufacture.*; the grasp
+// holds the true needle) and the tissue's settling (errors.tissue_settling:
+// down by a uniform draw in [0, tissue.settling.sink_m], along x_T and z_T
+// by uniform draws within ±tissue.settling.shift_m).
 TrialTruth SampleTruth(const Scenario& s, const Workcell& w);
 
 }  // namespace octsuture::sim

@@ -61,6 +61,7 @@ NeedleTissueParams ContactParams(const Scenario& s) {
 World::World(const Scenario& s, const std::string& source, const WorldOptions& opt)
     : s_(s), w_(Workcell::FromScenario(s, source)), truth_(SampleTruth(s_, w_)), opt_(opt) {
   tissue_ = std::make_unique<Tissue>(s_, w_.X_LW.inverse() * TissueFrameInBench(s_));
+  placed_X_WT_ = tissue_->X_WT();
   SceneOptions so;
   so.offscreen_width = opt.offscreen_width;
   so.offscreen_height = opt.offscreen_height;
@@ -70,7 +71,10 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
   // pipeline's workcell keeps the URDF's)
   true_w_ = w_;
   true_w_.robot = w_.robot.WithKinematicErrors(truth_.kinematics);
-  scene_ = std::make_unique<Scene>(s_, true_w_, truth_.X_EN, *tissue_, so);
+  // the scene holds the true needle (errors.needle_manufacture)
+  Scenario true_s = s_;
+  true_s.needle = truth_.needle;
+  scene_ = std::make_unique<Scene>(true_s, true_w_, truth_.X_EN, *tissue_, so);
   scene_->SetJointPositions(s_.robot.q_home_rad);
   // the world's own collision model: the true arm and grasp; the needle may
   // go into the tissue (the interaction below takes over), nothing else may
@@ -85,9 +89,9 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
   arm_ = std::make_unique<SimArm>(scene_.get(), true_w_.robot, &*bare_checker_, ao);
   scanner_ = std::make_unique<SimOctScanner>(s_, *scene_, *tissue_, truth_.X_WO);
   scanner_->set_image_tissue(false);
-  contact_ = std::make_unique<NeedleTissue>(tissue_.get(), s_.needle, ContactParams(s_));
+  contact_ = std::make_unique<NeedleTissue>(tissue_.get(), truth_.needle, ContactParams(s_));
   needle_body_ = mj_name2id(scene_->model(), mjOBJ_BODY, "needle");
-  const NeedleGeometry& g = s_.needle;
+  const NeedleGeometry& g = truth_.needle;
   probe_N_.push_back(g.p_NTip());
   const double L = g.body_length_m();
   const int n = std::max(2, static_cast<int>(std::ceil(L / 0.5e-3)));
@@ -154,7 +158,8 @@ void World::CloseJaws() {
   X_EN_now_ = scene_->HolderPose().inverse() * X_WN_held_;
   scene_->SetNeedleInHolder(X_EN_now_);
   account_.regrasps += 1;
-  account_.regrasp_arc_m = GraspArcPosition(s_.needle, w_.X_ED, X_EN_now_) - GraspArcPosition(s_.needle, w_.X_ED, truth_.X_EN);
+  account_.regrasp_arc_m =
+      GraspArcPosition(truth_.needle, w_.X_ED, X_EN_now_) - GraspArcPosition(truth_.needle, w_.X_ED, truth_.X_EN);
   // the slide and the leg after it continue the stroke before them
   merged_moves_ += arm_->moves() - moves_at_open_ + 1;
   // the world's collision model on the grasp the jaws now hold
@@ -169,12 +174,26 @@ void World::Step(double t) {
   if (coupled && t >= next_update_s_) {
     next_update_s_ = t + opt_.coupling_period_s;
     mjData* d = scene_->data();
-    const Pose X_WT = tissue_->X_WT();
+    Pose X_WT = tissue_->X_WT();
     const Pose X_WN = scene_->BodyPose("needle");
-    const Pose X_TN = X_WT.inverse() * X_WN;
+    Pose X_TN = X_WT.inverse() * X_WN;
     // far from the tissue with nothing held, the interaction has nothing to do
-    const bool idle = contact_->tip_state() == NeedleTissue::Tip::kOutside && contact_->track_points() == 0 &&
-                      !NeedleNearTissue(X_TN);
+    bool idle = contact_->tip_state() == NeedleTissue::Tip::kOutside && contact_->track_points() == 0 &&
+                !NeedleNearTissue(X_TN);
+    // the block has settled by the time the needle first comes near it
+    // (errors.tissue_settling; after the wound scan, before the insertion)
+    if (!idle && !settled_) {
+      settled_ = true;
+      if (!truth_.tissue_settle_T.isZero()) {
+        Pose settle = Pose::Identity();
+        settle.translation() = truth_.tissue_settle_T;
+        tissue_->SetX_WT(X_WT * settle);
+        scene_->SyncTissue(*tissue_);
+        X_WT = tissue_->X_WT();
+        X_TN = X_WT.inverse() * X_WN;
+        idle = !NeedleNearTissue(X_TN);  // (sunk, it may be out of reach for a moment yet)
+      }
+    }
     Eigen::Vector3d F_W = Eigen::Vector3d::Zero(), torque = Eigen::Vector3d::Zero();
     if (!idle) {
       const size_t before = contact_->crossings().size();
@@ -183,7 +202,7 @@ void World::Step(double t) {
         account_.crossing_move.push_back(arm_->moves() - merged_moves_);
       F_W = X_WT.linear() * contact_->Force_T();
       // the tissue's force on the needle, applied at the tip
-      const Eigen::Vector3d tip_W = X_WN * s_.needle.p_NTip();
+      const Eigen::Vector3d tip_W = X_WN * truth_.needle.p_NTip();
       const Eigen::Vector3d com(d->xipos[3 * needle_body_], d->xipos[3 * needle_body_ + 1],
                                 d->xipos[3 * needle_body_ + 2]);
       torque = (tip_W - com).cross(F_W);

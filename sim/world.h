@@ -127,6 +127,10 @@ class World {
   // the true grasp now (truth().X_EN until a regrasp)
   const Pose& true_X_EN() const { return X_EN_now_; }
   const StitchAccount& stitch() const { return account_; }
+  // the tissue block's pose as placed, before any settling (the one the
+  // wound scan saw; tissue().X_WT() is the pose now); evaluation only
+  const Pose& placed_X_WT() const { return placed_X_WT_; }
+  bool tissue_settled() const { return settled_ && !truth_.tissue_settle_T.isZero(); }
   // the needle's pose in T now, and in the true O (truth)
   Pose X_TN() const;
   Pose TrueX_ON() const;
@@ -157,6 +161,8 @@ class World {
   StitchAccount account_;
   bool placed_ = false;
   bool jaws_open_ = false;
+  bool settled_ = false;        // the settling's moment has come (errors.tissue_settling)
+  Pose placed_X_WT_ = Pose::Identity();
   Pose X_WN_held_ = Pose::Identity();  // the needle while the jaws are open
   Pose X_EN_now_ = Pose::Identity();
   int moves_at_open_ = 0, merged_moves_ = 0;

@@ -18,7 +18,7 @@ double SmoothStep(double t) {
 
 }  // namespace
 
-WoundShape::WoundShape(const Scenario::Wound& wound, const Scenario::Tissue& tissue, std::uint64_t seed)
+WoundShape::WoundShape(const Scenario::Wound& wound, const Scenario::Tissue& tissue, std::uint64_t seed, bool vary)
     : w_(wound), roughness_rms_(tissue.roughness_rms_m) {
   std::mt19937_64 rng(seed ^ 0x9e3779b97f4a7c15ULL);
   std::uniform_real_distribution<double> u01(0.0, 1.0);
@@ -36,13 +36,28 @@ WoundShape::WoundShape(const Scenario::Wound& wound, const Scenario::Tissue& tis
     const double wavelength = wound.length_m * (0.6 + 1.4 * u01(rng));
     shape_.push_back({0.0, kTwoPi / wavelength, kTwoPi * u01(rng), 2.0 * u01(rng) - 1.0});
   }
+  // drawn after the rest, so that they stay as they were
+  if (vary)
+    for (int i = 0; i < 6; ++i) {
+      const double wavelength = wound.variation.wavelength_m * (0.5 + u01(rng));
+      variation_.push_back({0.0, kTwoPi / wavelength, kTwoPi * u01(rng), 1.0});
+    }
+}
+
+double WoundShape::Variation(int first, double z) const {
+  if (variation_.empty()) return 0.0;
+  double v = 0.0;
+  for (int i = first; i < first + 3; ++i)
+    v += variation_[i].amplitude * std::sin(variation_[i].kz * z + variation_[i].phase) / 3.0;
+  return v;
 }
 
 double WoundShape::CentreX(double z) const {
-  if (w_.shape != "random") return w_.offset_m;
+  const double varied = w_.offset_m + w_.variation.centre_m * Variation(0, z);
+  if (w_.shape != "random") return varied;
   double c = 0.0;
   for (int i = 6; i < 9; ++i) c += shape_[i].amplitude * std::sin(shape_[i].kz * z + shape_[i].phase) / 3.0;
-  return w_.offset_m + w_.perturbation * 0.5 * w_.width_m * c;
+  return varied + w_.perturbation * 0.5 * w_.width_m * c;
 }
 
 double WoundShape::HalfWidth(double z) const {
@@ -52,7 +67,7 @@ double WoundShape::HalfWidth(double z) const {
     for (int i = 3; i < 6; ++i) v += shape_[i].amplitude * std::sin(shape_[i].kz * z + shape_[i].phase) / 3.0;
     hw *= 1.0 + w_.perturbation * v;
   }
-  return hw;
+  return hw * (1.0 + w_.variation.width_fraction * Variation(3, z));
 }
 
 double WoundShape::WoundDepth(double x, double z) const {

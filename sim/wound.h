@@ -13,8 +13,10 @@ namespace octsuture::sim {
 
 class WoundShape {
  public:
-  // random shapes and roughness are drawn from `seed`
-  WoundShape(const Scenario::Wound& wound, const Scenario::Tissue& tissue, std::uint64_t seed);
+  // random shapes, roughness and the variation along the wound are drawn
+  // from `seed`; `vary`: every shape's centre line and width vary along the
+  // wound by wound.variation (errors.wound_variation)
+  WoundShape(const Scenario::Wound& wound, const Scenario::Tissue& tissue, std::uint64_t seed, bool vary = false);
 
   // depth of the wound below the unwounded surface at (x, z), ≥ 0
   double WoundDepth(double x_m, double z_m) const;
@@ -24,6 +26,8 @@ class WoundShape {
   double CentreX(double z_m) const;
   double HalfWidth(double z_m) const;
   const Scenario::Wound& params() const { return w_; }
+  // errors.wound_variation's sum of sinusoids first..first+2 at z, in [−1, 1] (0: off)
+  double Variation(int first, double z_m) const;
 
  private:
   Scenario::Wound w_;
@@ -31,6 +35,7 @@ class WoundShape {
   struct Mode { double kx, kz, phase, amplitude; };
   std::vector<Mode> roughness_;  // sum of sinusoids, scaled to the RMS
   std::vector<Mode> shape_;      // random shape: slow variations along z
+  std::vector<Mode> variation_;  // errors.wound_variation: three for the centre, three for the width (empty: off)
 };
 
 }  // namespace octsuture::sim

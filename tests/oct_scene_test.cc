@@ -175,5 +175,49 @@ TEST(OctScene, FanBeamsMeetAFlatSurfaceAtTheirSlantDistance) {
   }
 }
 
+// errors.scanner_geometry: each beam leaves the fan's pivot toward the place
+// the galvanometers' errors move its commanded lateral to; the tissue's entry
+// point, projected from the pivot onto the zero-delay plane, lands there
+TEST(OctScene, TheGalvanometersErrorsMoveEachBeamToItsPredictedPlace) {
+  NeedleWorld world("fan");
+  Scenario s = world.s;
+  s.errors.scanner_geometry = true;
+  s.oct.optics.geometry = "telecentric";  // the switch makes the fan itself
+  constexpr double kNonlinearity = 0.01, kSkew_rad = 0.02;  // larger than the defaults, to be seen
+  constexpr double kPlaceTol_m = 1e-9;
+  s.oct.galvo.nonlinearity = kNonlinearity;
+  s.oct.galvo.axis_skew_rad = kSkew_rad;
+  SimOctScanner scanner(s, world.scene, world.tissue, world.truth.X_WO);
+  const double fx = s.oct.field_of_view_m.x(), fz = s.oct.field_of_view_m.z(), h = s.oct.optics.fan_pivot_m;
+  const Eigen::Vector3d pivot(0.5 * fx, -h, 0.5 * fz);
+  const Pose X_OT = world.truth.X_WO.inverse() * world.tissue.X_WT();
+  int seen = 0;
+  for (double a : {0.0, 0.25, 0.5, 0.9, 1.0}) {
+    for (double b : {0.0, 0.1, 0.5, 1.0}) {
+      const Eigen::Vector2d cmd(a * fx, b * fz);
+      // the edge of the field is off by the nonlinearity times the field
+      const double u = 2.0 * a - 1.0, v = 2.0 * b - 1.0;
+      const double z_true = cmd.y() + kNonlinearity * fz * v * v * v;
+      const double x_true = cmd.x() + kNonlinearity * fx * u * u * u + kSkew_rad * (z_true - 0.5 * fz);
+      const Eigen::Vector2d mapped = scanner.TrueLateral(cmd);
+      EXPECT_NEAR(mapped.x(), x_true, 1e-15) << a << ", " << b;
+      EXPECT_NEAR(mapped.y(), z_true, 1e-15) << a << ", " << b;
+      const BeamEvents ev = scanner.Trace(cmd);
+      if (ev.scatters.empty() || ev.shadowed_by_metal) continue;  // under the needle
+      const Eigen::Vector3d p0 = X_OT * ev.scatters.front().p0_T;
+      const Eigen::Vector3d q = pivot + (p0 - pivot) * (h / (p0.y() + h));
+      EXPECT_NEAR(q.x(), x_true, kPlaceTol_m) << a << ", " << b;
+      EXPECT_NEAR(q.z(), z_true, kPlaceTol_m) << a << ", " << b;
+      ++seen;
+    }
+  }
+  EXPECT_GE(seen, 16);
+  // with the switch off the raster is the commanded one
+  Scenario off = s;
+  off.errors.scanner_geometry = false;
+  SimOctScanner exact(off, world.scene, world.tissue, world.truth.X_WO);
+  EXPECT_EQ(exact.TrueLateral(Eigen::Vector2d(0.0, fz)), Eigen::Vector2d(0.0, fz));
+}
+
 }  // namespace
 }  // namespace octsuture::sim

@@ -3,6 +3,7 @@
 #include <algorithm>
 #include <cmath>
 #include <iostream>
+#include <numbers>
 #include <random>
 
 #include <gtest/gtest.h>
@@ -15,6 +16,7 @@
 #include "sim/tissue.h"
 #include "sim/truth.h"
 #include "sim/world.h"
+#include "sim/wound.h"
 #include "test_util.h"
 
 namespace octsuture::sim {
@@ -258,6 +260,127 @@ TEST_F(SimWorld, OpenJawsLeaveTheNeedleWhereItIsAndCloseOnItWhereTheyAre) {
   arm.Execute(Move(arm.JointPositions(), back, 0.3));
   EXPECT_GT(TranslationError(scene.BodyPose("needle"), X_WN0), 50e-6);
   EXPECT_LT(TranslationError(scene.BodyPose("needle"), scene.BodyPose("tool0") * X_EN), kFkTol_m);
+}
+
+// errors.needle_manufacture: the scene's needle is the model made to the
+// drawn radius and length, held by the jaws at the true grasp: the grasped
+// point on its centreline lies the chord 2 r' sin(θ/2), θ = p / r', from N's
+// origin and the tip's apex at √(c² + L² + 2 c L cos(θ/2)) from it
+TEST(SimWorldNeedle, TheTrueNeedleIsTheModelMadeToItsDrawnRadiusAndLength) {
+  Scenario s;
+  s.tissue.mesh.fine_spacing_m = 0.4e-3;
+  s.errors.needle_manufacture = true;
+  constexpr double kDistanceTol_m = 1e-9;
+  World world(s, "(test)");
+  const NeedleGeometry& model = s.needle;
+  const NeedleGeometry& g = world.truth().needle;
+  const double r = g.radius_m(), p = world.truth().grasp.arc_position_m, L = g.tip_length_m;
+  EXPECT_LE(std::abs(r / model.radius_m() - 1.0), s.needle_manufacture.radius_fraction);
+  EXPECT_LE(std::abs(g.arc_length_m / model.arc_length_m - 1.0), s.needle_manufacture.arc_length_fraction);
+  EXPECT_GT(std::abs(r / model.radius_m() - 1.0), 1e-4);  // drawn, not the model's
+  EXPECT_NE(r, g.arc_length_m / std::numbers::pi);          // and no longer a half circle
+  Scene& scene = world.scene();
+  const Eigen::Vector3d grasped_W = scene.HolderPose() * world.workcell().X_ED.translation();
+  const Pose X_WN = scene.BodyPose("needle");
+  const mjModel* m = scene.model();
+  const int site = mj_name2id(m, mjOBJ_SITE, "needle_tip");
+  ASSERT_GE(site, 0);
+  const Eigen::Vector3d apex_W(scene.data()->site_xpos[3 * site], scene.data()->site_xpos[3 * site + 1],
+                               scene.data()->site_xpos[3 * site + 2]);
+  const double theta = p / r, chord = 2.0 * r * std::sin(0.5 * theta);
+  EXPECT_NEAR((X_WN.translation() - grasped_W).norm(), chord, kDistanceTol_m);
+  EXPECT_NEAR((apex_W - grasped_W).norm(), std::sqrt(chord * chord + L * L + 2.0 * chord * L * std::cos(0.5 * theta)),
+              kDistanceTol_m);
+  // the model's needle would put the apex elsewhere: the error is seen
+  const double r0 = model.radius_m(), th0 = p / r0, c0 = 2.0 * r0 * std::sin(0.5 * th0);
+  EXPECT_GT(std::abs((apex_W - grasped_W).norm() - std::sqrt(c0 * c0 + L * L + 2.0 * c0 * L * std::cos(0.5 * th0))), 1e-6);
+}
+
+// errors.tissue_settling: the block stays where it was placed (and scanned)
+// until the needle first comes near it, then sits moved by the drawn
+// settling; a flat surface's depth under a beam changes by n·Δp / n·d
+TEST(SimWorldTissue, TheBlockSettlesByItsDrawnMoveWhenTheNeedleFirstComesNearIt) {
+  Scenario s;
+  s.tissue.mesh.fine_spacing_m = 0.4e-3;
+  s.tissue.roughness_rms_m = 0.0;  // a flat top beside the wound
+  s.errors.tissue_settling = true;
+  s.errors.repeatability = false;
+  constexpr double kPoseTol = 1e-12, kDelayTol_m = 1e-9;
+  World world(s, "(test)");
+  const TrialTruth& truth = world.truth();
+  const Eigen::Vector3d settle = truth.tissue_settle_T;
+  EXPECT_LE(settle.y(), 0.0);
+  EXPECT_GE(settle.y(), -s.tissue.settling.sink_m);
+  EXPECT_LE(std::abs(settle.x()), s.tissue.settling.shift_m);
+  EXPECT_LE(std::abs(settle.z()), s.tissue.settling.shift_m);
+  EXPECT_GT(settle.norm(), 1e-7);
+  const Pose placed = world.tissue().X_WT();
+  EXPECT_LT((placed.matrix() - world.placed_X_WT().matrix()).cwiseAbs().maxCoeff(), kPoseTol);
+  // a beam on the flat, far from the wound and the needle's plane
+  const Eigen::Vector2d lat(0.9 * s.oct.field_of_view_m.x(), 0.15 * s.oct.field_of_view_m.z());
+  SimOctScanner& scanner = world.scanner();
+  scanner.Refresh();
+  const BeamEvents before = scanner.Trace(lat);
+  ASSERT_GT(before.surface_delay_m, 0.0);
+  ASSERT_FALSE(before.shadowed_by_metal);
+  // a move away from the tissue changes nothing
+  SimArm& arm = world.arm();
+  const Workcell& w = world.workcell();
+  auto move_needle_by = [&](const Eigen::Vector3d& dp_W) {
+    const Pose X_WN = world.scene().BodyPose("needle");
+    Pose target = X_WN;
+    target.translation() += dp_W;
+    JointVector q;
+    const IkSummary ik = SolveIk(world.true_workcell().robot, w.tool_link, truth.X_EN, target, arm.JointPositions(), &q, s.ik);
+    ASSERT_TRUE(ik.converged) << ik.message;
+    arm.Execute(Move(arm.JointPositions(), q, 0.5));
+  };
+  move_needle_by(Eigen::Vector3d(0.0, 0.0, 0.5e-3));
+  EXPECT_FALSE(world.tissue_settled());
+  EXPECT_LT((world.tissue().X_WT().matrix() - placed.matrix()).cwiseAbs().maxCoeff(), kPoseTol);
+  // down to within the coupling's reach of the surface (the tip, about 2.5 mm
+  // above it at home, now about 0.5 mm above it)
+  move_needle_by(Eigen::Vector3d(0.0, 0.0, -2.5e-3));
+  EXPECT_EQ(world.stitch().crossings.size(), 0u);
+  EXPECT_TRUE(world.tissue_settled());
+  Pose expected = placed;
+  expected.translation() += placed.linear() * settle;
+  EXPECT_LT((world.tissue().X_WT().matrix() - expected.matrix()).cwiseAbs().maxCoeff(), kPoseTol);
+  scanner.Refresh();
+  const BeamEvents after = scanner.Trace(lat);
+  ASSERT_FALSE(after.shadowed_by_metal);
+  const Pose X_OT = truth.X_WO.inverse() * placed;
+  const Eigen::Vector3d n_O = X_OT.linear() * Eigen::Vector3d::UnitY(), dp_O = X_OT.linear() * settle;
+  const double expected_change = n_O.dot(dp_O) / n_O.dot(Eigen::Vector3d::UnitY());
+  EXPECT_NEAR(after.surface_delay_m - before.surface_delay_m, expected_change, kDelayTol_m);
+}
+
+// errors.wound_variation: a V wound whose centre line wanders by at most
+// wound.variation.centre_m and whose width varies by at most
+// wound.variation.width_fraction along it, the V's depth profile carried
+// with them; off, the shape is the former one to the bit
+TEST(WoundShapeVariation, TheWallsFollowTheCentreAndWidthAlongTheWound) {
+  Scenario s;
+  const WoundShape fixed(s.wound, s.tissue, 7), same(s.wound, s.tissue, 7, false), varied(s.wound, s.tissue, 7, true);
+  const auto& v = s.wound.variation;
+  double max_shift = 0.0, max_width = 0.0;
+  for (double z = -4e-3; z <= 4e-3; z += 0.1e-3) {
+    EXPECT_EQ(same.TopHeight(0.3e-3, z), fixed.TopHeight(0.3e-3, z));
+    EXPECT_EQ(fixed.CentreX(z), s.wound.offset_m);
+    const double c = varied.CentreX(z), hw = varied.HalfWidth(z), hw0 = 0.5 * s.wound.width_m;
+    EXPECT_LE(std::abs(c - s.wound.offset_m), v.centre_m + 1e-15);
+    EXPECT_LE(std::abs(hw / hw0 - 1.0), v.width_fraction + 1e-12);
+    max_shift = std::max(max_shift, std::abs(c - s.wound.offset_m));
+    max_width = std::max(max_width, std::abs(hw / hw0 - 1.0));
+    // the V about the varied centre and half width (away from the ends' taper)
+    for (double u : {-0.9, -0.4, 0.0, 0.5, 0.95})
+      EXPECT_NEAR(varied.WoundDepth(c + u * hw, z), s.wound.depth_m * (1.0 - std::abs(u)), 1e-12) << z << ", " << u;
+    EXPECT_EQ(varied.WoundDepth(c + 1.001 * hw, z), 0.0);
+    EXPECT_EQ(varied.WoundDepth(c - 1.001 * hw, z), 0.0);
+  }
+  // it does vary: over 8 mm of a 2 mm wavelength it reaches a good part of its bound
+  EXPECT_GT(max_shift, 0.2 * v.centre_m);
+  EXPECT_GT(max_width, 0.2 * v.width_fraction);
 }
 
 }  // namespace

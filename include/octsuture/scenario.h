@@ -80,6 +80,16 @@ struct Scenario {
 
   NeedleGeometry needle;
   double needle_cloud_spacing_m = 40e-6;  // model cloud for ICP (point to plane needs no denser)
+  // the true needle's departure from the model the pipeline believes
+  // (errors.needle_manufacture): half-widths of uniform draws of its radius
+  // and its centreline length, each relative to the model's (the true
+  // needle's arc then spans a little more or less than 180°); scenario
+  // choices, of the order of a drawn and bent wire's forming tolerance (no
+  // published figure for 4-0 needles)
+  struct NeedleManufacture {
+    double radius_fraction = 0.02;
+    double arc_length_fraction = 0.02;
+  } needle_manufacture;
 
   struct GraspSetting {
     Grasp nominal;  // where the needle is meant to be held
@@ -121,7 +131,12 @@ struct Scenario {
     // What the beam meets (the tissue's own optics are under materials).
     struct Optics {
       std::string geometry = "telecentric";  // telecentric | fan
-      double fan_pivot_m = 0.05;             // fan: scan pivot above the zero-delay plane
+      // fan: the scan's pivot above the zero-delay plane: f² / δ for a scan
+      // lens of f = 36 mm (Thorlabs LSM03's effective focal length) whose
+      // galvanometer mirror sits δ = 5 mm off its back focal plane (a
+      // two-mirror scanner's mirrors lie about 10 mm apart, so that at most
+      // one of them can sit at the focal plane)
+      double fan_pivot_m = 0.26;
       double beam_start_m = 0.03;            // the objective's exit above the zero-delay plane y_O = 0
       double numerical_aperture = 0.05;      // specular returns within about this angle are collected
       double metal_reflectance = 0.6;        // polished steel near 1 µm
@@ -131,6 +146,22 @@ struct Scenario {
       double suture_reflectance = 2.0e-4;    // collected fraction from the suture's surface
       double suture_attenuation_per_m = 2.0e4;
     } optics;
+    // The galvanometers' departures from the raster they are commanded
+    // (errors.scanner_geometry, which also makes the beams a fan about
+    // optics.fan_pivot_m); the pipeline keeps the commanded raster.  A
+    // commanded lateral (x, z) lands at
+    //   x' = x + nonlinearity · F_x · u³ + axis_skew · (z' − z_c),
+    //   z' = z + nonlinearity · F_z · v³,
+    // u, v ∈ [−1, 1] across the fields F_x, F_z about their centres.
+    struct Galvo {
+      // position error at the field's edge, as a fraction of the full field:
+      // the 99.9 % linearity closed-loop galvanometer data sheets state
+      // (e.g. Cambridge Technology 6210H, Thorlabs GVS series)
+      double nonlinearity = 1.0e-3;
+      // the C-scan's axis turned toward the B-scan's from perpendicular:
+      // a scenario choice, the two mirrors' mounting (no published figure)
+      double axis_skew_rad = 1.0e-3;
+    } galvo;
     // The A-scan processor (the same code for simulated and real spectra).
     struct Processing {
       std::string background = "bscan_mean";  // bscan_mean | none
@@ -154,6 +185,15 @@ struct Scenario {
     double roughness_rms_m = 3e-6;     // surface height noise
     double roughness_length_m = 0.3e-3;  // its correlation length
     double residual_deformation = 0.05;  // fraction of the deformation left after pull-through
+    // the block's settling on the stage between the wound scan and the
+    // insertion (errors.tissue_settling): it sinks by a uniform draw in
+    // [0, sink_m] and shifts by uniform draws within ±shift_m along its two
+    // horizontal axes, once, when the needle first comes near it; scenario
+    // choices (a soft block creeping under its own weight and drying)
+    struct Settling {
+      double sink_m = 30e-6;
+      double shift_m = 10e-6;
+    } settling;
     struct Mesh {
       double fine_spacing_m = 0.2e-3;    // across the wound and around the stitch plane
       double coarse_spacing_m = 1.0e-3;  // far from them
@@ -170,6 +210,16 @@ struct Scenario {
     double offset_m = 0.0;         // centre line's shift across the wound direction
     double perturbation = 0.15;    // random: relative amplitude of the smooth shape changes
     double notch_floor = 0.4;      // notch: flat floor width as a fraction of the width
+    // every shape's centre line and width varying along the wound
+    // (errors.wound_variation): three sinusoids each, of a third of these
+    // amplitudes, random phases and wavelengths drawn in [0.5, 1.5] ×
+    // wavelength_m (at most these amplitudes, in sum); scenario
+    // choices (a cut's walls are not straight to a tenth of a millimetre)
+    struct Variation {
+      double centre_m = 50e-6;
+      double width_fraction = 0.05;
+      double wavelength_m = 2.0e-3;
+    } variation;
   } wound;
 
   struct Materials {
@@ -232,6 +282,12 @@ struct Scenario {
     // default until the bench's other missing error sources are in too)
     bool robot_accuracy = false;
     bool servo_tracking = false;     // the arm follows the path late and filtered (robot.servo), as above
+    // the scan a fan about oct.optics.fan_pivot_m with the galvanometers'
+    // errors (oct.galvo), as above
+    bool scanner_geometry = false;
+    bool needle_manufacture = false;  // the true needle's radius and length off the model's (needle_manufacture), as above
+    bool tissue_settling = false;     // the block settles between the wound scan and the insertion (tissue.settling), as above
+    bool wound_variation = false;     // the wound's walls vary along it (wound.variation), as above
   } errors;
 
   // the calibration procedure (docs/design.md §1 step 1): its settings, the

@@ -62,6 +62,10 @@ json EvaluationJson(const sim::TrialEvaluation& e) {
                         {"max_track_displacement_m", st.max_track_displacement_m}, {"finite", st.finite},
                         {"unconverged_contact_solves", st.unconverged_contact_solves},
                         {"regrasps", st.regrasps}, {"regrasp_arc_m", st.regrasp_arc_m}}}};
+  // the drawn sources that are not poses (only where they are on)
+  if (e.truth.needle.set_radius_m > 0.0)
+    j["truth"]["needle"] = {{"radius_m", e.truth.needle.radius_m()}, {"arc_length_m", e.truth.needle.arc_length_m}};
+  if (!e.truth.tissue_settle_T.isZero()) j["truth"]["tissue_settle_T"] = Vec(e.truth.tissue_settle_T);
   // each crossing of the tip: into or out of the tissue, the material
   // point at rest and where it was when crossed (T), when, in which move
   json cj = json::array();

@@ -135,6 +135,10 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("needle.arc_length_m", s.needle.arc_length_m, Between(1e-3, 0.1), "centreline length, body plus tip (m)");
   vis.Real("needle.width_m", s.needle.width_m, Between(1e-5, 5e-3), "wire diameter (m)");
   vis.Real("needle.tip_length_m", s.needle.tip_length_m, kPositive, "taper-point cone length (m)");
+  vis.Real("needle_manufacture.radius_fraction", s.needle_manufacture.radius_fraction, Between(0.0, 0.2),
+           "errors.needle_manufacture: half-width of the true needle's radius error, relative to the model's");
+  vis.Real("needle_manufacture.arc_length_fraction", s.needle_manufacture.arc_length_fraction, Between(0.0, 0.2),
+           "errors.needle_manufacture: half-width of the true needle's centreline length error, relative to the model's");
   vis.Real("needle.cloud_spacing_m", s.needle_cloud_spacing_m, Between(1e-6, 2e-4),
            "point spacing of the needle's model cloud (m)");
 
@@ -178,6 +182,10 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("oct.optics.backscatter_per_m", op.backscatter_per_m, Between(0.0, 1e3), "collected backscatter per metre of tissue of backscatter 1 (1/m)");
   vis.Real("oct.optics.suture_reflectance", op.suture_reflectance, Between(0.0, 1.0), "collected fraction from the suture's surface");
   vis.Real("oct.optics.suture_attenuation_per_m", op.suture_attenuation_per_m, Between(0.0, 1e7), "attenuation inside the suture (1/m)");
+  vis.Real("oct.galvo.nonlinearity", s.oct.galvo.nonlinearity, Between(-0.05, 0.05),
+           "errors.scanner_geometry: the galvanometers' position error at the field's edge, fraction of the full field (cubic)");
+  vis.Real("oct.galvo.axis_skew_rad", s.oct.galvo.axis_skew_rad, Between(-0.05, 0.05),
+           "errors.scanner_geometry: the C-scan axis turned toward the B-scan's from perpendicular (rad)");
   auto& pr = s.oct.processing;
   vis.Choice("oct.processing.background", pr.background, {"bscan_mean", "none"}, "background subtracted from every spectrum");
   vis.Choice("oct.processing.window", pr.window, {"hann", "none"}, "spectral window before the FFT");
@@ -195,6 +203,10 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("tissue.roughness_length_m", s.tissue.roughness_length_m, Between(1e-5, 1e-2), "correlation length of the roughness (m)");
   vis.Real("tissue.residual_deformation", s.tissue.residual_deformation, Between(0.0, 1.0),
            "fraction of the deformation at withdrawal that stays after pull-through");
+  vis.Real("tissue.settling.sink_m", s.tissue.settling.sink_m, Between(0.0, 1e-3),
+           "errors.tissue_settling: the block sinks by up to this before the insertion (m)");
+  vis.Real("tissue.settling.shift_m", s.tissue.settling.shift_m, Between(0.0, 1e-3),
+           "errors.tissue_settling: and shifts by up to this along each horizontal axis (m)");
   vis.Real("tissue.mesh.fine_spacing_m", s.tissue.mesh.fine_spacing_m, Between(2e-5, 2e-3), "FEM node spacing near the wound and stitch (m)");
   vis.Real("tissue.mesh.coarse_spacing_m", s.tissue.mesh.coarse_spacing_m, Between(1e-4, 5e-3), "FEM node spacing far from them (m)");
   vis.Real("tissue.mesh.top_spacing_m", s.tissue.mesh.top_spacing_m, Between(1e-5, 1e-3), "FEM layer thickness at the surface (m)");
@@ -207,6 +219,12 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("wound.offset_m", s.wound.offset_m, Between(-0.01, 0.01), "shift of the wound across its direction (m)");
   vis.Real("wound.perturbation", s.wound.perturbation, Between(0.0, 0.5), "random shape: relative amplitude of its variations");
   vis.Real("wound.notch_floor", s.wound.notch_floor, Between(0.0, 0.9), "notch: floor width as a fraction of the width");
+  vis.Real("wound.variation.centre_m", s.wound.variation.centre_m, Between(0.0, 1e-3),
+           "errors.wound_variation: the centre line's wander along the wound, at most (m)");
+  vis.Real("wound.variation.width_fraction", s.wound.variation.width_fraction, Between(0.0, 0.3),
+           "errors.wound_variation: the width's relative variation along the wound, at most");
+  vis.Real("wound.variation.wavelength_m", s.wound.variation.wavelength_m, Between(1e-4, 0.05),
+           "errors.wound_variation: the variations' typical wavelength (m)");
 
   auto& ph = s.materials.phantom;
   vis.Real("materials.phantom.youngs_modulus_pa", ph.youngs_modulus_pa, Between(1e3, 1e8), "Young's modulus (Pa)");
@@ -315,6 +333,14 @@ void VisitScenario(Scenario& s, Visitor& vis) {
            "the arm follows its path late and filtered (robot.servo; off: the servo tracks the path itself)");
   vis.Flag("errors.robot_accuracy", s.errors.robot_accuracy,
            "the true arm's kinematic parameters off the URDF's (robot.accuracy; the pipeline believes the URDF)");
+  vis.Flag("errors.needle_manufacture", s.errors.needle_manufacture,
+           "the true needle's radius and length off the model's (needle_manufacture; the pipeline believes the model)");
+  vis.Flag("errors.tissue_settling", s.errors.tissue_settling,
+           "the tissue block settles between the wound scan and the insertion (tissue.settling)");
+  vis.Flag("errors.wound_variation", s.errors.wound_variation,
+           "the wound's centre line and width vary along it (wound.variation)");
+  vis.Flag("errors.scanner_geometry", s.errors.scanner_geometry,
+           "the scan is a fan about oct.optics.fan_pivot_m and the galvanometers miss their raster by oct.galvo (the pipeline believes a telecentric raster)");
 
   {
     CalibrationSettings& c = s.calibration;

@@ -21,7 +21,7 @@ bool NeedleGeometry::IsValid(std::string* error) const {
   return true;
 }
 
-double NeedleGeometry::radius_m() const { return arc_length_m / std::numbers::pi; }
+double NeedleGeometry::radius_m() const { return set_radius_m > 0.0 ? set_radius_m : arc_length_m / std::numbers::pi; }
 double NeedleGeometry::body_length_m() const { return arc_length_m - tip_length_m; }
 double NeedleGeometry::body_angle_rad() const { return body_length_m() / radius_m(); }
 Eigen::Vector3d NeedleGeometry::p_NC() const { return {0.0, radius_m(), 0.0}; }

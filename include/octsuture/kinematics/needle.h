@@ -24,9 +24,13 @@ struct NeedleGeometry {
   double arc_length_m = 13.0e-3;  // centreline length, body plus tip
   double width_m = 0.448e-3;      // wire diameter
   double tip_length_m = 1.0e-3;   // straight taper-point cone
+  // > 0: the body's radius in place of arc_length / π (a needle formed off
+  // its half circle, as the simulated world's true needle may be; not a
+  // scenario key: the model is a half circle)
+  double set_radius_m = 0.0;
   bool IsValid(std::string* error) const;
 
-  double radius_m() const;          // arc_length / π
+  double radius_m() const;          // arc_length / π, or set_radius_m
   double body_length_m() const;     // arc_length − tip_length
   double body_angle_rad() const;    // body_length / radius
   Eigen::Vector3d p_NC() const;     // centre of the body's circle

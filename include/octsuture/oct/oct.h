@@ -211,8 +211,10 @@ struct Volume8 {
     return voxels[(static_cast<size_t>(b) * ascans + a) * depth + d];
   }
   // position in O of voxel (d, a, b) for the telecentric geometry (with
-  // oct.optics.geometry: fan the beams diverge from the pivot and a voxel's
-  // true place is along its beam; the NRRD header uses this grid either way)
+  // oct.optics.geometry: fan or errors.scanner_geometry the simulated beams
+  // diverge from the pivot, from where the galvanometers put them, and a
+  // voxel's true place is along its beam; the NRRD header uses this grid
+  // either way)
   Eigen::Vector3d PointO(double d, double a, double b) const;
 };
 
