@@ -67,6 +67,34 @@ TEST(Campaign, AxesCrossIntoCellsWithTheirOwnSeedsAndScenarios) {
   EXPECT_NE(other.TrialSeed(0, 0), c.TrialSeed(0, 0));
 }
 
+// a named axis: each variant a set of keys, after `set` (a variant's value
+// wins), crossed with the keys' axes like any axis
+TEST(Campaign, ANamedAxisCrossesVariantsEachSettingItsKeys) {
+  const std::string path = Write("named.yaml", Header() +
+                                                   "set:\n  errors.grasp: false\n  errors.repeatability: false\n"
+                                                   "axes:\n  tissue.material: [phantom, porcine_skin]\n"
+                                                   "  sources:\n    none: {}\n"
+                                                   "    grasp: {errors.grasp: true, grasp.error.arc_position_m: 2.0e-3}\n"
+                                                   "    repeat: {errors.repeatability: true}\n");
+  const Campaign c = LoadCampaign(path);
+  ASSERT_EQ(c.cells(), 6);
+  ASSERT_TRUE(c.axes[1].named());
+  EXPECT_FALSE(c.axes[0].named());
+  EXPECT_EQ(c.CellLabel(4), "tissue.material=porcine_skin, sources=grasp");
+  const Scenario none = c.TrialScenario(0, 0), grasp = c.TrialScenario(4, 1), repeat = c.TrialScenario(2, 0);
+  EXPECT_FALSE(none.errors.grasp);
+  EXPECT_FALSE(none.errors.repeatability);
+  EXPECT_EQ(none.tissue.material, "phantom");
+  EXPECT_TRUE(grasp.errors.grasp);
+  EXPECT_DOUBLE_EQ(grasp.grasp.error.arc_position_m, 2.0e-3);
+  EXPECT_FALSE(grasp.errors.repeatability);
+  EXPECT_EQ(grasp.tissue.material, "porcine_skin");
+  EXPECT_EQ(grasp.seed, c.TrialSeed(4, 1));
+  EXPECT_FALSE(repeat.errors.grasp);
+  EXPECT_TRUE(repeat.errors.repeatability);
+  EXPECT_DOUBLE_EQ(none.grasp.error.arc_position_m, Scenario().grasp.error.arc_position_m);
+}
+
 // the paper's 12 phantom and 13 porcine-skin trials: a count per cell
 TEST(Campaign, TrialsPerCellMayDifferByCell) {
   const Campaign c = LoadCampaign(Write("per_cell.yaml", "name: paper\nbase: " + kBase +
@@ -149,6 +177,17 @@ TEST(Campaign, BadFilesAreRefusedNamingTheFileAndTheKey) {
       {"a count per cell for other cells", "name: grid\nbase: " + kBase + "\nseed: 7\ntrials_per_cell: [3, 4, 5]\n"
                                             "axes:\n  tissue.material: [phantom, porcine_skin]\n",
        {"bad_14.yaml:4", "trials_per_cell", "3 counts for 2 cells"}},
+      {"named axis under a scenario key's name", Header() + "axes:\n  tissue.material:\n    soft: {}\n",
+       {"bad_15.yaml:6", "axes.tissue.material", "no scenario key"}},
+      {"variant setting no key", Header() + "axes:\n  sources:\n    a: {errors.graps: false}\n",
+       {"bad_16.yaml:7", "axes.sources.a", "no scenario has the key 'errors.graps'", "did you mean 'errors.grasp'"}},
+      {"variant setting an axis's key", Header() + "axes:\n  tissue.material: [phantom]\n  sources:\n"
+                                         "    a: {tissue.material: porcine_skin}\n",
+       {"bad_17.yaml:7", "axes.sources", "sets tissue.material, which is also an axis"}},
+      {"variant's value out of range", Header() + "axes:\n  sources:\n    a: {robot.repeatability_m: -1}\n",
+       {"bad_18.yaml:7", "axes.sources.a.robot.repeatability_m"}},
+      {"variant not a map", Header() + "axes:\n  sources:\n    a: [1, 2]\n",
+       {"bad_19.yaml:7", "axes.sources.a", "expected a map"}},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     const std::string path = Write("bad_" + std::to_string(i) + ".yaml", cases[i].text);

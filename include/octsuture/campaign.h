@@ -13,10 +13,18 @@
 
 namespace octsuture {
 
+// An axis: a scenario key and its values, or a named axis whose values are
+// named sets of scenario keys (a variant each: `sources: {all: {},
+// none: {errors.grasp: false, ...}}`), applied after `set` (a variant's
+// value of a key wins over set's).
 struct CampaignAxis {
-  std::string key;                   // a scenario key
-  std::vector<std::string> values;   // each value as YAML text ("0.5e-3", "phantom", "[1, 2, 3]")
+  std::string key;                   // a scenario key, or the named axis's name
+  std::vector<std::string> values;   // each value as YAML text ("0.5e-3", "phantom", "[1, 2, 3]"), or each variant's name
   std::vector<std::string> origins;  // where each value stands ("file:line: axes.key[i]")
+  // a named axis: per variant, the keys it sets and where each stands (empty: a key's axis)
+  std::vector<std::vector<Override>> variants;
+  std::vector<std::vector<std::string>> variant_origins;
+  bool named() const { return !variants.empty(); }
 };
 
 // Each trial's wound drawn at random (shape, width, depth, the block's tilt

@@ -190,6 +190,11 @@ CampaignTables CollectTables(const std::string& dir) {
         }
       }
       if (outcome != "complete") continue;
+      if (const json& cal = r["estimates"]["calibration"]; r["evaluation"].contains("calibration_error") && cal.value("ok", false))
+        for (TrialGroup* g : {&gm, &gc}) {
+          g->residual_m.push_back(cal.value("residual_m", NAN));
+          g->residual_rad.push_back(cal.value("residual_rad", NAN));
+        }
       auto points = [&](const json& m, std::array<Eigen::Vector3d, 4>* e) {
         for (int p = 0; p < 4; ++p) {
           if (!m.contains(kPointNames[p])) return false;
@@ -216,6 +221,110 @@ CampaignTables CollectTables(const std::string& dir) {
     for (TrialGroup& g : *gs)
       for (int src = 0; src < 2; ++src) g.table[src] = TableOf(g.errors[src]);
   return out;
+}
+
+namespace {
+
+// a group's true RMSE of all four points (mm): 3-D, Z
+double True3d(const TrialGroup* g) { return g ? g->table[1][4][3].rmse : NAN; }
+double TrueZ(const TrialGroup* g) { return g ? g->table[1][4][2].rmse : NAN; }
+// √(a² − b²), signed: negative where b exceeds a
+double Quadrature(double a, double b) {
+  const double d = a * a - b * b;
+  return std::isfinite(d) ? std::copysign(std::sqrt(std::abs(d)), d) : NAN;
+}
+// (all² − without²) / all², as a percentage
+std::string Share(double all, double without) {
+  if (!(std::isfinite(all) && std::isfinite(without) && all > 0)) return "–";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.0f %%", 100.0 * (all * all - without * without) / (all * all));
+  return b;
+}
+std::string Done(const TrialGroup* g) {
+  return g ? std::to_string(g->complete()) + "/" + std::to_string(g->trials) : "–";
+}
+std::string Um(double m) {
+  if (!std::isfinite(m)) return "–";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.1f", m * 1e6);
+  return b;
+}
+std::string Mrad(double r) {
+  if (!std::isfinite(r)) return "–";
+  char b[32];
+  std::snprintf(b, sizeof b, "%.2f", r * 1e3);
+  return b;
+}
+
+}  // namespace
+
+std::vector<BudgetTable> ErrorBudget(const CampaignTables& t) {
+  const Campaign& c = t.campaign;
+  int axis = -1;
+  for (size_t a = 0; a < c.axes.size(); ++a) {
+    const auto& v = c.axes[a].values;
+    if (c.axes[a].named() && std::find(v.begin(), v.end(), "all") != v.end() && std::find(v.begin(), v.end(), "none") != v.end())
+      axis = static_cast<int>(a);
+  }
+  std::vector<BudgetTable> out;
+  if (axis < 0) return out;
+  std::map<std::string, BudgetTable> by_material;
+  std::map<std::string, std::map<std::string, BudgetRow>> rows;
+  std::map<std::string, std::vector<std::string>> order;  // sources in the axis's order
+  for (const TrialGroup& g : t.cells) {
+    if (g.material.empty()) continue;
+    BudgetTable& b = by_material[g.material];
+    b.material = g.material;
+    const std::string& variant = g.values[static_cast<size_t>(axis)].second;
+    auto row = [&](const std::string& source) -> BudgetRow& {
+      auto& m = rows[g.material];
+      if (!m.count(source)) order[g.material].push_back(source);
+      BudgetRow& r = m[source];
+      r.source = source;
+      return r;
+    };
+    if (variant == "none") b.none = &g;
+    else if (variant == "all") b.all = &g;
+    else if (variant.rfind("only_", 0) == 0) row(variant.substr(5)).only = &g;
+    else if (variant.rfind("without_", 0) == 0) row(variant.substr(8)).without = &g;
+  }
+  for (auto& [m, b] : by_material) {
+    for (const std::string& s : order[m]) b.rows.push_back(rows[m][s]);
+    out.push_back(b);
+  }
+  return out;
+}
+
+std::string BudgetMarkdown(const std::vector<BudgetTable>& budget) {
+  std::ostringstream md;
+  md << "# Error budget\n\n"
+     << "True RMSE of the four suture points against the plan (mm, 3-D and C-scan Z) with every source off (*none*), "
+        "every source on (*all*), each source alone and each taken out of all; a source's contribution in quadrature "
+        "alone is √(alone² − none²), and taken out last √(all² − without²), with its share of all² (negative: the "
+        "RMSE grew without it). Calibration residual: the RMS over the trials of each calibration's residual over "
+        "its views (µm, mrad). *complete*: the complete trials of those run.\n\n";
+  for (const BudgetTable& b : budget) {
+    md << "## " << b.material << "\n\n"
+       << "none: 3-D " << Mm(True3d(b.none)) << ", Z " << Mm(TrueZ(b.none)) << " (" << Done(b.none) << ", residual "
+       << (b.none ? Um(Rms(b.none->residual_m)) + " µm / " + Mrad(Rms(b.none->residual_rad)) + " mrad" : "–") << "); "
+       << "all: 3-D " << Mm(True3d(b.all)) << ", Z " << Mm(TrueZ(b.all)) << " (" << Done(b.all) << ", residual "
+       << (b.all ? Um(Rms(b.all->residual_m)) + " µm / " + Mrad(Rms(b.all->residual_rad)) + " mrad" : "–") << ")\n\n"
+       << "| source | alone 3-D | alone Z | contribution alone | residual alone (µm / mrad) | complete alone | "
+          "without 3-D | without Z | contribution last | share of all² | complete without |\n"
+       << "|---|---|---|---|---|---|---|---|---|---|---|\n";
+    const double all = True3d(b.all);
+    for (const BudgetRow& r : b.rows) {
+      const double without = True3d(r.without);
+      const double last = Quadrature(all, without);
+      md << "| " << r.source << " | " << Mm(True3d(r.only)) << " | " << Mm(TrueZ(r.only)) << " | "
+         << Mm(Quadrature(True3d(r.only), True3d(b.none))) << " | "
+         << (r.only ? Um(Rms(r.only->residual_m)) + " / " + Mrad(Rms(r.only->residual_rad)) : "–") << " | " << Done(r.only)
+         << " | " << Mm(without) << " | " << Mm(TrueZ(r.without)) << " | " << Mm(last) << " | " << Share(all, without) << " | "
+         << Done(r.without) << " |\n";
+    }
+    md << "\n";
+  }
+  return md.str();
 }
 
 void WriteTables(const std::string& dir, const CampaignTables& t) {
@@ -279,6 +388,23 @@ void WriteTables(const std::string& dir, const CampaignTables& t) {
   WriteFileAtomically(dir + "/tables/tables.csv", csv.str());
   WriteFileAtomically(dir + "/tables/tables.tex", tex.str());
   std::cout << "wrote " << dir << "/tables/tables.{md,csv,tex}\n";
+  if (const std::vector<BudgetTable> budget = ErrorBudget(t); !budget.empty()) {
+    std::ostringstream bc;
+    bc << "material,variant,source,complete,trials,true_3d_rmse_mm,true_z_rmse_mm,residual_rms_um,residual_rms_mrad\n";
+    auto line = [&](const std::string& m, const std::string& variant, const std::string& source, const TrialGroup* g) {
+      if (!g) return;
+      bc << m << ',' << variant << ',' << source << ',' << g->complete() << ',' << g->trials << ',' << Mm(True3d(g)) << ','
+         << Mm(TrueZ(g)) << ',' << Um(Rms(g->residual_m)) << ',' << Mrad(Rms(g->residual_rad)) << "\n";
+    };
+    for (const BudgetTable& b : budget) {
+      line(b.material, "none", "", b.none);
+      line(b.material, "all", "", b.all);
+      for (const BudgetRow& r : b.rows) line(b.material, "only", r.source, r.only), line(b.material, "without", r.source, r.without);
+    }
+    WriteFileAtomically(dir + "/tables/error_budget.md", BudgetMarkdown(budget));
+    WriteFileAtomically(dir + "/tables/error_budget.csv", bc.str());
+    std::cout << "wrote " << dir << "/tables/error_budget.{md,csv}\n";
+  }
 }
 
 namespace {
@@ -405,6 +531,24 @@ void WriteReport(const ReportArgs& a) {
       << ".png\" alt=\"" << Html(f.at("title").get<std::string>()) << "\"></a><figcaption><b>"
       << Html(f.at("title").get<std::string>()) << ".</b> " << Html(f.at("caption").get<std::string>())
       << " (<a href=\"figures/" << Html(name) << ".svg\">SVG</a>)</figcaption></figure>\n";
+  }
+  if (const std::vector<BudgetTable> budget = ErrorBudget(t); !budget.empty()) {
+    h << "<h2>Error budget</h2>\n<p>True RMSE of all four points against the plan (mm) with every source off, every "
+         "source on, each alone and each taken out of all; contributions in quadrature (alone: √(alone² − none²); "
+         "taken out last: √(all² − without²) and its share of all²). As <a href=\"tables/error_budget.md\">Markdown</a> "
+         "and <a href=\"tables/error_budget.csv\">CSV</a>.</p>\n";
+    for (const BudgetTable& b : budget) {
+      h << "<table><caption>" << Html(b.material) << ": none " << Mm(True3d(b.none)) << " (" << Done(b.none) << "), all "
+        << Mm(True3d(b.all)) << " (" << Done(b.all) << ")</caption>\n<tr><th>source<th>alone 3-D<th>alone Z"
+           "<th>contribution alone<th>complete<th>without 3-D<th>without Z<th>contribution last<th>share<th>complete</tr>\n";
+      for (const BudgetRow& r : b.rows) {
+        const double all = True3d(b.all), without = True3d(r.without);
+        h << "<tr><th>" << Html(r.source) << "<td>" << Mm(True3d(r.only)) << "<td>" << Mm(TrueZ(r.only)) << "<td>"
+          << Mm(Quadrature(True3d(r.only), True3d(b.none))) << "<td>" << Done(r.only) << "<td>" << Mm(without) << "<td>"
+          << Mm(TrueZ(r.without)) << "<td>" << Mm(Quadrature(all, without)) << "<td>" << Share(all, without) << "<td>" << Done(r.without) << "</tr>\n";
+      }
+      h << "</table>\n";
+    }
   }
   h << "<h2>Per material</h2>\n";
   for (const TrialGroup& g : t.materials) {

@@ -43,6 +43,8 @@ struct TrialGroup {
   // [0] as graded from OCT, [1] the true crossings
   std::vector<std::array<Eigen::Vector3d, 4>> errors[2];
   RmseTable table[2];
+  // per complete trial that calibrated: the calibration's residual RMSE over its views (m, rad)
+  std::vector<double> residual_m, residual_rad;
   std::map<std::string, int> outcomes;
   std::map<std::string, int> causes;  // "stage: message" of the trials not complete
   int trials = 0;
@@ -54,6 +56,28 @@ struct CampaignTables {
   std::vector<TrialGroup> materials;  // by name
   std::vector<TrialGroup> cells;      // in cell order
 };
+
+// An error budget, where a campaign has a named axis with the variants
+// `none`, `all` and, per error source X, `only_X` and/or `without_X`: per
+// material, the true 3-D and Z RMSE of all four points and the calibration's
+// residual in each, and each source's contribution in quadrature, alone
+// (√(only² − none²)) and as the last one taken out (√(all² − without²), and
+// its share of all²).
+struct BudgetRow {
+  std::string source;
+  const TrialGroup* only = nullptr;     // null: no such variant
+  const TrialGroup* without = nullptr;
+};
+struct BudgetTable {
+  std::string material;
+  const TrialGroup* none = nullptr;
+  const TrialGroup* all = nullptr;
+  std::vector<BudgetRow> rows;
+};
+// the named axis's budget per material (empty: the campaign has none)
+std::vector<BudgetTable> ErrorBudget(const CampaignTables& t);
+// its Markdown and CSV (DIR/tables/error_budget.{md,csv}, written by WriteTables)
+std::string BudgetMarkdown(const std::vector<BudgetTable>& b);
 
 // Every trial's record read; throws when a trial has no finished record.
 CampaignTables CollectTables(const std::string& dir);

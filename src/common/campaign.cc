@@ -182,6 +182,13 @@ Scenario Campaign::TrialScenario(int cell, int index) const {
   std::vector<std::string> where = set_origins;
   const std::vector<int> v = CellValues(cell);
   for (size_t a = 0; a < axes.size(); ++a) {
+    if (axes[a].named()) {
+      const auto& keys = axes[a].variants[static_cast<size_t>(v[a])];
+      ov.insert(ov.end(), keys.begin(), keys.end());
+      const auto& at = axes[a].variant_origins[static_cast<size_t>(v[a])];
+      where.insert(where.end(), at.begin(), at.end());
+      continue;
+    }
     ov.emplace_back(axes[a].key, axes[a].values[v[a]]);
     where.push_back(axes[a].origins[v[a]]);
   }
@@ -259,15 +266,66 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
   }
   if (const YAML::Node axes = root["axes"]) {
     if (!axes.IsMap()) p.Fail(axes, "axes", "expected a map of scenario keys to lists of values, got " + Shown(axes));
+    std::set<std::string> axis_keys;  // the keys' axes' keys and every named axis's keys
     for (const auto& kv : axes) {
       if (!kv.first.IsScalar()) p.Fail(kv.first, "axes", "a key must be a scenario key, got " + Shown(kv.first));
       CampaignAxis a;
       a.key = kv.first.Scalar();
       const std::string where_key = "axes." + a.key;
-      scenario_key(kv.first, "axes", a.key);
       for (const auto& other : c.axes)
         if (other.key == a.key) p.Fail(kv.first, where_key, "appears twice");
-      if (set_keys.count(a.key)) p.Fail(kv.first, where_key, "is also under 'set': a key is either fixed or an axis");
+      if (kv.second.IsMap()) {  // a named axis: its variants, each a map of scenario keys to values
+        if (known.count(a.key) || a.key.find('.') != std::string::npos || !ValidName(a.key))
+          p.Fail(kv.first, where_key,
+                 "a named axis (a map of variants) needs a name of letters, digits, '_' or '-' that is no scenario key");
+        if (kv.second.size() == 0) p.Fail(kv.second, where_key, "a named axis needs at least one variant");
+        for (const auto& var : kv.second) {
+          const std::string name = var.first.IsScalar() ? var.first.Scalar() : "";
+          const std::string where_var = where_key + "." + name;
+          if (!ValidName(name) || name.find('.') != std::string::npos)
+            p.Fail(var.first, where_key, "a variant's name is letters, digits, '_' or '-', got " + Shown(var.first));
+          if (std::find(a.values.begin(), a.values.end(), name) != a.values.end()) p.Fail(var.first, where_var, "appears twice");
+          if (!var.second.IsMap() && !(var.second.IsDefined() && var.second.IsNull()))
+            p.Fail(var.second, where_var, "expected a map of scenario keys to values ({} for none), got " + Shown(var.second));
+          std::vector<Override> keys;
+          std::vector<std::string> origins;
+          if (var.second.IsMap())
+            for (const auto& kv2 : var.second) {
+              if (!kv2.first.IsScalar()) p.Fail(kv2.first, where_var, "a key must be a scenario key, got " + Shown(kv2.first));
+              const std::string k = kv2.first.Scalar();
+              scenario_key(kv2.first, where_var, k);
+              for (const auto& [k0, v0] : keys)
+                if (k0 == k) p.Fail(kv2.first, where_var + "." + k, "appears twice");
+              if (!kv2.second.IsDefined() || kv2.second.IsNull()) p.Fail(kv2.first, where_var + "." + k, "has no value");
+              keys.emplace_back(k, YamlText(kv2.second));
+              origins.push_back(Where(path, kv2.first.Mark()) + ": " + where_var + "." + k);
+            }
+          a.values.push_back(name);
+          a.origins.push_back(Where(path, var.first.Mark()) + ": " + where_var);
+          a.variants.push_back(std::move(keys));
+          a.variant_origins.push_back(std::move(origins));
+        }
+        for (const auto& keys : a.variants)
+          for (const auto& [k, val] : keys)
+            for (const auto& other : c.axes)
+              if (!other.named() && other.key == k)
+                p.Fail(kv.first, where_key, "a variant sets " + k + ", which is also an axis");
+        for (const auto& keys : a.variants)
+          for (const auto& [k, val] : keys) axis_keys.insert(k);
+      } else {
+        scenario_key(kv.first, "axes", a.key);
+        if (set_keys.count(a.key)) p.Fail(kv.first, where_key, "is also under 'set': a key is either fixed or an axis");
+        if (axis_keys.count(a.key)) p.Fail(kv.first, where_key, "is also set by a named axis's variant");
+        axis_keys.insert(a.key);
+      }
+      if (a.named()) {
+        c.axes.push_back(std::move(a));
+        const int cells = c.cells();
+        if (cells > kMaxCells)
+          p.Fail(kv.first, where_key, "the axes so far cross into " + std::to_string(cells) + " cells; a campaign has at most " +
+                                          std::to_string(kMaxCells) + " (split it into campaigns)");
+        continue;
+      }
       if (!kv.second.IsSequence()) p.Fail(kv.second, where_key, "expected a list of values, got " + Shown(kv.second));
       if (kv.second.size() == 0) p.Fail(kv.second, where_key, "an axis needs at least one value");
       std::set<std::string> distinct;
