@@ -6,6 +6,7 @@
 #include <filesystem>
 #include <fstream>
 #include <iterator>
+#include <map>
 #include <sstream>
 #include <string>
 #include <vector>
@@ -481,6 +482,85 @@ TEST(Cli, ACampaignReportShowsEveryFigureInHeadlessChromium) {
   const Result bad = RunCli("campaign report " + dir + " --calibration " + out);
   EXPECT_EQ(bad.status, 1) << bad.output;
   EXPECT_NE(bad.output.find("--calibration names no calibration study"), std::string::npos) << bad.output;
+}
+
+// A named axis of none / all / only_X / without_X: the error budget's
+// RMSE per variant is the trials' true 3-D RMSE over the four points (from
+// trials.csv), and a source's contribution alone √(only² − none²).  Two
+// sources (the grasp, the repeatability), one uncalibrated quick trial each.
+TEST(Cli, AnErrorBudgetIsEachSourcesContributionInQuadrature) {
+  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_budget";
+  std::filesystem::remove_all(out);
+  std::filesystem::create_directories(out);
+  const std::string file = out + "/budget.yaml";
+  std::ofstream(file) << "name: tiny_budget\nbase: " << kDefault
+                      << "\nseed: 11\ntrials_per_cell: 1\n"
+                         "set:\n  oct.samples: [400, 1327, 360]\n  calibration.enabled: false\n"
+                         "  oct.placement_error.position_m: 0\n  oct.placement_error.angle_rad: 0\n"
+                         "  grasp.error.tilt_rad: 0\n  grasp.error.arc_position_m: 0.5e-3\n"
+                         "axes:\n  sources:\n"
+                         "    none: {errors.grasp: false, errors.repeatability: false}\n"
+                         "    all: {errors.grasp: true, errors.repeatability: true}\n"
+                         "    only_grasp: {errors.grasp: true, errors.repeatability: false}\n"
+                         "    without_grasp: {errors.grasp: false, errors.repeatability: true}\n";
+  const std::string dir = out + "/run";
+  const Result run = RunCli("campaign run " + file + " --out " + dir + " --jobs 2");
+  ASSERT_EQ(run.status, 0) << run.output;
+  ASSERT_EQ(RunCli("campaign merge " + dir).status, 0);
+  const Result tables = RunCli("campaign tables " + dir);
+  ASSERT_EQ(tables.status, 0) << tables.output;
+  EXPECT_NE(tables.output.find("error_budget.{md,csv}"), std::string::npos) << tables.output;
+  // per cell, the true 3-D RMSE over the four points, from trials.csv
+  std::istringstream csv(ReadFile(dir + "/trials.csv"));
+  std::string line;
+  std::getline(csv, line);
+  auto split = [](const std::string& l) {
+    std::vector<std::string> f;
+    std::stringstream ss(l);
+    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
+    return f;
+  };
+  const std::vector<std::string> head = split(line);
+  std::map<int, double> rmse_mm;
+  while (std::getline(csv, line)) {
+    const std::vector<std::string> f = split(line);
+    double sum = 0.0;
+    for (const char* p : {"right_bite", "right_exit", "left_bite", "left_exit"}) {
+      const auto k = std::find(head.begin(), head.end(), std::string(p) + "_truth_3d_m") - head.begin();
+      ASSERT_LT(static_cast<size_t>(k), f.size());
+      const double e = std::stod(f[static_cast<size_t>(k)]);
+      sum += e * e;
+    }
+    rmse_mm[std::stoi(f[0])] = std::sqrt(sum / 4.0) * 1e3;
+  }
+  ASSERT_EQ(rmse_mm.size(), 4u) << "every trial complete";
+  // the budget's CSV: one line per variant, in the cells' order
+  std::istringstream bcsv(ReadFile(dir + "/tables/error_budget.csv"));
+  std::getline(bcsv, line);
+  std::map<std::string, double> budget_mm;
+  while (std::getline(bcsv, line)) {
+    const std::vector<std::string> f = split(line);
+    ASSERT_GE(f.size(), 6u) << line;
+    budget_mm[f[1] + ":" + f[2]] = std::stod(f[5]);
+  }
+  constexpr double kPrintedTol_mm = 0.0005;  // three decimals
+  EXPECT_NEAR(budget_mm["none:"], rmse_mm[0], kPrintedTol_mm);
+  EXPECT_NEAR(budget_mm["all:"], rmse_mm[1], kPrintedTol_mm);
+  EXPECT_NEAR(budget_mm["only:grasp"], rmse_mm[2], kPrintedTol_mm);
+  EXPECT_NEAR(budget_mm["without:grasp"], rmse_mm[3], kPrintedTol_mm);
+  // the grasp's contribution alone, in the Markdown's row
+  const std::string md = ReadFile(dir + "/tables/error_budget.md");
+  const auto row = md.find("| grasp | ");
+  ASSERT_NE(row, std::string::npos) << md;
+  const std::vector<std::string> cols = [&] {
+    std::vector<std::string> c;
+    std::stringstream ss(md.substr(row + 1, md.find('\n', row) - row - 1));
+    for (std::string x; std::getline(ss, x, '|');) c.push_back(x);
+    return c;
+  }();
+  ASSERT_GE(cols.size(), 4u) << md;
+  const double d = rmse_mm[2] * rmse_mm[2] - rmse_mm[0] * rmse_mm[0];
+  EXPECT_NEAR(std::stod(cols[3]), std::copysign(std::sqrt(std::abs(d)), d), 2e-3) << md;
 }
 
 TEST(Cli, ACampaignRunsAsASlurmJobArrayOnAOneNodeCluster) {

@@ -168,6 +168,7 @@ CampaignTables CollectTables(const std::string& dir) {
     gc.cells = 1;
     const std::vector<int> v = c.CellValues(cell);
     for (size_t a = 0; a < c.axes.size(); ++a) gc.values.emplace_back(c.axes[a].key, c.axes[a].values[v[a]]);
+    const bool calibrates = c.TrialScenario(cell, 0).calibration.enabled;  // (off: no residual to count)
     for (int i = 0; i < c.TrialsIn(cell); ++i) {
       json rec;
       if (StateOf(dir, cell, i, &rec) != TrialState::kDone) {
@@ -190,7 +191,7 @@ CampaignTables CollectTables(const std::string& dir) {
         }
       }
       if (outcome != "complete") continue;
-      if (const json& cal = r["estimates"]["calibration"]; r["evaluation"].contains("calibration_error") && cal.value("ok", false))
+      if (const json& cal = r["estimates"]["calibration"]; calibrates && cal.value("ok", false))
         for (TrialGroup* g : {&gm, &gc}) {
           g->residual_m.push_back(cal.value("residual_m", NAN));
           g->residual_rad.push_back(cal.value("residual_rad", NAN));
