@@ -1,10 +1,14 @@
 // Wall time of one whole trial of the default scenario (scenarios/default.yaml,
-// full resolution, every error source on) per material, on every core, with
+// full resolution, the error sources it switches on) per material, on every core, with
 // the per-stage split as counters in seconds: calibration (and, within it,
 // the views' scans, segmentation and registration, the jog's scans, the
 // planning and the arm's moves), the wound scan and
 // analysis, the plan and joint path, the execution (and, within it, the
 // wait for the tissue's factorisation), the grading scan and grade. The stages run once per material (a trial takes about a minute).
+// The second argument 1 adds every error source the default scenario leaves
+// off (the arm's kinematic accuracy, the servo's tracking, the scanner's
+// geometry, the needle's manufacture, the tissue's settling, the wound's
+// variation), each at its default magnitude: the cost of the imperfect bench.
 #include <benchmark/benchmark.h>
 
 #include "sim/trial.h"
@@ -15,6 +19,10 @@ namespace {
 void BM_Trial(benchmark::State& state) {
   Scenario s = LoadScenario(OCTSUTURE_SOURCE_DIR "/scenarios/default.yaml");
   s.tissue.material = state.range(0) == 0 ? "phantom" : "porcine_skin";
+  if (state.range(1) == 1) {
+    Scenario::Errors& e = s.errors;
+    e.robot_accuracy = e.servo_tracking = e.scanner_geometry = e.needle_manufacture = e.tissue_settling = e.wound_variation = true;
+  }
   TrialRecord r;
   for (auto _ : state) {
     r = RunTrial(s, "scenarios/default.yaml");
@@ -27,7 +35,7 @@ void BM_Trial(benchmark::State& state) {
     scan += v.scan_s, segment += v.segment_s, icp += v.icp_s;
     if (!v.scan_reused) ascans += static_cast<long>(v.pattern.ascans) * v.pattern.bscans;  // (the last pattern scanned)
   }
-  state.SetLabel(s.tissue.material);
+  state.SetLabel(s.tissue.material + (state.range(1) == 1 ? ", every error source on" : ""));
   state.counters["calibrate_s"] = e.calibrate_s;
   state.counters["calibrate_views_scan_s"] = scan;
   state.counters["calibrate_views_segment_s"] = segment;
@@ -44,7 +52,14 @@ void BM_Trial(benchmark::State& state) {
   state.counters["grade_s"] = e.grade_s;
   state.counters["procedure_s"] = e.wall_s;
 }
-BENCHMARK(BM_Trial)->Arg(0)->Arg(1)->Iterations(1)->Unit(benchmark::kSecond)->UseRealTime();
+BENCHMARK(BM_Trial)
+    ->Args({0, 0})
+    ->Args({0, 1})
+    ->Args({1, 0})
+    ->Args({1, 1})
+    ->Iterations(1)
+    ->Unit(benchmark::kSecond)
+    ->UseRealTime();
 
 }  // namespace
 }  // namespace octsuture::sim

@@ -188,6 +188,9 @@ TEST(Campaign, BadFilesAreRefusedNamingTheFileAndTheKey) {
        {"bad_18.yaml:7", "axes.sources.a.robot.repeatability_m"}},
       {"variant not a map", Header() + "axes:\n  sources:\n    a: [1, 2]\n",
        {"bad_19.yaml:7", "axes.sources.a", "expected a map"}},
+      {"variant setting a drawn wound's key", Header() + "axes:\n  sources:\n    a: {wound.depth_m: 2.0e-3}\n"
+                                              "wounds:\n  random: true\n",
+       {"bad_20.yaml:9", "wounds.random", "draws wound.depth_m, which the variant axes.sources.a sets"}},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     const std::string path = Write("bad_" + std::to_string(i) + ".yaml", cases[i].text);

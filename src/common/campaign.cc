@@ -287,31 +287,31 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
           if (std::find(a.values.begin(), a.values.end(), name) != a.values.end()) p.Fail(var.first, where_var, "appears twice");
           if (!var.second.IsMap() && !(var.second.IsDefined() && var.second.IsNull()))
             p.Fail(var.second, where_var, "expected a map of scenario keys to values ({} for none), got " + Shown(var.second));
-          std::vector<Override> keys;
+          std::vector<Override> sets;
           std::vector<std::string> origins;
           if (var.second.IsMap())
             for (const auto& kv2 : var.second) {
               if (!kv2.first.IsScalar()) p.Fail(kv2.first, where_var, "a key must be a scenario key, got " + Shown(kv2.first));
               const std::string k = kv2.first.Scalar();
               scenario_key(kv2.first, where_var, k);
-              for (const auto& [k0, v0] : keys)
+              for (const auto& [k0, v0] : sets)
                 if (k0 == k) p.Fail(kv2.first, where_var + "." + k, "appears twice");
               if (!kv2.second.IsDefined() || kv2.second.IsNull()) p.Fail(kv2.first, where_var + "." + k, "has no value");
-              keys.emplace_back(k, YamlText(kv2.second));
+              sets.emplace_back(k, YamlText(kv2.second));
               origins.push_back(Where(path, kv2.first.Mark()) + ": " + where_var + "." + k);
             }
           a.values.push_back(name);
           a.origins.push_back(Where(path, var.first.Mark()) + ": " + where_var);
-          a.variants.push_back(std::move(keys));
+          a.variants.push_back(std::move(sets));
           a.variant_origins.push_back(std::move(origins));
         }
-        for (const auto& keys : a.variants)
-          for (const auto& [k, val] : keys)
+        for (const auto& variant : a.variants)
+          for (const auto& [k, val] : variant)
             for (const auto& other : c.axes)
               if (!other.named() && other.key == k)
                 p.Fail(kv.first, where_key, "a variant sets " + k + ", which is also an axis");
-        for (const auto& keys : a.variants)
-          for (const auto& [k, val] : keys) axis_keys.insert(k);
+        for (const auto& variant : a.variants)
+          for (const auto& [k, val] : variant) axis_keys.insert(k);
       } else {
         scenario_key(kv.first, "axes", a.key);
         if (set_keys.count(a.key)) p.Fail(kv.first, where_key, "is also under 'set': a key is either fixed or an axis");
@@ -381,8 +381,13 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
       p.Fail(w, "wounds", "ranges are given but wounds.random is not true: they would be ignored");
     if (c.wounds.random)
       for (const char* k : {"wound.shape", "wound.width_m", "wound.depth_m", "scene.tissue_block.rpy_rad"})
-        for (const auto& a : c.axes)
+        for (const auto& a : c.axes) {
           if (a.key == k) p.Fail(w, "wounds.random", std::string("draws ") + k + ", which is also an axis");
+          for (size_t i = 0; i < a.variants.size(); ++i)
+            for (const auto& [vk, vv] : a.variants[i])
+              if (vk == k)
+                p.Fail(w, "wounds.random", std::string("draws ") + k + ", which the variant axes." + a.key + "." + a.values[i] + " sets");
+        }
   }
   if (const YAML::Node r = root["resources"]) {
     p.CheckMap(r, "resources", {"cpus", "memory_gb", "time_min"});
