@@ -540,8 +540,8 @@ TEST(Cli, AnErrorBudgetIsEachSourcesContributionInQuadrature) {
   std::map<std::string, double> budget_mm;
   while (std::getline(bcsv, line)) {
     const std::vector<std::string> f = split(line);
-    ASSERT_GE(f.size(), 6u) << line;
-    budget_mm[f[1] + ":" + f[2]] = std::stod(f[5]);
+    ASSERT_GE(f.size(), 7u) << line;
+    budget_mm[f[1] + ":" + f[2]] = std::stod(f[6]);
   }
   constexpr double kPrintedTol_mm = 0.0005;  // three decimals
   EXPECT_NEAR(budget_mm["none:"], rmse_mm[0], kPrintedTol_mm);

@@ -190,7 +190,6 @@ CampaignTables CollectTables(const std::string& dir) {
           ++g->causes[cause.substr(0, 120)];
         }
       }
-      if (outcome != "complete") continue;
       if (const json& cal = r["estimates"]["calibration"]; calibrates && cal.value("ok", false))
         for (TrialGroup* g : {&gm, &gc}) {
           g->residual_m.push_back(cal.value("residual_m", NAN));
@@ -205,6 +204,9 @@ CampaignTables CollectTables(const std::string& dir) {
         return true;
       };
       std::array<Eigen::Vector3d, 4> e;
+      if (r["evaluation"].contains("truth_error_vs_plan_O") && points(r["evaluation"]["truth_error_vs_plan_O"], &e))
+        gm.stitched_true.push_back(e), gc.stitched_true.push_back(e);
+      if (outcome != "complete") continue;
       if (r["estimates"]["grade"].value("ok", false) && points(r["estimates"]["grade"]["error_vs_plan_O"], &e))
         gm.errors[0].push_back(e), gc.errors[0].push_back(e);
       if (r["evaluation"].contains("truth_error_vs_plan_O") && points(r["evaluation"]["truth_error_vs_plan_O"], &e))
@@ -226,9 +228,15 @@ CampaignTables CollectTables(const std::string& dir) {
 
 namespace {
 
-// a group's true RMSE of all four points (mm): 3-D, Z
-double True3d(const TrialGroup* g) { return g ? g->table[1][4][3].rmse : NAN; }
-double TrueZ(const TrialGroup* g) { return g ? g->table[1][4][2].rmse : NAN; }
+// a group's true RMSE of all four points over its stitched trials (mm): 3-D, Z
+double StitchedRmse(const TrialGroup* g, int k) {
+  if (!g) return NAN;
+  std::vector<int> ids(g->stitched_true.size());
+  for (size_t i = 0; i < ids.size(); ++i) ids[i] = static_cast<int>(i);
+  return Rmse(g->stitched_true, ids, 4, k);
+}
+double True3d(const TrialGroup* g) { return StitchedRmse(g, 3); }
+double TrueZ(const TrialGroup* g) { return StitchedRmse(g, 2); }
 // √(a² − b²), signed: negative where b exceeds a
 double Quadrature(double a, double b) {
   const double d = a * a - b * b;
@@ -241,8 +249,10 @@ std::string Share(double all, double without) {
   std::snprintf(b, sizeof b, "%.0f %%", 100.0 * (all * all - without * without) / (all * all));
   return b;
 }
+// stitched / complete / run
 std::string Done(const TrialGroup* g) {
-  return g ? std::to_string(g->complete()) + "/" + std::to_string(g->trials) : "–";
+  return g ? std::to_string(g->stitched_true.size()) + "/" + std::to_string(g->complete()) + "/" + std::to_string(g->trials)
+           : "–";
 }
 std::string Um(double m) {
   if (!std::isfinite(m)) return "–";
@@ -303,15 +313,17 @@ std::string BudgetMarkdown(const std::vector<BudgetTable>& budget) {
         "every source on (*all*), each source alone and each taken out of all; a source's contribution in quadrature "
         "alone is √(alone² − none²), and taken out last √(all² − without²), with its share of all² (negative: the "
         "RMSE grew without it). Calibration residual: the RMS over the trials of each calibration's residual over "
-        "its views (µm, mrad). *complete*: the complete trials of those run.\n\n";
+        "its views (µm, mrad). The RMSE is over every trial whose stitch was made, complete or not (a trial whose "
+        "grade then failed counts: the grader's failing must not select the trials), the residual over every trial "
+        "that calibrated; *trials*: stitched / complete / run.\n\n";
   for (const BudgetTable& b : budget) {
     md << "## " << b.material << "\n\n"
        << "none: 3-D " << Mm(True3d(b.none)) << ", Z " << Mm(TrueZ(b.none)) << " (" << Done(b.none) << ", residual "
        << (b.none ? Um(Rms(b.none->residual_m)) + " µm / " + Mrad(Rms(b.none->residual_rad)) + " mrad" : "–") << "); "
        << "all: 3-D " << Mm(True3d(b.all)) << ", Z " << Mm(TrueZ(b.all)) << " (" << Done(b.all) << ", residual "
        << (b.all ? Um(Rms(b.all->residual_m)) + " µm / " + Mrad(Rms(b.all->residual_rad)) + " mrad" : "–") << ")\n\n"
-       << "| source | alone 3-D | alone Z | contribution alone | residual alone (µm / mrad) | complete alone | "
-          "without 3-D | without Z | contribution last | share of all² | complete without |\n"
+       << "| source | alone 3-D | alone Z | contribution alone | residual alone (µm / mrad) | trials alone | "
+          "without 3-D | without Z | contribution last | share of all² | trials without |\n"
        << "|---|---|---|---|---|---|---|---|---|---|---|\n";
     const double all = True3d(b.all);
     for (const BudgetRow& r : b.rows) {
@@ -391,10 +403,10 @@ void WriteTables(const std::string& dir, const CampaignTables& t) {
   std::cout << "wrote " << dir << "/tables/tables.{md,csv,tex}\n";
   if (const std::vector<BudgetTable> budget = ErrorBudget(t); !budget.empty()) {
     std::ostringstream bc;
-    bc << "material,variant,source,complete,trials,true_3d_rmse_mm,true_z_rmse_mm,residual_rms_um,residual_rms_mrad\n";
+    bc << "material,variant,source,stitched,complete,trials,true_3d_rmse_mm,true_z_rmse_mm,residual_rms_um,residual_rms_mrad\n";
     auto line = [&](const std::string& m, const std::string& variant, const std::string& source, const TrialGroup* g) {
       if (!g) return;
-      bc << m << ',' << variant << ',' << source << ',' << g->complete() << ',' << g->trials << ',' << Mm(True3d(g)) << ','
+      bc << m << ',' << variant << ',' << source << ',' << g->stitched_true.size() << ',' << g->complete() << ',' << g->trials << ',' << Mm(True3d(g)) << ','
          << Mm(TrueZ(g)) << ',' << Um(Rms(g->residual_m)) << ',' << Mrad(Rms(g->residual_rad)) << "\n";
     };
     for (const BudgetTable& b : budget) {
@@ -536,12 +548,13 @@ void WriteReport(const ReportArgs& a) {
   if (const std::vector<BudgetTable> budget = ErrorBudget(t); !budget.empty()) {
     h << "<h2>Error budget</h2>\n<p>True RMSE of all four points against the plan (mm) with every source off, every "
          "source on, each alone and each taken out of all; contributions in quadrature (alone: √(alone² − none²); "
-         "taken out last: √(all² − without²) and its share of all²). As <a href=\"tables/error_budget.md\">Markdown</a> "
+         "taken out last: √(all² − without²) and its share of all²), over every trial whose stitch was made; trials: "
+         "stitched / complete / run. As <a href=\"tables/error_budget.md\">Markdown</a> "
          "and <a href=\"tables/error_budget.csv\">CSV</a>.</p>\n";
     for (const BudgetTable& b : budget) {
       h << "<table><caption>" << Html(b.material) << ": none " << Mm(True3d(b.none)) << " (" << Done(b.none) << "), all "
         << Mm(True3d(b.all)) << " (" << Done(b.all) << ")</caption>\n<tr><th>source<th>alone 3-D<th>alone Z"
-           "<th>contribution alone<th>complete<th>without 3-D<th>without Z<th>contribution last<th>share<th>complete</tr>\n";
+           "<th>contribution alone<th>trials<th>without 3-D<th>without Z<th>contribution last<th>share<th>trials</tr>\n";
       for (const BudgetRow& r : b.rows) {
         const double all = True3d(b.all), without = True3d(r.without);
         h << "<tr><th>" << Html(r.source) << "<td>" << Mm(True3d(r.only)) << "<td>" << Mm(TrueZ(r.only)) << "<td>"

@@ -43,7 +43,11 @@ struct TrialGroup {
   // [0] as graded from OCT, [1] the true crossings
   std::vector<std::array<Eigen::Vector3d, 4>> errors[2];
   RmseTable table[2];
-  // per complete trial that calibrated: the calibration's residual RMSE over its views (m, rad)
+  // per trial whose stitch was made (the true crossings against the plan),
+  // complete or not (a trial the grader then failed included): the error
+  // budget's, which a grader's failure must not select
+  std::vector<std::array<Eigen::Vector3d, 4>> stitched_true;
+  // per trial that calibrated (whatever came after): the calibration's residual RMSE over its views (m, rad)
   std::vector<double> residual_m, residual_rad;
   std::map<std::string, int> outcomes;
   std::map<std::string, int> causes;  // "stage: message" of the trials not complete
@@ -59,7 +63,8 @@ struct CampaignTables {
 
 // An error budget, where a campaign has a named axis with the variants
 // `none`, `all` and, per error source X, `only_X` and/or `without_X`: per
-// material, the true 3-D and Z RMSE of all four points and the calibration's
+// material, the true 3-D and Z RMSE of all four points over every trial
+// whose stitch was made (TrialGroup::stitched_true) and the calibration's
 // residual in each, and each source's contribution in quadrature, alone
 // (√(only² − none²)) and as the last one taken out (√(all² − without²), and
 // its share of all²).
