@@ -123,6 +123,7 @@ add_library(octsuture_sim
   sim/needle_tissue.cc
   sim/oct_sim.cc
   sim/wound_truth.cc
+  sim/needle_load.cc
   sim/world.cc
   sim/insertion.cc
 )

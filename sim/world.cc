@@ -6,6 +6,8 @@
 
 #include <mujoco/mujoco.h>
 
+#include "sim/needle_load.h"
+
 namespace octsuture::sim {
 
 std::string StitchAccount::Describe() const {
@@ -156,6 +158,7 @@ void World::CloseJaws() {
   if (!jaws_open_) return;
   jaws_open_ = false;
   X_EN_now_ = scene_->HolderPose().inverse() * X_WN_held_;
+  bend_E_.setZero();  // (the grasp taken where the needle, bent as it was, now is)
   scene_->SetNeedleInHolder(X_EN_now_);
   account_.regrasps += 1;
   account_.regrasp_arc_m =
@@ -223,6 +226,7 @@ void World::Step(double t) {
         }
       }
       account_.finite = account_.finite && contact_->Force_T().allFinite();
+      if (s_.errors.needle_load && !jaws_open_) LoadNeedle(F_W, tip_W);
     }
     if (jaws_open_) F_W.setZero(), torque.setZero();  // held by the tissue alone
     for (int a = 0; a < 3; ++a) {
@@ -238,6 +242,29 @@ void World::Step(double t) {
     }
     on_frame_(*scene_, t, account_.released ? "released" : contact_->track_points() > 0 ? "in tissue" : "moving");
   }
+}
+
+void World::LoadNeedle(const Eigen::Vector3d& F_W, const Eigen::Vector3d& tip_W) {
+  const Pose X_WE = scene_->HolderPose(), X_WD = X_WE * w_.X_ED;
+  const NeedleLoadStep st = NeedleUnderLoad(truth_.needle, s_.needle_load.youngs_modulus_pa, s_.needle_load.grip_torque_n_m,
+                                            X_WD.translation(), X_WD.linear().col(0), X_WD.linear().col(1), tip_W, F_W);
+  const Eigen::Vector3d p_E = w_.X_ED.translation();
+  auto about_grasp = [&](const Eigen::Vector3d& rot_E) {  // a turn about the grasped point, in E
+    Pose r = Pose::Identity();
+    const double a = rot_E.norm();
+    if (a > 0.0) r.linear() = Eigen::AngleAxisd(a, rot_E / a).toRotationMatrix();
+    r.translation() = p_E - r.linear() * p_E;
+    return r;
+  };
+  // beyond the grip: the needle turns between the jaws for good
+  if (st.slip_rad != 0.0) {
+    X_EN_now_ = about_grasp(w_.X_ED.linear().col(1) * st.slip_rad) * X_EN_now_;
+    account_.needle_slip_rad += st.slip_rad;
+  }
+  // elastic: half way to the load's bend each update (the load follows the pose)
+  bend_E_ += 0.5 * (X_WE.linear().transpose() * st.bend_W - bend_E_);
+  account_.max_needle_bend_rad = std::max(account_.max_needle_bend_rad, bend_E_.norm());
+  scene_->SetNeedleInHolder(about_grasp(bend_E_) * X_EN_now_);
 }
 
 void World::ReleaseNeedle() {

@@ -72,6 +72,9 @@ struct StitchAccount {
   double max_track_displacement_m = 0.0;
   double max_force_n = 0.0;
   int unconverged_contact_solves = 0;        // NeedleTissue::unconverged_solves over the stitch
+  // errors.needle_load: the needle's largest elastic turn about the grasped
+  // point, and its turn between the jaws in all (rad)
+  double max_needle_bend_rad = 0.0, needle_slip_rad = 0.0;
   double max_untracked_penetration_m = 0.0;  // NeedleTissue::UntrackedPenetration, worst over the stitch
   double untracked_sigma_m = 0.0, untracked_time_s = 0.0;
   std::string untracked_tip;                 // outside | indenting | inside, then
@@ -145,6 +148,9 @@ class World {
   // allowed in it) on the grasp X_EN
   void MakeCheckers(const Pose& X_EN);
   bool NeedleNearTissue(const Pose& X_TN) const;
+  // errors.needle_load: the tissue's force F_W at tip_W bends the needle
+  // about the grasped point and, beyond the grip, turns it in the jaws
+  void LoadNeedle(const Eigen::Vector3d& F_W, const Eigen::Vector3d& tip_W);
 
   Scenario s_;
   Workcell w_;
@@ -162,6 +168,7 @@ class World {
   bool placed_ = false;
   bool jaws_open_ = false;
   bool settled_ = false;        // the settling's moment has come (errors.tissue_settling)
+  Eigen::Vector3d bend_E_ = Eigen::Vector3d::Zero();  // errors.needle_load: the needle's elastic turn about the grasped point, E
   Pose placed_X_WT_ = Pose::Identity();
   Pose X_WN_held_ = Pose::Identity();  // the needle while the jaws are open
   Pose X_EN_now_ = Pose::Identity();

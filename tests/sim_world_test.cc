@@ -15,6 +15,8 @@
 #include "sim/sim_arm.h"
 #include "sim/tissue.h"
 #include "sim/truth.h"
+#include "sim/insertion.h"
+#include "sim/needle_load.h"
 #include "sim/world.h"
 #include "sim/wound.h"
 #include "test_util.h"
@@ -381,6 +383,57 @@ TEST(WoundShapeVariation, TheWallsFollowTheCentreAndWidthAlongTheWound) {
   // it does vary: over 8 mm of a 2 mm wavelength it reaches a good part of its bound
   EXPECT_GT(max_shift, 0.2 * v.centre_m);
   EXPECT_GT(max_width, 0.2 * v.width_fraction);
+}
+
+// errors.needle_load: a force F across the lever L from the grasped point,
+// in the needle's plane, deflects the tip F L³ / (3 E I) (I = π d⁴ / 64);
+// the moment's part about the wire bends nothing; beyond the grip the
+// needle turns between the jaws by the compliance times the excess
+TEST(NeedleLoad, TheTipDeflectsAsACantileverAndTurnsInTheJawsBeyondTheGrip) {
+  const NeedleGeometry g;  // the 4-0 needle: 0.448 mm wire
+  constexpr double E = 200e9, kRelTol = 1e-12;
+  const double I = std::numbers::pi * std::pow(g.width_m, 4) / 64.0;
+  const Eigen::Vector3d grasped(0.01, 0.02, 0.03), wire = Eigen::Vector3d::UnitX(), pivot = Eigen::Vector3d::UnitY();
+  const double L = 7e-3, F = 0.15;
+  // the lever along −x (the tip behind the grasped point), the force along y: both in the plane z = const
+  const Eigen::Vector3d tip = grasped - L * Eigen::Vector3d::UnitX();
+  const NeedleLoadStep st = NeedleUnderLoad(g, E, 1.0, grasped, wire, pivot, tip, F * Eigen::Vector3d::UnitY());
+  EXPECT_NEAR(st.bend_W.norm() * L, F * L * L * L / (3.0 * E * I), kRelTol * F * L * L * L / (3.0 * E * I));
+  EXPECT_NEAR(st.bend_W.z(), -st.bend_W.norm(), 1e-18);  // about the needle's axis, the way the force pushes
+  EXPECT_EQ(st.slip_rad, 0.0);                            // (about z, not the pivot)
+  // a force whose moment lies along the wire: torsion, left out
+  const Eigen::Vector3d tip_side = grasped + L * Eigen::Vector3d::UnitY();
+  const NeedleLoadStep twist = NeedleUnderLoad(g, E, 1.0, grasped, wire, pivot, tip_side, F * Eigen::Vector3d::UnitZ());
+  EXPECT_LT(twist.bend_W.norm(), 1e-18);
+  // a moment about the pivot: held within the grip, turned beyond it
+  const Eigen::Vector3d push = F * Eigen::Vector3d::UnitZ();  // (−L x) × (F z) = L F y: about the pivot
+  const double M = L * F, c = L / (3.0 * E * I);
+  EXPECT_EQ(NeedleUnderLoad(g, E, 1.1 * M, grasped, wire, pivot, tip, push).slip_rad, 0.0);
+  const NeedleLoadStep slips = NeedleUnderLoad(g, E, 0.5 * M, grasped, wire, pivot, tip, push);
+  EXPECT_NEAR(slips.slip_rad, c * 0.5 * M, kRelTol * c * M);
+  EXPECT_NEAR(slips.bend_W.y(), c * M, kRelTol * c * M);
+}
+
+// errors.needle_load in a scripted stitch: the needle bends by no more than
+// the largest force's cantilever turn allows, and the stitch still holds
+TEST(NeedleLoad, AStitchBendsTheNeedleWithinItsLargestForcesTurn) {
+  Scenario s;
+  s.tissue.mesh.fine_spacing_m = 0.4e-3;
+  s.errors.needle_load = true;
+  s.errors.repeatability = false;
+  World world(s, "(test)");
+  const InsertionResult r = RunInsertion(world);
+  ASSERT_TRUE(r.ok) << r.message;
+  const StitchAccount& st = r.account;
+  EXPECT_EQ(st.crossings.size(), 4u) << st.Describe();
+  const NeedleGeometry& g = world.truth().needle;
+  // the lever is at most the distance from the grasped point to the tip
+  const double L = (g.p_NTip() - g.BodyPoint(world.truth().grasp.arc_position_m)).norm();
+  const double bound = NeedleCompliance(g, s.needle_load.youngs_modulus_pa, L) * st.max_force_n * L;
+  EXPECT_GT(st.max_needle_bend_rad, 0.0);
+  EXPECT_LE(st.max_needle_bend_rad, bound * (1.0 + 1e-9)) << "max force " << st.max_force_n << " N";
+  std::cerr << "needle load: max force " << st.max_force_n << " N, max bend " << st.max_needle_bend_rad * 1e3
+            << " mrad (tip " << st.max_needle_bend_rad * L * 1e6 << " um), slip " << st.needle_slip_rad << " rad\n";
 }
 
 }  // namespace

@@ -90,6 +90,14 @@ struct Scenario {
     double radius_fraction = 0.02;
     double arc_length_fraction = 0.02;
   } needle_manufacture;
+  // the needle under the tissue's load (errors.needle_load): the wire bends
+  // as a cantilever from the grasped point (sim/needle_load.h), and turns
+  // between the jaws where the tissue's moment about their pivot exceeds the
+  // grip
+  struct NeedleLoad {
+    double youngs_modulus_pa = 200e9;  // stainless steel, as suture needles' alloys (193-200 GPa)
+    double grip_torque_n_m = 5e-3;     // scenario choice: of the order of 0.3 friction × 20 N clamping × 1 mm
+  } needle_load;
 
   struct GraspSetting {
     Grasp nominal;  // where the needle is meant to be held
@@ -286,6 +294,7 @@ struct Scenario {
     // errors (oct.galvo), as above
     bool scanner_geometry = false;
     bool needle_manufacture = false;  // the true needle's radius and length off the model's (needle_manufacture), as above
+    bool needle_load = false;         // the needle bends under the tissue's load and turns in the jaws (needle_load), as above
     bool tissue_settling = false;     // the block settles between the wound scan and the insertion (tissue.settling), as above
     bool wound_variation = false;     // the wound's walls vary along it (wound.variation), as above
   } errors;

@@ -66,6 +66,8 @@ json EvaluationJson(const sim::TrialEvaluation& e) {
   if (e.truth.needle.set_radius_m > 0.0)
     j["truth"]["needle"] = {{"radius_m", e.truth.needle.radius_m()}, {"arc_length_m", e.truth.needle.arc_length_m}};
   if (!e.truth.tissue_settle_T.isZero()) j["truth"]["tissue_settle_T"] = Vec(e.truth.tissue_settle_T);
+  if (st.max_needle_bend_rad > 0.0)
+    j["stitch"]["needle_load"] = {{"max_bend_rad", st.max_needle_bend_rad}, {"slip_rad", st.needle_slip_rad}};
   // each crossing of the tip: into or out of the tissue, the material
   // point at rest and where it was when crossed (T), when, in which move
   json cj = json::array();

@@ -139,6 +139,10 @@ void VisitScenario(Scenario& s, Visitor& vis) {
            "errors.needle_manufacture: half-width of the true needle's radius error, relative to the model's");
   vis.Real("needle_manufacture.arc_length_fraction", s.needle_manufacture.arc_length_fraction, Between(0.0, 0.2),
            "errors.needle_manufacture: half-width of the true needle's centreline length error, relative to the model's");
+  vis.Real("needle_load.youngs_modulus_pa", s.needle_load.youngs_modulus_pa, Between(1e9, 1e12),
+           "errors.needle_load: the needle wire's Young's modulus (Pa)");
+  vis.Real("needle_load.grip_torque_n_m", s.needle_load.grip_torque_n_m, Between(0.0, 1.0),
+           "errors.needle_load: the moment about the jaws' pivot the grip holds before the needle turns (N m)");
   vis.Real("needle.cloud_spacing_m", s.needle_cloud_spacing_m, Between(1e-6, 2e-4),
            "point spacing of the needle's model cloud (m)");
 
@@ -335,6 +339,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
            "the true arm's kinematic parameters off the URDF's (robot.accuracy; the pipeline believes the URDF)");
   vis.Flag("errors.needle_manufacture", s.errors.needle_manufacture,
            "the true needle's radius and length off the model's (needle_manufacture; the pipeline believes the model)");
+  vis.Flag("errors.needle_load", s.errors.needle_load,
+           "the needle bends under the tissue's load and turns between the jaws beyond their grip (needle_load)");
   vis.Flag("errors.tissue_settling", s.errors.tissue_settling,
            "the tissue block settles between the wound scan and the insertion (tissue.settling)");
   vis.Flag("errors.wound_variation", s.errors.wound_variation,
