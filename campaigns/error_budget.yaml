@@ -29,6 +29,7 @@ set:
   oct.optics.fan_pivot_m: 0.26
   oct.galvo.nonlinearity: 1.0e-3
   oct.galvo.axis_skew_rad: 1.0e-3
+  materials.group_index_error: 0.02
   needle_manufacture.radius_fraction: 0.02
   needle_manufacture.arc_length_fraction: 0.02
   needle_load.youngs_modulus_pa: 200.0e9
@@ -42,49 +43,53 @@ axes:                              # crossed, the first slowest
   tissue.material: [phantom, porcine_skin]
   sources:                         # a named axis: each variant sets every switch
     none:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     all:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     only_grasp:
-      {errors.grasp: true, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: true, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_repeatability:
-      {errors.grasp: false, errors.repeatability: true, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: true, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_tissue_deformation:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: true, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: true, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_robot_accuracy:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: true, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: true, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_servo_tracking:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: true, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: true, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_scanner_geometry:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: true, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: true, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+    only_group_index:
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: true, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_needle_manufacture:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: true, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: true, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: false}
     only_needle_load:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: true, errors.tissue_settling: false, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: true, errors.tissue_settling: false, errors.wound_variation: false}
     only_tissue_settling:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: true, errors.wound_variation: false}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: true, errors.wound_variation: false}
     only_wound_variation:
-      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: true}
+      {errors.grasp: false, errors.repeatability: false, errors.tissue_deformation: false, errors.robot_accuracy: false, errors.servo_tracking: false, errors.scanner_geometry: false, errors.group_index: false, errors.needle_manufacture: false, errors.needle_load: false, errors.tissue_settling: false, errors.wound_variation: true}
     without_grasp:
-      {errors.grasp: false, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: false, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_repeatability:
-      {errors.grasp: true, errors.repeatability: false, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: false, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_tissue_deformation:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: false, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: false, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_robot_accuracy:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: false, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: false, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_servo_tracking:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: false, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: false, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_scanner_geometry:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: false, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: false, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+    without_group_index:
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: false, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_needle_manufacture:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: false, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: false, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: true}
     without_needle_load:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: false, errors.tissue_settling: true, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: false, errors.tissue_settling: true, errors.wound_variation: true}
     without_tissue_settling:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: false, errors.wound_variation: true}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: false, errors.wound_variation: true}
     without_wound_variation:
-      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: false}
+      {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: false}
 wounds:
   random: true
   shapes: [v, u, notch, random]

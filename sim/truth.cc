@@ -29,6 +29,11 @@ TrialTruth SampleTruth(const Scenario& s, const Workcell& w) {
     const double sx = s.tissue.settling.shift_m * u(sr), sz = s.tissue.settling.shift_m * u(sr);
     t.tissue_settle_T = Eigen::Vector3d(sx, -sink, sz);
   }
+  t.group_index = s.tissue.material == "porcine_skin" ? s.materials.porcine_skin.group_index : s.materials.phantom.group_index;
+  if (s.errors.group_index) {
+    std::mt19937_64 gr(s.seed ^ 0x67696e646578ULL);
+    t.group_index += s.materials.group_index_error * u(gr);
+  }
   t.X_EN = w.X_ED * GraspToX_DN(t.needle, t.grasp);
   const Eigen::Vector3d dp(u(rng), u(rng), u(rng));
   Eigen::Vector3d axis(gauss(rng), gauss(rng), gauss(rng));

@@ -18,6 +18,8 @@ struct TrialTruth {
   // the tissue block's settling before the insertion, in T (zero where
   // errors.tissue_settling is off): the block's frame moves by it
   Eigen::Vector3d tissue_settle_T = Eigen::Vector3d::Zero();
+  // the tissue's true group index (its material's where errors.group_index is off)
+  double group_index = 0.0;
 };
 
 // Grasp: uniform within grasp.error around the nominal (when errors.grasp);
@@ -31,7 +33,9 @@ struct TrialTruth {
 // model's times 1 + a uniform draw within ±needle_manufacture.*; the grasp
 // holds the true needle) and the tissue's settling (errors.tissue_settling:
 // down by a uniform draw in [0, tissue.settling.sink_m], along x_T and z_T
-// by uniform draws within ±tissue.settling.shift_m).
+// by uniform draws within ±tissue.settling.shift_m) and the tissue's group
+// index (errors.group_index: its material's plus a uniform draw within
+// ±materials.group_index_error).
 TrialTruth SampleTruth(const Scenario& s, const Workcell& w);
 
 }  // namespace octsuture::sim

@@ -89,7 +89,11 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
   ao.filter_time_s = s_.errors.servo_tracking ? s_.robot.servo.filter_time_s : 0.0;
   ao.seed = s_.seed ^ 0xa53ULL;
   arm_ = std::make_unique<SimArm>(scene_.get(), true_w_.robot, &*bare_checker_, ao);
-  scanner_ = std::make_unique<SimOctScanner>(s_, *scene_, *tissue_, truth_.X_WO);
+  // the scanner images the tissue's true group index (errors.group_index)
+  Scenario scan_s = s_;
+  (s_.tissue.material == "porcine_skin" ? scan_s.materials.porcine_skin.group_index : scan_s.materials.phantom.group_index) =
+      truth_.group_index;
+  scanner_ = std::make_unique<SimOctScanner>(scan_s, *scene_, *tissue_, truth_.X_WO);
   scanner_->set_image_tissue(false);
   contact_ = std::make_unique<NeedleTissue>(tissue_.get(), truth_.needle, ContactParams(s_));
   needle_body_ = mj_name2id(scene_->model(), mjOBJ_BODY, "needle");

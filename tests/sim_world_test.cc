@@ -436,5 +436,35 @@ TEST(NeedleLoad, AStitchBendsTheNeedleWithinItsLargestForcesTurn) {
             << " mrad (tip " << st.max_needle_bend_rad * L * 1e6 << " um), slip " << st.needle_slip_rad << " rad\n";
 }
 
+// errors.group_index: the world's scanner stretches the tissue's depths by
+// the drawn index, within materials.group_index_error of the material's
+// (which the grader believes); off, by the material's own
+TEST(SimWorldTissue, TheScannerImagesTheTissuesDrawnGroupIndex) {
+  for (const bool on : {false, true}) {
+    Scenario s;
+    s.tissue.mesh.fine_spacing_m = 0.4e-3;
+    s.tissue.material = "porcine_skin";
+    s.errors.group_index = on;
+    World world(s, "(test)");
+    const double n = world.truth().group_index, n0 = s.materials.porcine_skin.group_index;
+    if (on) {
+      EXPECT_LE(std::abs(n - n0), s.materials.group_index_error);
+      EXPECT_GT(std::abs(n - n0), 1e-6);
+    } else {
+      EXPECT_EQ(n, n0);
+    }
+    SimOctScanner& scanner = world.scanner();
+    scanner.Refresh();
+    const BeamEvents ev = scanner.Trace(Eigen::Vector2d(0.9 * s.oct.field_of_view_m.x(), 0.15 * s.oct.field_of_view_m.z()));
+    // the epidermis, then the dermis from where the beam has gone through it:
+    // their starts lie the drawn index times the geometric path apart in delay
+    ASSERT_GE(ev.scatters.size(), 2u);
+    for (const auto& sc : ev.scatters) EXPECT_EQ(sc.group_index, n);
+    const double geometric = (ev.scatters[1].p0_T - ev.scatters[0].p0_T).norm();
+    EXPECT_GT(geometric, s.materials.porcine_skin.epidermis_thickness_m * 0.99);
+    EXPECT_NEAR(ev.scatters[1].delay0_m - ev.scatters[0].delay0_m, n * geometric, 1e-12);
+  }
+}
+
 }  // namespace
 }  // namespace octsuture::sim

@@ -255,6 +255,11 @@ struct Scenario {
       double epidermis_backscatter = 1.5;
       double dermis_backscatter = 1.0;
     } porcine_skin;
+    // errors.group_index: the tissue's true group index a uniform draw
+    // within ± this about the material's above (which the grader believes,
+    // grading.group_index): a scenario choice, of the order of the spread of
+    // published indices of silicone and of skin near 1 µm (1.38-1.44)
+    double group_index_error = 0.02;
   } materials;
 
   // the suture grader's beliefs: the group refractive index it divides the
@@ -297,6 +302,7 @@ struct Scenario {
     bool needle_load = false;         // the needle bends under the tissue's load and turns in the jaws (needle_load), as above
     bool tissue_settling = false;     // the block settles between the wound scan and the insertion (tissue.settling), as above
     bool wound_variation = false;     // the wound's walls vary along it (wound.variation), as above
+    bool group_index = false;         // the tissue's true group index drawn about the material's (materials.group_index_error)
   } errors;
 
   // the calibration procedure (docs/design.md §1 step 1): its settings, the

@@ -253,6 +253,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("materials.porcine_skin.epidermis_backscatter", sk.epidermis_backscatter, Between(0.0, 100.0), "epidermis relative backscatter");
   vis.Real("materials.porcine_skin.dermis_backscatter", sk.dermis_backscatter, Between(0.0, 100.0), "dermis relative backscatter");
 
+  vis.Real("materials.group_index_error", s.materials.group_index_error, Between(0.0, 0.2),
+           "errors.group_index: half-width of the uniform draw of the tissue's true group index about its material's");
   vis.Real("grading.group_index.phantom", s.grading.group_index.phantom, Between(1.0, 2.0),
            "group index the suture grader believes for phantom");
   vis.Real("grading.group_index.porcine_skin", s.grading.group_index.porcine_skin, Between(1.0, 2.0),
@@ -345,6 +347,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
            "the tissue block settles between the wound scan and the insertion (tissue.settling)");
   vis.Flag("errors.wound_variation", s.errors.wound_variation,
            "the wound's centre line and width vary along it (wound.variation)");
+  vis.Flag("errors.group_index", s.errors.group_index,
+           "the tissue's true group index drawn within materials.group_index_error of its material's (the grader believes grading.group_index)");
   vis.Flag("errors.scanner_geometry", s.errors.scanner_geometry,
            "the scan is a fan about oct.optics.fan_pivot_m and the galvanometers miss their raster by oct.galvo (the pipeline believes a telecentric raster)");
 
