@@ -7,8 +7,9 @@
 // wait for the tissue's factorisation), the grading scan and grade. The stages run once per material (a trial takes about a minute).
 // The second argument 1 adds every error source the default scenario leaves
 // off (the arm's kinematic accuracy, the servo's tracking, the scanner's
-// geometry, the needle's manufacture, the tissue's settling, the wound's
-// variation), each at its default magnitude: the cost of the imperfect bench.
+// geometry, the tissue's group index, the needle's manufacture and its load,
+// the tissue's settling, the wound's variation), each at its default
+// magnitude: the cost of the imperfect bench.
 #include <benchmark/benchmark.h>
 
 #include "sim/trial.h"
@@ -21,7 +22,8 @@ void BM_Trial(benchmark::State& state) {
   s.tissue.material = state.range(0) == 0 ? "phantom" : "porcine_skin";
   if (state.range(1) == 1) {
     Scenario::Errors& e = s.errors;
-    e.robot_accuracy = e.servo_tracking = e.scanner_geometry = e.needle_manufacture = e.tissue_settling = e.wound_variation = true;
+    e.robot_accuracy = e.servo_tracking = e.scanner_geometry = e.group_index = e.needle_manufacture = e.needle_load =
+        e.tissue_settling = e.wound_variation = true;
   }
   TrialRecord r;
   for (auto _ : state) {

@@ -183,14 +183,16 @@ TEST(Campaign, BadFilesAreRefusedNamingTheFileAndTheKey) {
        {"bad_16.yaml:7", "axes.sources.a", "no scenario has the key 'errors.graps'", "did you mean 'errors.grasp'"}},
       {"variant setting an axis's key", Header() + "axes:\n  tissue.material: [phantom]\n  sources:\n"
                                          "    a: {tissue.material: porcine_skin}\n",
-       {"bad_17.yaml:7", "axes.sources", "sets tissue.material, which is also an axis"}},
+       {"bad_17.yaml:7", "axes.sources", "sets tissue.material, which the axis axes.tissue.material also sets"}},
       {"variant's value out of range", Header() + "axes:\n  sources:\n    a: {robot.repeatability_m: -1}\n",
        {"bad_18.yaml:7", "axes.sources.a.robot.repeatability_m"}},
       {"variant not a map", Header() + "axes:\n  sources:\n    a: [1, 2]\n",
        {"bad_19.yaml:7", "axes.sources.a", "expected a map"}},
+      {"two named axes setting one key", Header() + "axes:\n  a:\n    x: {errors.grasp: true}\n  b:\n    y: {errors.grasp: false}\n",
+       {"bad_20.yaml:8", "axes.b", "sets errors.grasp, which the named axis axes.a also sets"}},
       {"variant setting a drawn wound's key", Header() + "axes:\n  sources:\n    a: {wound.depth_m: 2.0e-3}\n"
                                               "wounds:\n  random: true\n",
-       {"bad_20.yaml:9", "wounds.random", "draws wound.depth_m, which the variant axes.sources.a sets"}},
+       {"bad_21.yaml:9", "wounds.random", "draws wound.depth_m, which the variant axes.sources.a sets"}},
   };
   for (size_t i = 0; i < cases.size(); ++i) {
     const std::string path = Write("bad_" + std::to_string(i) + ".yaml", cases[i].text);

@@ -266,7 +266,7 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
   }
   if (const YAML::Node axes = root["axes"]) {
     if (!axes.IsMap()) p.Fail(axes, "axes", "expected a map of scenario keys to lists of values, got " + Shown(axes));
-    std::set<std::string> axis_keys;  // the keys' axes' keys and every named axis's keys
+    std::map<std::string, std::string> axis_keys;  // every key an axis sets, and which axis
     for (const auto& kv : axes) {
       if (!kv.first.IsScalar()) p.Fail(kv.first, "axes", "a key must be a scenario key, got " + Shown(kv.first));
       CampaignAxis a;
@@ -305,37 +305,31 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
           a.variants.push_back(std::move(sets));
           a.variant_origins.push_back(std::move(origins));
         }
+        // a key the variants set belongs to this axis alone (its variants may share it)
+        std::set<std::string> own;
         for (const auto& variant : a.variants)
-          for (const auto& [k, val] : variant)
-            for (const auto& other : c.axes)
-              if (!other.named() && other.key == k)
-                p.Fail(kv.first, where_key, "a variant sets " + k + ", which is also an axis");
-        for (const auto& variant : a.variants)
-          for (const auto& [k, val] : variant) axis_keys.insert(k);
+          for (const auto& [k, val] : variant) own.insert(k);
+        for (const std::string& k : own)
+          if (const auto at = axis_keys.find(k); at != axis_keys.end())
+            p.Fail(kv.first, where_key, "a variant sets " + k + ", which " + at->second + " also sets");
+        for (const std::string& k : own) axis_keys.emplace(k, "the named axis axes." + a.key);
       } else {
         scenario_key(kv.first, "axes", a.key);
         if (set_keys.count(a.key)) p.Fail(kv.first, where_key, "is also under 'set': a key is either fixed or an axis");
-        if (axis_keys.count(a.key)) p.Fail(kv.first, where_key, "is also set by a named axis's variant");
-        axis_keys.insert(a.key);
-      }
-      if (a.named()) {
-        c.axes.push_back(std::move(a));
-        const int cells = c.cells();
-        if (cells > kMaxCells)
-          p.Fail(kv.first, where_key, "the axes so far cross into " + std::to_string(cells) + " cells; a campaign has at most " +
-                                          std::to_string(kMaxCells) + " (split it into campaigns)");
-        continue;
-      }
-      if (!kv.second.IsSequence()) p.Fail(kv.second, where_key, "expected a list of values, got " + Shown(kv.second));
-      if (kv.second.size() == 0) p.Fail(kv.second, where_key, "an axis needs at least one value");
-      std::set<std::string> distinct;
-      for (size_t i = 0; i < kv.second.size(); ++i) {
-        const YAML::Node v = kv.second[i];
-        if (!v.IsDefined() || v.IsNull()) p.Fail(v, where_key + "[" + std::to_string(i) + "]", "has no value");
-        const std::string text = YamlText(v);
-        if (!distinct.insert(text).second) p.Fail(v, where_key + "[" + std::to_string(i) + "]", "repeats the value " + Cut(text));
-        a.values.push_back(text);
-        a.origins.push_back(Where(path, v.Mark()) + ": " + where_key + "[" + std::to_string(i) + "]");
+        if (const auto at = axis_keys.find(a.key); at != axis_keys.end())
+          p.Fail(kv.first, where_key, "is also set by a variant of " + at->second);
+        axis_keys.emplace(a.key, "the axis axes." + a.key);
+        if (!kv.second.IsSequence()) p.Fail(kv.second, where_key, "expected a list of values, got " + Shown(kv.second));
+        if (kv.second.size() == 0) p.Fail(kv.second, where_key, "an axis needs at least one value");
+        std::set<std::string> distinct;
+        for (size_t i = 0; i < kv.second.size(); ++i) {
+          const YAML::Node v = kv.second[i];
+          if (!v.IsDefined() || v.IsNull()) p.Fail(v, where_key + "[" + std::to_string(i) + "]", "has no value");
+          const std::string text = YamlText(v);
+          if (!distinct.insert(text).second) p.Fail(v, where_key + "[" + std::to_string(i) + "]", "repeats the value " + Cut(text));
+          a.values.push_back(text);
+          a.origins.push_back(Where(path, v.Mark()) + ": " + where_key + "[" + std::to_string(i) + "]");
+        }
       }
       c.axes.push_back(std::move(a));
       const int cells = c.cells();  // (≤ kMaxCells × this axis's values: no overflow)
