@@ -561,6 +561,20 @@ TEST(Cli, AnErrorBudgetIsEachSourcesContributionInQuadrature) {
   ASSERT_GE(cols.size(), 4u) << md;
   const double d = rmse_mm[2] * rmse_mm[2] - rmse_mm[0] * rmse_mm[0];
   EXPECT_NEAR(std::stod(cols[3]), std::copysign(std::sqrt(std::abs(d)), d), 2e-3) << md;
+  // a trial without its record: the tables refuse, naming it; --partial
+  // leaves it out, into tables_partial/, and says so
+  std::filesystem::remove(dir + "/trials/c003_t0000.json");
+  const Result refused = RunCli("campaign tables " + dir);
+  EXPECT_EQ(refused.status, 1) << refused.output;
+  EXPECT_NE(refused.output.find("1 trials have no finished record (first c003_t0000)"), std::string::npos) << refused.output;
+  const Result partial = RunCli("campaign tables " + dir + " --partial");
+  ASSERT_EQ(partial.status, 0) << partial.output;
+  EXPECT_NE(partial.output.find("(partial: 1 trials unfinished)"), std::string::npos) << partial.output;
+  const std::string pmd = ReadFile(dir + "/tables_partial/error_budget.md");
+  EXPECT_EQ(pmd.rfind("**Partial**: 3 of 4 trials finished", 0), 0u) << pmd.substr(0, 200);
+  EXPECT_NE(pmd.find("| grasp | "), std::string::npos);
+  EXPECT_NE(ReadFile(dir + "/tables_partial/tables.md").find("**Partial**: 3 of 4 trials finished"), std::string::npos);
+  EXPECT_EQ(ReadFile(dir + "/tables/error_budget.md"), md);  // the finished tables untouched
 }
 
 TEST(Cli, ACampaignRunsAsASlurmJobArrayOnAOneNodeCluster) {

@@ -154,7 +154,7 @@ int TrialGroup::complete() const {
   return it == outcomes.end() ? 0 : it->second;
 }
 
-CampaignTables CollectTables(const std::string& dir) {
+CampaignTables CollectTables(const std::string& dir, bool partial) {
   CampaignTables out{FolderCampaign(dir), {}, {}};
   const Campaign& c = out.campaign;
   std::map<std::string, TrialGroup> by_material;
@@ -213,7 +213,8 @@ CampaignTables CollectTables(const std::string& dir) {
         gm.errors[1].push_back(e), gc.errors[1].push_back(e);
     }
   }
-  if (!missing.empty())
+  out.unfinished = static_cast<int>(missing.size());
+  if (!missing.empty() && !partial)
     throw std::runtime_error(dir + ": " + std::to_string(missing.size()) + " trials have no finished record (first " +
                              missing.front() + "); run the campaign to its end first");
   for (auto& [m, g] : by_material) {
@@ -343,11 +344,16 @@ std::string BudgetMarkdown(const std::vector<BudgetTable>& budget) {
 void WriteTables(const std::string& dir, const CampaignTables& t) {
   const Campaign& c = t.campaign;
   std::ostringstream md, csv, tex;
+  const std::string folder = dir + (t.unfinished > 0 ? "/tables_partial" : "/tables");
+  const std::string banner = t.unfinished > 0 ? "**Partial**: " + std::to_string(c.trials() - t.unfinished) + " of " +
+                                                    std::to_string(c.trials()) + " trials finished; the rest are left out.\n\n"
+                                              : "";
   csv << "group,source,point,axis,rmse_mm,ci95_lo_mm,ci95_hi_mm,n,paper_mm\n";
   md << "# Campaign " << c.name << ": suture RMSE against the plan (mm)\n\n"
      << "Each value is the RMSE over the complete trials with its bootstrap 95 % interval (the trials resampled "
         "2,000 times); *OCT-graded*: the points the grader found in the post-suture volume; *true*: the relaxed "
-        "tissue's true crossings. The paper's values (Tian et al., ICRA 2020, Tables I and II) beside.\n\n";
+        "tissue's true crossings. The paper's values (Tian et al., ICRA 2020, Tables I and II) beside.\n\n"
+     << banner;
   auto emit = [&](const TrialGroup& g) {
     const PaperTable* paper = PaperFor(g);
     md << "## " << Heading(g) << "\n\n" << Outcomes(g) << "\n";
@@ -396,11 +402,11 @@ void WriteTables(const std::string& dir, const CampaignTables& t) {
     md << "# Per cell\n\n";
     for (const TrialGroup& g : t.cells) emit(g);
   }
-  fs::create_directories(dir + "/tables");
-  WriteFileAtomically(dir + "/tables/tables.md", md.str());
-  WriteFileAtomically(dir + "/tables/tables.csv", csv.str());
-  WriteFileAtomically(dir + "/tables/tables.tex", tex.str());
-  std::cout << "wrote " << dir << "/tables/tables.{md,csv,tex}\n";
+  fs::create_directories(folder);
+  WriteFileAtomically(folder + "/tables.md", md.str());
+  WriteFileAtomically(folder + "/tables.csv", csv.str());
+  WriteFileAtomically(folder + "/tables.tex", tex.str());
+  std::cout << "wrote " << folder << "/tables.{md,csv,tex}" << (t.unfinished > 0 ? " (partial: " + std::to_string(t.unfinished) + " trials unfinished)" : "") << "\n";
   if (const std::vector<BudgetTable> budget = ErrorBudget(t); !budget.empty()) {
     std::ostringstream bc;
     bc << "material,variant,source,stitched,complete,trials,true_3d_rmse_mm,true_z_rmse_mm,residual_rms_um,residual_rms_mrad\n";
@@ -414,9 +420,9 @@ void WriteTables(const std::string& dir, const CampaignTables& t) {
       line(b.material, "all", "", b.all);
       for (const BudgetRow& r : b.rows) line(b.material, "only", r.source, r.only), line(b.material, "without", r.source, r.without);
     }
-    WriteFileAtomically(dir + "/tables/error_budget.md", BudgetMarkdown(budget));
-    WriteFileAtomically(dir + "/tables/error_budget.csv", bc.str());
-    std::cout << "wrote " << dir << "/tables/error_budget.{md,csv}\n";
+    WriteFileAtomically(folder + "/error_budget.md", banner + BudgetMarkdown(budget));
+    WriteFileAtomically(folder + "/error_budget.csv", bc.str());
+    std::cout << "wrote " << folder << "/error_budget.{md,csv}\n";
   }
 }
 

@@ -59,6 +59,7 @@ struct CampaignTables {
   Campaign campaign;
   std::vector<TrialGroup> materials;  // by name
   std::vector<TrialGroup> cells;      // in cell order
+  int unfinished = 0;                 // trials without a finished record (partial tables only)
 };
 
 // An error budget, where a campaign has a named axis with the variants
@@ -84,9 +85,12 @@ std::vector<BudgetTable> ErrorBudget(const CampaignTables& t);
 // its Markdown and CSV (DIR/tables/error_budget.{md,csv}, written by WriteTables)
 std::string BudgetMarkdown(const std::vector<BudgetTable>& b);
 
-// Every trial's record read; throws when a trial has no finished record.
-CampaignTables CollectTables(const std::string& dir);
-// DIR/tables/tables.{md,csv,tex}
+// Every trial's record read; throws when a trial has no finished record,
+// unless `partial` (a look at a campaign still running: those are left out
+// and counted).
+CampaignTables CollectTables(const std::string& dir, bool partial = false);
+// DIR/tables/tables.{md,csv,tex} (partial tables: DIR/tables_partial/, each
+// file saying how many trials it leaves out)
 void WriteTables(const std::string& dir, const CampaignTables& t);
 
 struct ReportArgs {

@@ -563,9 +563,13 @@ const Register reg{{"campaign",
                       status->callback([sd] { Status(*sd); });
 
                       auto td = std::make_shared<std::string>();
+                      auto partial = std::make_shared<bool>(false);
                       CLI::App* tables = sub->add_subcommand("tables", "the paper's Tables I and II per material and per cell, with bootstrap 95 % intervals (tables/tables.{md,csv,tex})");
                       tables->add_option("dir", *td, "the campaign's output folder")->required()->check(CLI::ExistingDirectory);
-                      tables->callback([td] { WriteTables(*td, CollectTables(*td)); });
+                      tables->add_flag("--partial", *partial,
+                                       "a campaign still running: the tables over the trials finished so far, into tables_partial/, "
+                                       "saying how many are left out");
+                      tables->callback([td, partial] { WriteTables(*td, CollectTables(*td, *partial)); });
 
                       auto rp = std::make_shared<ReportArgs>();
                       CLI::App* report = sub->add_subcommand(
