@@ -5,7 +5,9 @@
 # alone (only_X) and each taken out of all (without_X), both materials, 25
 # trials a cell at full resolution over random wounds; the scanner's
 # placement error (±2 mm, ±5°) is in every cell, as the scanner is set up
-# anew for each trial. Every magnitude is set here, so that the cells do not
+# anew for each trial. Trial i of every variant of a material draws the
+# same wound, grasp, placement and errors (common_seeds), so that the
+# variants differ by their sources alone. Every magnitude is set here, so that the cells do not
 # depend on the scenario's defaults; each is the one the scenario documents
 # (octsuture check-scenario --list-keys, and the README's simulated world).
 # Regenerate with
@@ -90,6 +92,7 @@ axes:                              # crossed, the first slowest
       {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: false, errors.wound_variation: true}
     without_wound_variation:
       {errors.grasp: true, errors.repeatability: true, errors.tissue_deformation: true, errors.robot_accuracy: true, errors.servo_tracking: true, errors.scanner_geometry: true, errors.group_index: true, errors.needle_manufacture: true, errors.needle_load: true, errors.tissue_settling: true, errors.wound_variation: false}
+common_seeds: [sources]            # trial i of every variant: the same wound and the same draws
 wounds:
   random: true
   shapes: [v, u, notch, random]

@@ -95,6 +95,30 @@ TEST(Campaign, ANamedAxisCrossesVariantsEachSettingItsKeys) {
   EXPECT_DOUBLE_EQ(none.grasp.error.arc_position_m, Scenario().grasp.error.arc_position_m);
 }
 
+// common_seeds: trial i of cells that differ only along the listed axes
+// shares its seed (and so its wound and every draw); the other axes still
+// part the seeds
+TEST(Campaign, CommonSeedsPairTheTrialsAcrossTheirAxes) {
+  const std::string text = Header() +
+                           "axes:\n  tissue.material: [phantom, porcine_skin]\n"
+                           "  sources:\n    none: {errors.grasp: false}\n    grasp: {errors.grasp: true}\n"
+                           "wounds:\n  random: true\n";
+  const Campaign paired = LoadCampaign(Write("paired.yaml", text + "common_seeds: [sources]\n"));
+  const Campaign apart = LoadCampaign(Write("apart.yaml", text));
+  for (int i = 0; i < 3; ++i) {
+    EXPECT_EQ(paired.TrialSeed(0, i), paired.TrialSeed(1, i));  // phantom: none and grasp
+    EXPECT_EQ(paired.TrialSeed(2, i), paired.TrialSeed(3, i));  // porcine skin
+    EXPECT_NE(paired.TrialSeed(0, i), paired.TrialSeed(2, i));  // the materials apart
+    EXPECT_EQ(paired.TrialScenario(1, i).wound.width_m, paired.TrialScenario(0, i).wound.width_m);
+    EXPECT_FALSE(paired.TrialScenario(0, i).errors.grasp);
+    EXPECT_TRUE(paired.TrialScenario(1, i).errors.grasp);
+    EXPECT_NE(apart.TrialSeed(0, i), apart.TrialSeed(1, i));   // without it, every cell its own
+    EXPECT_EQ(apart.TrialSeed(0, i), paired.TrialSeed(0, i));  // (the first value's cells as before)
+  }
+  EXPECT_NE(ErrorOf(Write("paired_bad.yaml", text + "common_seeds: [source]\n")).find("names no axis of this campaign: 'source'"),
+            std::string::npos);
+}
+
 // the paper's 12 phantom and 13 porcine-skin trials: a count per cell
 TEST(Campaign, TrialsPerCellMayDifferByCell) {
   const Campaign c = LoadCampaign(Write("per_cell.yaml", "name: paper\nbase: " + kBase +

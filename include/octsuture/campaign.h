@@ -55,6 +55,11 @@ struct Campaign {
   std::vector<Override> set;            // applied to the base before the axes
   std::vector<std::string> set_origins;
   std::vector<CampaignAxis> axes;       // crossed in this order, the first slowest
+  // axes whose values do not enter the trials' seeds (`common_seeds: [sources]`):
+  // trial i of two cells that differ only along them draws the same wound,
+  // grasp, placement and every other random error — common random numbers,
+  // so that their difference is the axis's alone (an error budget's)
+  std::vector<std::string> common_seeds;
   CampaignWounds wounds;
   CampaignResources resources;
 
@@ -68,7 +73,8 @@ struct Campaign {
   std::vector<int> CellValues(int cell) const;
   // "tissue.material=phantom, grasp.error.arc_position_m=0.5e-3" ("(the base)" without axes)
   std::string CellLabel(int cell) const;
-  // the seed of trial `index` of cell `cell`, in [0, 2^63 − 1]
+  // the seed of trial `index` of cell `cell`, in [0, 2^63 − 1] (the cell
+  // with the common_seeds axes at their first value)
   std::uint64_t TrialSeed(int cell, int index) const;
   // the scenario of that trial: the base, the overrides, the cell's values,
   // the trial's seed and, with random wounds, its wound

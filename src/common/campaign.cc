@@ -169,6 +169,15 @@ std::string Campaign::CellLabel(int cell) const {
 }
 
 std::uint64_t Campaign::TrialSeed(int cell, int index) const {
+  if (!common_seeds.empty()) {  // the cell with those axes at their first value
+    const std::vector<int> v = CellValues(cell);
+    int seeded = 0;
+    for (size_t a = 0; a < axes.size(); ++a) {
+      const bool common = std::find(common_seeds.begin(), common_seeds.end(), axes[a].key) != common_seeds.end();
+      seeded = seeded * static_cast<int>(axes[a].values.size()) + (common ? 0 : v[a]);
+    }
+    cell = seeded;
+  }
   std::uint64_t h = CampaignMix(seed);
   h = CampaignMix(h ^ static_cast<std::uint64_t>(cell));
   h = CampaignMix(h ^ (static_cast<std::uint64_t>(index) << 32));
@@ -223,7 +232,7 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
   const YAML::Node root = yaml_file::ReadOneDocument(path, "campaign file", "a campaign", kMaxCampaignBytes);
   const Parser p{path};
   if (!root.IsMap()) p.Fail(root, "", "a campaign must be a map of keys, got " + Shown(root));
-  p.CheckMap(root, "", {"name", "base", "seed", "trials_per_cell", "set", "axes", "wounds", "resources"});
+  p.CheckMap(root, "", {"name", "base", "seed", "trials_per_cell", "set", "axes", "common_seeds", "wounds", "resources"});
   for (const char* required : {"name", "base", "seed", "trials_per_cell"})
     if (!root[required]) p.Fail(root, "", std::string("the key '") + required + "' is missing");
   Campaign c;
@@ -382,6 +391,17 @@ Campaign LoadCampaign(const std::string& path, const std::string& base_override)
               if (vk == k)
                 p.Fail(w, "wounds.random", std::string("draws ") + k + ", which the variant axes." + a.key + "." + a.values[i] + " sets");
         }
+  }
+  if (const YAML::Node cs = root["common_seeds"]) {
+    if (!cs.IsSequence()) p.Fail(cs, "common_seeds", "expected a list of axes, got " + Shown(cs));
+    for (size_t i = 0; i < cs.size(); ++i) {
+      const std::string k = p.Text(cs[i], "common_seeds[" + std::to_string(i) + "]");
+      if (std::none_of(c.axes.begin(), c.axes.end(), [&](const CampaignAxis& a) { return a.key == k; }))
+        p.Fail(cs[i], "common_seeds[" + std::to_string(i) + "]", "names no axis of this campaign: '" + Cut(k) + "'");
+      if (std::find(c.common_seeds.begin(), c.common_seeds.end(), k) != c.common_seeds.end())
+        p.Fail(cs[i], "common_seeds[" + std::to_string(i) + "]", "appears twice");
+      c.common_seeds.push_back(k);
+    }
   }
   if (const YAML::Node r = root["resources"]) {
     p.CheckMap(r, "resources", {"cpus", "memory_gb", "time_min"});
