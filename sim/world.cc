@@ -73,6 +73,10 @@ World::World(const Scenario& s, const std::string& source, const WorldOptions& o
   // pipeline's workcell keeps the URDF's)
   true_w_ = w_;
   true_w_.robot = w_.robot.WithKinematicErrors(truth_.kinematics);
+  // the world checks the true arm against the scanner's head where it really
+  // stands, and contact alone: the planner's margins are the pipeline's
+  true_w_.PlaceScannerHead(truth_.X_WO);
+  true_w_.collision.arm_padding_m = 0.0;
   // the scene holds the true needle (errors.needle_manufacture)
   Scenario true_s = s_;
   true_s.needle = truth_.needle;

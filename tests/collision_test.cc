@@ -146,6 +146,66 @@ TEST_F(WorkcellCollisionTest, DriverAgainstTheScannerHead) {
   EXPECT_FALSE(below.collision) << below.closest.body_a << " / " << below.closest.body_b;
 }
 
+// the least clearance between a driver capsule and the scanner's head, among
+// the contacts of a check whose arm padding takes in every arm link
+double DriverHeadClearance(const CollisionReport& r) {
+  double least = INFINITY;
+  for (const Contact& c : r.contacts)
+    if (c.body_a.rfind("driver/", 0) == 0 && c.body_b == "scanner_head") least = std::min(least, c.clearance_m);
+  return least;
+}
+
+TEST_F(WorkcellCollisionTest, TheScannerHeadMovesWithTheScannersPlace) {
+  const JointVector q = NeedleAt({5e-3, -20e-3, 5e-3});
+  CollisionOptions all = w.collision;
+  all.arm_padding_m = 0.05;  // every arm link within 50 mm of an obstacle is a contact
+  const double before = DriverHeadClearance(w.MakeChecker(w.X_EN_nominal, all).Check(q));
+  ASSERT_LT(before, 0.02);
+  // the scanner raised by 1 mm (−y_O): the driver, below the head's flat
+  // underside, stands 1 mm farther from it
+  Workcell raised = w;
+  Pose X_WO = w.X_WO;
+  X_WO.translation() += X_WO.linear() * Eigen::Vector3d(0.0, -1e-3, 0.0);
+  raised.PlaceScannerHead(X_WO);
+  EXPECT_NEAR(DriverHeadClearance(raised.MakeChecker(w.X_EN_nominal, all).Check(q)), before + 1e-3, 1e-9);
+  EXPECT_TRUE(raised.X_WO.isApprox(w.X_WO, 0.0));  // the scenario's place is kept
+}
+
+TEST_F(WorkcellCollisionTest, TheArmsPaddingHoldsItsLinksNotTheNeedleAndLetsAPathLeave) {
+  const JointVector q = NeedleAt({5e-3, -20e-3, 5e-3});
+  CollisionOptions all = w.collision;
+  all.arm_padding_m = 0.05;
+  const CollisionReport wide = w.MakeChecker(w.X_EN_nominal, all).Check(q);
+  const double c = DriverHeadClearance(wide);
+  ASSERT_LT(c, 0.02);
+  EXPECT_LE(wide.arm_clearance_m, c);
+  const double step = 0.1e-3;
+  CollisionOptions tight = w.collision, loose = w.collision;
+  tight.arm_padding_m = c + step;   // the driver stands inside it
+  loose.arm_padding_m = c - step;   // and outside this one
+  const CollisionChecker inside = w.MakeChecker(w.X_EN_nominal, tight);
+  const CollisionReport in = inside.Check(q);
+  EXPECT_TRUE(in.collision);
+  EXPECT_TRUE(HasContact(in, "driver/", "scanner_head"));
+  EXPECT_NEAR(DriverHeadClearance(in), c, 1e-12);
+  EXPECT_FALSE(HasContact(w.MakeChecker(w.X_EN_nominal, loose).Check(q), "driver/", "scanner_head"));
+  // the needle keeps its own padding: 1 mm above the tissue, 0.78 mm clear,
+  // it is no contact under an arm padding of 2 mm
+  CollisionOptions two = w.collision;
+  two.arm_padding_m = 2e-3;
+  const JointVector above = NeedleAt({5e-3, SurfaceDepth() - 1e-3 - s.needle.tip_length_m, 5e-3});
+  EXPECT_FALSE(HasContact(w.MakeChecker(w.X_EN_nominal, two).Check(above), "needle/", "tissue"));
+  // a path that starts inside the arm's padding may leave (lower, away from
+  // the head), not come closer, nor end inside it from outside
+  const JointVector lower = NeedleAt({5e-3, -15e-3, 5e-3}), higher = NeedleAt({5e-3, -20.5e-3, 5e-3});
+  ASSERT_GT(DriverHeadClearance(w.MakeChecker(w.X_EN_nominal, all).Check(lower)), c + 2.0 * step);
+  EXPECT_FALSE(inside.CheckPath({q, lower}).collision);
+  const PathCollisionReport back = inside.CheckPath({lower, q});
+  EXPECT_TRUE(back.collision);
+  EXPECT_TRUE(HasContact(back.at_first, "driver/", "scanner_head"));
+  EXPECT_TRUE(inside.CheckPath({q, higher}).collision);
+}
+
 TEST_F(WorkcellCollisionTest, FoldedArmHitsItself) {
   // forearm down (q3 = +70°), wrist bent back (q5 = +120°): the driver swings into the upper arm
   JointVector q = JointVector::Zero();

@@ -236,6 +236,26 @@ TEST_F(SimWorld, SimArmRefusesWhatTheCoreWouldRefuse) {
   EXPECT_LT((arm.JointPositions() - here).cwiseAbs().maxCoeff(), 1e-9);
 }
 
+TEST_F(SimWorld, TheWorldChecksTheArmAgainstTheScannerHeadWhereItStandsAndForContactAlone) {
+  auto head = [](const Workcell& c) {
+    for (const Obstacle& ob : c.obstacles)
+      if (ob.name == "scanner_head") return ob.box.X_WB;
+    ADD_FAILURE() << "no scanner_head";
+    return Pose::Identity();
+  };
+  // the scanner stands off its nominal place (the placement error): the
+  // pipeline's head is at the nominal place, the world's where it stands
+  ASSERT_GT((truth.X_WO.translation() - w.X_WO.translation()).norm(), 1e-4);
+  EXPECT_TRUE(head(w).isApprox(w.X_WO * w.head_O.X_WB, 1e-12));
+  EXPECT_TRUE(head(tw).isApprox(truth.X_WO * tw.head_O.X_WB, 1e-12));
+  // the planner's margin for the arm's accuracy is the pipeline's, not the world's
+  Scenario padded = s;
+  padded.collision.arm_padding_m = 1e-3;
+  const World other(padded, "(test)");
+  EXPECT_EQ(other.workcell().collision.arm_padding_m, 1e-3);
+  EXPECT_EQ(other.true_workcell().collision.arm_padding_m, 0.0);
+}
+
 TEST_F(SimWorld, OpenJawsLeaveTheNeedleWhereItIsAndCloseOnItWhereTheyAre) {
   // the world's own arm (its repeatability on), moved with the jaws open
   SimArm& arm = world.arm();

@@ -313,6 +313,7 @@ struct Scenario {
 
   struct CollisionSetting {
     double padding_m = 0.0;             // extra clearance demanded everywhere
+    double arm_padding_m = 0.0;         // and between the arm's links and the obstacles (its absolute accuracy)
     double path_resolution_m = 0.2e-3;  // largest motion of any point between path samples
     bool allow_needle_in_tissue = false;
   } collision;

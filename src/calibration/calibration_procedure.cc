@@ -258,6 +258,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
   auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why, double* clearance = nullptr,
                   const JointVector* from = nullptr, JointVector* via = nullptr) {
     const AddElapsed clock{run.plan_s};
+    w.PlaceScannerHead(X_WO);  // the scanner's head where it is now estimated to stand
     const JointVector here = from ? *from : arm.JointPositions();
     if (via) *via = here;
     *q = here;

@@ -426,6 +426,9 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   }
 
   vis.Real("collision.padding_m", s.collision.padding_m, Between(0.0, 0.05), "clearance demanded between all bodies (m)");
+  vis.Real("collision.arm_padding_m", s.collision.arm_padding_m, Between(0.0, 0.05),
+           "more clearance the planner keeps between the arm's links (the driver's, not the needle) and the obstacles: "
+           "the arm's absolute accuracy (m; the simulated world's own check keeps none)");
   vis.Real("collision.path_resolution_m", s.collision.path_resolution_m, Between(1e-6, 0.01),
            "largest motion of any point between checked path samples (m)");
   vis.Flag("collision.allow_needle_in_tissue", s.collision.allow_needle_in_tissue,

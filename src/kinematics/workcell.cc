@@ -52,16 +52,16 @@ CollisionChecker::CollisionChecker(const RobotModel& model, std::vector<Obstacle
       const int gj = model.RigidGroup(bodies_[j].link);
       if (gi == gj || model.ParentGroup(gi) == gj || model.ParentGroup(gj) == gi) continue;
       (bodies_[i].needle || bodies_[j].needle ? needle_self : robot_self)
-          .push_back({static_cast<int>(i), static_cast<int>(j), false, 0.0});
+          .push_back({static_cast<int>(i), static_cast<int>(j), false, 0.0, false});
     }
     const bool next_to_base = model.ParentGroup(gi) == model.RigidGroup(0);
     for (size_t o = 0; o < obstacles_.size(); ++o) {
       const bool base_shape = obstacles_[o].name.find('/') != std::string::npos;
       if (base_shape && next_to_base) continue;  // link 1 turns on the base
       if (bodies_[i].needle)
-        needle_env.push_back({static_cast<int>(i), static_cast<int>(o), true, options_.needle_padding_m});
+        needle_env.push_back({static_cast<int>(i), static_cast<int>(o), true, options_.needle_padding_m, false});
       else
-        robot_env.push_back({static_cast<int>(i), static_cast<int>(o), true, 0.0});
+        robot_env.push_back({static_cast<int>(i), static_cast<int>(o), true, 0.0, true});
     }
   }
   for (const std::vector<Pair>* group : {&needle_env, &needle_self, &robot_env, &robot_self})
@@ -81,7 +81,7 @@ CollisionChecker::CollisionChecker(const RobotModel& model, std::vector<Obstacle
   }
 }
 
-CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_first) const {
+CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_first, double arm_padding_m) const {
   std::vector<Pose> X_WL;
   model_->LinkPoses(q, &X_WL);
   std::vector<Capsule> caps(bodies_.size());
@@ -114,7 +114,8 @@ CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_f
     const Body& body = bodies_[p.body];
     const Capsule& c = caps[p.body];
     if (p.obstacle && body.needle && obstacle_is_tissue_[p.other] && options_.allow_needle_in_tissue) continue;
-    const double pass = std::max(std::max(options_.padding_m + p.extra, 0.0), r.min_clearance_m);  // (may be ∞)
+    const double extra = p.arm_env ? arm_padding_m : p.extra;
+    const double pass = std::max(std::max(options_.padding_m + extra, 0.0), r.min_clearance_m);  // (may be ∞)
     double d2, at_least;  // the squared distance between the spheres' centres (or the centre and the box), its least
     if (p.obstacle) {
       const Eigen::Vector3d m_B = X_BW_[p.other] * mid[p.body];
@@ -125,22 +126,36 @@ CollisionReport CollisionChecker::CheckImpl(const JointVector& q, bool stop_at_f
       at_least = pass + reach[p.body] + reach[p.other];
     }
     if (at_least >= 0.0 && d2 > at_least * at_least) continue;
-    if (p.obstacle)
-      consider(Clearance(c, obstacles_[p.other].box), body.name, obstacles_[p.other].name, p.extra);
-    else
+    if (p.obstacle) {
+      const double clearance = Clearance(c, obstacles_[p.other].box);
+      consider(clearance, body.name, obstacles_[p.other].name, extra);
+      if (p.arm_env && clearance < options_.padding_m + arm_padding_m)
+        r.arm_clearance_m = std::min(r.arm_clearance_m, clearance);
+    } else
       consider(Clearance(c, caps[p.other]), body.name, bodies_[p.other].name);
     if (stop_at_first && r.collision) return r;
   }
   return r;
 }
 
-CollisionReport CollisionChecker::Check(const JointVector& q) const { return CheckImpl(q, false); }
+CollisionReport CollisionChecker::Check(const JointVector& q) const {
+  return CheckImpl(q, false, options_.arm_padding_m);
+}
 
 PathCollisionReport CollisionChecker::CheckPath(const std::vector<JointVector>& path) const {
   PathCollisionReport out;
+  if (path.empty()) return out;
+  // an arm that starts within its padding (yet clear of padding_m) is held
+  // to the clearance it starts with
+  double arm_padding = options_.arm_padding_m;
+  if (arm_padding > 0.0) {
+    const CollisionReport start = CheckImpl(path[0], false, arm_padding);
+    if (start.arm_clearance_m > options_.padding_m)
+      arm_padding = std::min(arm_padding, start.arm_clearance_m - options_.padding_m - 1e-9);
+  }
   auto check_sample = [&](const JointVector& q, int seg, double frac) {
     ++out.samples_checked;
-    CollisionReport r = CheckImpl(q, true);
+    CollisionReport r = CheckImpl(q, true, arm_padding);
     out.min_clearance_m = std::min(out.min_clearance_m, r.min_clearance_m);
     if (r.collision) {
       out.collision = true;
@@ -150,7 +165,6 @@ PathCollisionReport CollisionChecker::CheckPath(const std::vector<JointVector>& 
     }
     return out.collision;
   };
-  if (path.empty()) return out;
   if (check_sample(path[0], 0, 0.0)) return out;
   for (size_t i = 0; i + 1 < path.size(); ++i) {
     // the largest motion of any point is at most Σ |Δq_j| · reach_j
@@ -195,13 +209,20 @@ Workcell Workcell::FromScenario(const Scenario& s, const std::string& source) {
                  {"stage", ToBox(X_WL, s.scene.stage)},
                  {"tissue", ToBox(X_WL, s.scene.tissue_block)},
                  {"scanner_head", ToBox(w.X_WO, s.oct.head_O)}};
+  w.head_O = ToBox(Pose::Identity(), s.oct.head_O);
   w.collision.padding_m = s.collision.padding_m;
+  w.collision.arm_padding_m = s.collision.arm_padding_m;
   w.collision.path_resolution_m = s.collision.path_resolution_m;
   w.collision.allow_needle_in_tissue = s.collision.allow_needle_in_tissue;
   return w;
 }
 
 CollisionChecker Workcell::MakeChecker(const Pose& X_EN) const { return MakeChecker(X_EN, collision); }
+
+void Workcell::PlaceScannerHead(const Pose& X_WO_at) {
+  for (Obstacle& ob : obstacles)
+    if (ob.name == "scanner_head") ob.box.X_WB = X_WO_at * head_O.X_WB;
+}
 
 CollisionChecker Workcell::MakeChecker(const Pose& X_EN, const CollisionOptions& options) const {
   return CollisionChecker(robot, obstacles, needle, robot.link(tool_link).name, X_EN, options);

@@ -25,7 +25,7 @@ struct Run {
       : arm(a), scanner(sc), w(wc), s(sn), o(op), hooks(h), rec(r) {}
   Arm& arm;
   OctScanner& scanner;
-  const Workcell& w;
+  Workcell w;  // the bench as believed (a copy: the scanner's head moves to its estimate)
   const Scenario& s;
   const ProcedureOptions& o;
   const ProcedureHooks& hooks;
@@ -84,6 +84,7 @@ bool Calibrate(Run& r) {
   if (!r.rec.calibration.ok) return r.End(ProcedureOutcome::kRefused, r.rec.calibration.message);
   r.X_EN = r.rec.calibration.final_result.X_EN;
   r.X_WO = r.rec.calibration.final_result.X_WO;
+  r.w.PlaceScannerHead(r.X_WO);  // the scanner's head where the calibration puts it
   r.bare_w = r.w;
   std::erase_if(r.bare_w.obstacles, [](const Obstacle& ob) { return ob.name == "tissue"; });
   r.bare.emplace(r.bare_w.MakeChecker(r.X_EN));

@@ -22,6 +22,12 @@ struct Obstacle {
 struct CollisionOptions {
   double padding_m = 0.0;
   double needle_padding_m = 0.0;  // more clearance between the needle and the obstacles (an uncertain grasp)
+  // more clearance between the arm's links (the driver's included, not the
+  // needle) and the obstacles: the arm's absolute accuracy, which puts its
+  // true links elsewhere than its kinematic model does. A path that starts
+  // nearer than this (but clear of padding_m) is held only to the clearance
+  // it starts with: leaving is no closer than staying.
+  double arm_padding_m = 0.0;
   double path_resolution_m = 0.2e-3;
   bool allow_needle_in_tissue = false;
 };
@@ -36,6 +42,9 @@ struct CollisionReport {
   std::vector<Contact> contacts;     // every pair closer than the padding
   double min_clearance_m = INFINITY; // over all checked pairs
   Contact closest;                   // the pair with min_clearance_m
+  // the least clearance between an arm link and an obstacle, where under
+  // padding_m + arm_padding_m (else ∞)
+  double arm_clearance_m = INFINITY;
 };
 
 struct PathCollisionReport {
@@ -71,7 +80,8 @@ class CollisionChecker {
     double radius_m;
     bool needle;
   };
-  CollisionReport CheckImpl(const JointVector& q, bool stop_at_first) const;
+  // arm_padding_m: the arm's extra padding for this check (options_' or less)
+  CollisionReport CheckImpl(const JointVector& q, bool stop_at_first, double arm_padding_m) const;
 
   const RobotModel* model_;
   std::vector<Obstacle> obstacles_;
@@ -83,6 +93,7 @@ class CollisionChecker {
     int other;      // a body (self), or an obstacle
     bool obstacle;
     double extra;   // more padding (the needle's against the obstacles)
+    bool arm_env;   // an arm link's against an obstacle (extra: the arm's padding)
   };
   // the needle's pairs with the obstacles first, then its pairs with the
   // robot, then the robot's: the closest pairs come first, so that most of
@@ -105,12 +116,17 @@ struct Workcell {
   Pose X_EN_nominal;   // the nominal grasp: X_ED · X_DN(grasp)
   std::vector<Obstacle> obstacles;  // in W
   CollisionOptions collision;
+  Box head_O;  // the scanner's head, rigid with O (the obstacle scanner_head: X_WO · head_O)
 
   // Loads the URDF and checks the scenario against it (home configuration
   // within the joint limits).  Throws naming the scenario file and key.
   static Workcell FromScenario(const Scenario& s, const std::string& scenario_source);
   CollisionChecker MakeChecker(const Pose& X_EN) const;
   CollisionChecker MakeChecker(const Pose& X_EN, const CollisionOptions& options) const;
+  // Moves the obstacle scanner_head to where the scanner stands at X_WO (an
+  // estimate of the scanner's place, or the true one); X_WO itself, the
+  // scenario's, is kept.
+  void PlaceScannerHead(const Pose& X_WO);
 
   // the nominal needle orientation in O: tip (x_N) down the A-scan (+y_O),
   // rotation axis (z_N) along the C-scan (+z_O), the body toward −x_O
