@@ -5,11 +5,12 @@
 // planning and the arm's moves), the wound scan and
 // analysis, the plan and joint path, the execution (and, within it, the
 // wait for the tissue's factorisation), the grading scan and grade. The stages run once per material (a trial takes about a minute).
-// The second argument 1 adds every error source the default scenario leaves
-// off (the arm's kinematic accuracy, the servo's tracking, the scanner's
-// geometry, the tissue's group index, the needle's manufacture and its load,
-// the tissue's settling, the wound's variation), each at its default
-// magnitude: the cost of the imperfect bench.
+// The second argument 0 switches off the error sources beyond the grasp,
+// the arm's repeatability and the tissue's deformation (the arm's kinematic
+// accuracy, the servo's tracking, the scanner's geometry, the tissue's group
+// index, the needle's manufacture and its load, the tissue's settling, the
+// wound's variation); 1 keeps the default scenario's, every one on at its
+// documented magnitude: the cost of the imperfect bench.
 #include <benchmark/benchmark.h>
 
 #include "sim/trial.h"
@@ -20,10 +21,10 @@ namespace {
 void BM_Trial(benchmark::State& state) {
   Scenario s = LoadScenario(OCTSUTURE_SOURCE_DIR "/scenarios/default.yaml");
   s.tissue.material = state.range(0) == 0 ? "phantom" : "porcine_skin";
-  if (state.range(1) == 1) {
+  if (state.range(1) == 0) {
     Scenario::Errors& e = s.errors;
     e.robot_accuracy = e.servo_tracking = e.scanner_geometry = e.group_index = e.needle_manufacture = e.needle_load =
-        e.tissue_settling = e.wound_variation = true;
+        e.tissue_settling = e.wound_variation = false;
   }
   TrialRecord r;
   for (auto _ : state) {
@@ -37,7 +38,7 @@ void BM_Trial(benchmark::State& state) {
     scan += v.scan_s, segment += v.segment_s, icp += v.icp_s;
     if (!v.scan_reused) ascans += static_cast<long>(v.pattern.ascans) * v.pattern.bscans;  // (the last pattern scanned)
   }
-  state.SetLabel(s.tissue.material + (state.range(1) == 1 ? ", every error source on" : ""));
+  state.SetLabel(s.tissue.material + (state.range(1) == 1 ? ", every error source on" : ", the bench's added sources off"));
   state.counters["calibrate_s"] = e.calibrate_s;
   state.counters["calibrate_views_scan_s"] = scan;
   state.counters["calibrate_views_segment_s"] = segment;

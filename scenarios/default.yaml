@@ -11,11 +11,27 @@ robot:
   urdf: models/irb120/irb120_suturing.urdf
   X_LW: {xyz_m: [0.0, 0.0, 0.0], rpy_rad: [0.0, 0.0, 0.0]}   # robot base on the bench
   repeatability_m: 1.0e-5        # ABB IRB 120 data sheet: 0.01 mm pose repeatability
+  accuracy:                      # the true arm off the URDF (errors.robot_accuracy): half-widths per joint, uniform
+    # of a size that puts the flange off by a median 0.14 mm, at most about 0.5 mm: the order
+    # measured on a non-calibrated ABB six-axis arm (IRB 1600: position accuracy better than
+    # 0.65 mm, rotation at worst 2.8 mrad; Slamani, Nubiola & Bonev, Industrial Robot 39:57, 2012)
+    origin_shift_m: 5.0e-5
+    zero_offset_rad: 3.0e-4
+    axis_tilt_rad: 3.0e-4
+  servo:                         # the controller following the stream (errors.servo_tracking): scenario choices of the
+    latency_s: 0.02              # order of the tens of ms an externally guided IRB controller takes (EGM: 4 ms references)
+    filter_time_s: 0.01
 
 needle:                          # taper point, half circle, 4-0 (paper §III)
   arc_length_m: 0.013
   width_m: 0.000448
   tip_length_m: 0.001
+needle_manufacture:              # the true needle off the model (errors.needle_manufacture), uniform half-widths:
+  radius_fraction: 0.02          # scenario choices of the order of a bent wire's forming tolerance
+  arc_length_fraction: 0.02      # (no published figure for 4-0 needles)
+needle_load:                     # the needle under the tissue's load (errors.needle_load)
+  youngs_modulus_pa: 2.0e11      # stainless steel, as suture needles' alloys (193–200 GPa)
+  grip_torque_n_m: 5.0e-3        # scenario choice: of the order of 0.3 friction × 20 N clamping × 1 mm
 
 grasp:
   arc_position_m: 0.010          # grasped 10 mm behind the tip/body interface, clear of the tissue at the stitch's end
@@ -34,6 +50,11 @@ oct:
     k_samples: 2688                # 1344 depth bins of 5.39 µm (7.15 mm / 1327), 1327 kept; 2688 = 2⁷·3·7 for a fast FFT
     source_fwhm_m: 4.8e-8          # scenario choice: ≈ 10 µm axial resolution in air, inside the ≈ 104 nm sweep the pixel implies
     rolloff_6db_m: 0.004           # scenario choice: of the order of 1060 nm swept sources' 6 dB roll-off depths
+  optics:                          # the scan's geometry (errors.scanner_geometry)
+    fan_pivot_m: 0.26              # f²/δ: a 36 mm scan lens (Thorlabs LSM03) with the mirror 5 mm off its back focal plane
+  galvo:
+    nonlinearity: 1.0e-3           # 0.1 % of the field at its edge: the 99.9 % linearity of closed-loop galvanometer data sheets
+    axis_skew_rad: 1.0e-3          # scenario choice: no published figure for a scan head's mounting
 
 scene:
   tissue_block: {center_m: [0.30, 0.12, 0.1995], rpy_rad: [0.0, 0.0, 0.0], size_m: [0.014, 0.014, 0.006]}
@@ -44,6 +65,7 @@ tissue:
   roughness_length_m: 3.0e-4
   residual_deformation: 0.05     # scenario choice: 5 % of the deformation stays after pull-through
   mesh: {fine_spacing_m: 2.0e-4, coarse_spacing_m: 1.0e-3, top_spacing_m: 5.0e-5, growth: 1.3}
+  settling: {sink_m: 3.0e-5, shift_m: 1.0e-5}   # after the wound scan (errors.tissue_settling): scenario choices
 
 wound:                           # paper §V: width 2.493–5.110 mm, depth 1.188–3.082 mm
   shape: v                       # v | u | notch | random
@@ -51,8 +73,11 @@ wound:                           # paper §V: width 2.493–5.110 mm, depth 1.18
   depth_m: 0.002
   length_m: 0.012
   offset_m: 0.0
+  variation: {centre_m: 5.0e-5, width_fraction: 0.05, wavelength_m: 2.0e-3}   # along it (errors.wound_variation): scenario choices
 
 materials:
+  group_index_error: 0.02        # the tissue's true index about its material's (errors.group_index): scenario choice, of the
+                                 # order of the spread of published silicone and skin indices near 1 µm
   phantom:
     # silicone skin phantom: between the 100 % moduli of Ecoflex 00-50 (83 kPa)
     # and Dragon Skin 10 (152 kPa), Smooth-On technical bulletins
@@ -83,7 +108,18 @@ materials:
     epidermis_backscatter: 1.5
     dermis_backscatter: 1.0
 
-errors:                          # each error source on its own (docs/design.md §4)
+errors:                          # each error source on its own (docs/design.md, "Belief and truth")
   grasp: true
   repeatability: true
   tissue_deformation: true
+  robot_accuracy: true           # the true arm's kinematics off the URDF's (robot.accuracy)
+  servo_tracking: true           # the arm follows its path late and filtered (robot.servo)
+  scanner_geometry: true         # the scan a fan, the galvanometers off their raster (oct.optics, oct.galvo)
+  group_index: true              # the tissue's true index off its material's (materials.group_index_error)
+  needle_manufacture: true       # the true needle's radius and length off the model's (needle_manufacture)
+  needle_load: true              # the needle bends under the tissue's load and turns in the jaws (needle_load)
+  tissue_settling: true          # the block settles between the wound scan and the insertion (tissue.settling)
+  wound_variation: true          # the wound's walls vary along it (wound.variation)
+
+collision:
+  arm_padding_m: 0.5e-3          # the planner's margin for the arm's accuracy: the jaws land up to 0.46 mm off (2,000 draws)

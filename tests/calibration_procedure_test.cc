@@ -8,6 +8,7 @@
 #include "sim/world.h"
 #include "octsuture/calibration/calibration_procedure.h"
 #include "octsuture/kinematics/ik.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -18,7 +19,7 @@ constexpr double kTipError_m = 40e-6;
 constexpr double kResidualTranslation_m = 40e-6;
 
 TEST(CalibrationProcedure, CalibratesTheNeedleTipAtTestResolution) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});  // the method on an exact bench
   s.oct.samples = Eigen::Vector3i(400, 1327, 360);
   s.calibration.views = 6;
   WorldOptions wo;

@@ -43,6 +43,38 @@ Result RunShell(const std::string& cmd) {
 Result RunCli(const std::string& args) { return RunShell(std::string(OCTSUTURE_CLI) + " " + args + " 2>&1"); }
 
 const std::string kDefault = std::string(OCTSUTURE_SOURCE_DIR) + "/scenarios/default.yaml";
+// the default scenario on the exact bench (testing::ExactBench's switches)
+const std::string kExactBench =
+    " --set errors.robot_accuracy=false --set errors.servo_tracking=false --set errors.scanner_geometry=false"
+    " --set errors.group_index=false --set errors.needle_manufacture=false --set errors.needle_load=false"
+    " --set errors.tissue_settling=false --set errors.wound_variation=false";
+
+// an empty folder of this name under the build tree, for one test's outputs
+std::string FreshFolder(const std::string& name) {
+  const std::string dir = std::string(OCTSUTURE_BINARY_DIR) + "/" + name;
+  std::filesystem::remove_all(dir);
+  std::filesystem::create_directories(dir);
+  return dir;
+}
+
+// one CSV line's fields, a quoted field (a message with a comma in it) read
+// whole and unquoted
+std::vector<std::string> CsvFields(const std::string& line) {
+  std::vector<std::string> f(1);
+  bool quoted = false;
+  for (size_t i = 0; i < line.size(); ++i) {
+    const char c = line[i];
+    if (quoted && c == '"' && i + 1 < line.size() && line[i + 1] == '"')
+      f.back() += '"', ++i;
+    else if (c == '"')
+      quoted = !quoted;
+    else if (c == ',' && !quoted)
+      f.emplace_back();
+    else
+      f.back() += c;
+  }
+  return f;
+}
 
 TEST(Cli, HelpListsTheSubcommands) {
   const Result r = RunCli("--help");
@@ -251,7 +283,10 @@ TEST(Cli, GradingMeasuresTheGraderOnAKnownTrack) {
   const Result bad = RunCli("grading " + kDefault + " --plan-offset=80,-56");
   EXPECT_NE(bad.status, 0);
   EXPECT_NE(bad.output.find("--plan-offset"), std::string::npos) << bad.output;
-  const Result r = RunCli("grading " + kDefault + " --rigid --trials 1 --out " + out);
+  // on the exact bench the grader finds a known track within 30 um (the
+  // scanner's geometry and the tissue's true index, uncorrected, put it
+  // farther: the error budget measures them)
+  const Result r = RunCli("grading " + kDefault + kExactBench + " --rigid --trials 1 --out " + out);
   ASSERT_EQ(r.status, 0) << r.output;
   EXPECT_NE(r.output.find("1 graded"), std::string::npos) << r.output;
   EXPECT_NE(r.output.find("0 above 30.0 um"), std::string::npos) << r.output;
@@ -351,9 +386,7 @@ TEST(Cli, ScanAndRunGiveTheSameBytesOnOneAndTwoThreads) {
 // died, and leaves the others as they were; the merged records are those of
 // an uninterrupted run (times aside)
 TEST(Cli, ACampaignResumesOnlyWhatIsMissingOrCrashed) {
-  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_campaign";
-  std::filesystem::remove_all(out);
-  std::filesystem::create_directories(out);
+  const std::string out = FreshFolder("cli_test_campaign");
   const std::string file = out + "/tiny.yaml";
   std::ofstream(file) << "name: tiny\nbase: " << kDefault
                       << "\nseed: 5\ntrials_per_cell: 2\n"
@@ -388,13 +421,11 @@ TEST(Cli, ACampaignResumesOnlyWhatIsMissingOrCrashed) {
     std::istringstream rows(ReadFile(dir + "/trials.csv"));
     std::string line;
     std::getline(rows, line);
-    std::vector<std::string> head;
-    for (std::stringstream h(line); std::getline(h, line, ',');) head.push_back(line);
+    const std::vector<std::string> head = CsvFields(line);
     double sum = 0.0;
     int n = 0;
     while (std::getline(rows, line)) {
-      std::vector<std::string> f;
-      for (std::stringstream r(line); std::getline(r, line, ',');) f.push_back(line);
+      const std::vector<std::string> f = CsvFields(line);
       if (f[std::find(head.begin(), head.end(), "outcome") - head.begin()] != "complete") continue;
       for (const char* p : {"right_bite", "right_exit", "left_bite", "left_exit"}) {
         const double e = std::stod(f[std::find(head.begin(), head.end(), std::string(p) + "_truth_3d_m") - head.begin()]);
@@ -449,9 +480,7 @@ TEST(Cli, ACampaignReportShowsEveryFigureInHeadlessChromium) {
   for (const char* b : {"chromium", "/usr/bin/python3"})
     if (RunShell(std::string("command -v ") + b + " >/dev/null").status != 0)
       GTEST_SKIP() << b << " is not installed (Debian's chromium and python3-matplotlib; scripts/setup.sh installs them)";
-  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_report";
-  std::filesystem::remove_all(out);
-  std::filesystem::create_directories(out);
+  const std::string out = FreshFolder("cli_test_report");
   const std::string file = out + "/tiny.yaml";
   std::ofstream(file) << "name: tiny_report\nbase: " << kDefault
                       << "\nseed: 9\ntrials_per_cell: 1\n"
@@ -489,9 +518,7 @@ TEST(Cli, ACampaignReportShowsEveryFigureInHeadlessChromium) {
 // trials.csv), and a source's contribution alone √(only² − none²).  Two
 // sources (the grasp, the repeatability), one uncalibrated quick trial each.
 TEST(Cli, AnErrorBudgetIsEachSourcesContributionInQuadrature) {
-  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_budget";
-  std::filesystem::remove_all(out);
-  std::filesystem::create_directories(out);
+  const std::string out = FreshFolder("cli_test_budget");
   const std::string file = out + "/budget.yaml";
   std::ofstream(file) << "name: tiny_budget\nbase: " << kDefault
                       << "\nseed: 11\ntrials_per_cell: 1\n"
@@ -514,16 +541,10 @@ TEST(Cli, AnErrorBudgetIsEachSourcesContributionInQuadrature) {
   std::istringstream csv(ReadFile(dir + "/trials.csv"));
   std::string line;
   std::getline(csv, line);
-  auto split = [](const std::string& l) {
-    std::vector<std::string> f;
-    std::stringstream ss(l);
-    for (std::string x; std::getline(ss, x, ',');) f.push_back(x);
-    return f;
-  };
-  const std::vector<std::string> head = split(line);
+  const std::vector<std::string> head = CsvFields(line);
   std::map<int, double> rmse_mm;
   while (std::getline(csv, line)) {
-    const std::vector<std::string> f = split(line);
+    const std::vector<std::string> f = CsvFields(line);
     double sum = 0.0;
     for (const char* p : {"right_bite", "right_exit", "left_bite", "left_exit"}) {
       const auto k = std::find(head.begin(), head.end(), std::string(p) + "_truth_3d_m") - head.begin();
@@ -539,7 +560,7 @@ TEST(Cli, AnErrorBudgetIsEachSourcesContributionInQuadrature) {
   std::getline(bcsv, line);
   std::map<std::string, double> budget_mm;
   while (std::getline(bcsv, line)) {
-    const std::vector<std::string> f = split(line);
+    const std::vector<std::string> f = CsvFields(line);
     ASSERT_GE(f.size(), 7u) << line;
     budget_mm[f[1] + ":" + f[2]] = std::stod(f[6]);
   }
@@ -582,9 +603,7 @@ TEST(Cli, ACampaignRunsAsASlurmJobArrayOnAOneNodeCluster) {
   for (const char* b : {"sbatch", "slurmctld", "slurmd", "munged"})
     if (RunShell(std::string("command -v ") + b + " >/dev/null").status != 0)
       GTEST_SKIP() << b << " is not installed (Debian's slurm-wlm and munge; scripts/setup.sh installs them)";
-  const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_slurm";
-  std::filesystem::remove_all(out);
-  std::filesystem::create_directories(out);
+  const std::string out = FreshFolder("cli_test_slurm");
   const std::string cluster = out + "/cluster", script = std::string(OCTSUTURE_SOURCE_DIR) + "/tests/slurm_cluster.sh";
   const Result up = RunShell(script + " start " + cluster + " 2>&1");
   ASSERT_EQ(up.status, 0) << up.output;

@@ -5,6 +5,7 @@
 #include <gtest/gtest.h>
 
 #include "sim/insertion.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -14,7 +15,7 @@ constexpr double kOnSurfaceTol_m = 1e-6;     // a crossing's rest point on the r
 constexpr double kPenetrationTol_m = 1e-6;  // needle in tissue off its track, beyond one spacing plus its width
 
 Scenario Exact() {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.errors.grasp = false;
   s.errors.repeatability = false;
   s.errors.tissue_deformation = false;
@@ -67,7 +68,7 @@ TEST(Insertion, RigidCrossingsAreTheArcSurfaceIntersections) {
 class DeformableInsertion : public ::testing::TestWithParam<const char*> {};
 
 TEST_P(DeformableInsertion, RunsStablyAndRelaxes) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.seed = 11;
   s.wound.shape = GetParam();
   s.tissue.mesh.fine_spacing_m = 0.35e-3;  // coarse: the test stays fast
@@ -94,7 +95,7 @@ TEST(Insertion, RandomWoundsTiltsAndGraspsRunStably) {
   // needle–tissue model still makes re-entries (README), so this sample is
   // a regression guard, not the 98 % the scripted stitches are meant to reach.
   constexpr int kMinOneTrack = 10;
-  Scenario base;
+  Scenario base = octsuture::testing::ExactBench({});
   base.tissue.mesh.fine_spacing_m = 0.5e-3;
   int one_track = 0;
   for (int i = 0; i < 10; ++i) {
@@ -120,7 +121,7 @@ TEST(Insertion, RandomWoundsTiltsAndGraspsRunStably) {
 }
 
 TEST(Insertion, ResidualDeformationStays) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.tissue.mesh.fine_spacing_m = 0.35e-3;
   s.tissue.residual_deformation = 0.1;
   const Stitch run(s);

@@ -17,6 +17,7 @@
 #include "octsuture/oct/oct.h"
 #include "octsuture/kinematics/workcell.h"
 #include "sim/world.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -37,7 +38,7 @@ struct Bench {
   const TrialTruth& truth;
   Scene& scene;
   static Scenario Make(int ascans, int bscans) {
-    Scenario s;
+    Scenario s = octsuture::testing::ExactBench({});
     s.oct.samples.x() = ascans;
     s.oct.samples.z() = bscans;
     return s;

@@ -6,6 +6,7 @@
 #include <gtest/gtest.h>
 
 #include "sim/needle_tissue.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -16,7 +17,7 @@ constexpr double kInverseTol_m = 1e-7;     // RestPointAt: X + u(X) reproduces t
 constexpr double kPressedDepthTol_m = 20e-6;  // centreline depth in tissue between body contacts
 
 Scenario Block() {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.tissue.roughness_rms_m = 0.0;
   s.tissue.mesh.fine_spacing_m = 0.35e-3;
   return s;

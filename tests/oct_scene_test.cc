@@ -13,6 +13,7 @@
 #include "octsuture/oct/oct.h"
 #include "octsuture/kinematics/workcell.h"
 #include "sim/world.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -33,7 +34,7 @@ struct NeedleWorld {
   Eigen::Vector2d lateral;  // where the beam meets the needle's tip segment, O
   double y_surface_O = 0.0;
   static Scenario Make(const std::string& geometry = "telecentric") {
-    Scenario s;
+    Scenario s = octsuture::testing::ExactBench({});
     s.oct.optics.geometry = geometry;
     // the fan test reads the surface's exact height (a smooth surface square
     // to the beam would clip the ADC, which the other tests do not want)

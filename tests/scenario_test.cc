@@ -43,6 +43,25 @@ TEST_F(ScenarioFiles, ShippedDefaultLoadsAndBuildsAWorkcell) {
   EXPECT_NO_THROW(Workcell::FromScenario(s, path));
 }
 
+// The shipped scenario is the imperfect bench: every error source on, and the
+// planner's margin for the arm's accuracy; what it writes out is what the
+// code defaults to (a file without them is the same bench)
+TEST_F(ScenarioFiles, TheShippedDefaultSwitchesEveryErrorSourceOn) {
+  const Scenario s = LoadScenario(ProjectPath("scenarios/default.yaml")), d;
+  for (const Scenario* x : {&s, &d}) {
+    const Scenario::Errors& e = x->errors;
+    for (const bool on : {e.grasp, e.repeatability, e.tissue_deformation, e.robot_accuracy, e.servo_tracking,
+                          e.scanner_geometry, e.group_index, e.needle_manufacture, e.needle_load, e.tissue_settling,
+                          e.wound_variation})
+      EXPECT_TRUE(on);
+    EXPECT_EQ(x->collision.arm_padding_m, 0.5e-3);
+  }
+  EXPECT_EQ(s.robot.accuracy.zero_offset_rad, d.robot.accuracy.zero_offset_rad);
+  EXPECT_EQ(s.oct.optics.fan_pivot_m, d.oct.optics.fan_pivot_m);
+  EXPECT_EQ(s.needle_load.grip_torque_n_m, d.needle_load.grip_torque_n_m);
+  EXPECT_EQ(s.wound.variation.centre_m, d.wound.variation.centre_m);
+}
+
 TEST_F(ScenarioFiles, EmptyFileGivesTheDefaults) {
   const Scenario s = LoadScenario(Write("empty.yaml", ""));
   const Scenario d;

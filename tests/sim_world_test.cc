@@ -30,7 +30,7 @@ constexpr double kFkTol_rad = 1e-9;
 class SimWorld : public ::testing::Test {
  protected:
   Scenario s = [] {
-    Scenario x;
+    Scenario x = testing::ExactBench({});  // each source below switched on where a test studies it
     x.tissue.mesh.fine_spacing_m = 0.4e-3;  // a coarse tissue keeps the test fast
     x.errors.robot_accuracy = true;         // the scene's arm off the URDF's
     return x;
@@ -289,7 +289,7 @@ TEST_F(SimWorld, OpenJawsLeaveTheNeedleWhereItIsAndCloseOnItWhereTheyAre) {
 // point on its centreline lies the chord 2 r' sin(θ/2), θ = p / r', from N's
 // origin and the tip's apex at √(c² + L² + 2 c L cos(θ/2)) from it
 TEST(SimWorldNeedle, TheTrueNeedleIsTheModelMadeToItsDrawnRadiusAndLength) {
-  Scenario s;
+  Scenario s = testing::ExactBench({});
   s.tissue.mesh.fine_spacing_m = 0.4e-3;
   s.errors.needle_manufacture = true;
   constexpr double kDistanceTol_m = 1e-9;
@@ -322,7 +322,7 @@ TEST(SimWorldNeedle, TheTrueNeedleIsTheModelMadeToItsDrawnRadiusAndLength) {
 // until the needle first comes near it, then sits moved by the drawn
 // settling; a flat surface's depth under a beam changes by n·Δp / n·d
 TEST(SimWorldTissue, TheBlockSettlesByItsDrawnMoveWhenTheNeedleFirstComesNearIt) {
-  Scenario s;
+  Scenario s = testing::ExactBench({});
   s.tissue.mesh.fine_spacing_m = 0.4e-3;
   s.tissue.roughness_rms_m = 0.0;  // a flat top beside the wound
   s.errors.tissue_settling = true;
@@ -437,7 +437,7 @@ TEST(NeedleLoad, TheTipDeflectsAsACantileverAndTurnsInTheJawsBeyondTheGrip) {
 // errors.needle_load in a scripted stitch: the needle bends by no more than
 // the largest force's cantilever turn allows, and the stitch still holds
 TEST(NeedleLoad, AStitchBendsTheNeedleWithinItsLargestForcesTurn) {
-  Scenario s;
+  Scenario s = testing::ExactBench({});
   s.tissue.mesh.fine_spacing_m = 0.4e-3;
   s.errors.needle_load = true;
   s.errors.repeatability = false;
@@ -461,7 +461,7 @@ TEST(NeedleLoad, AStitchBendsTheNeedleWithinItsLargestForcesTurn) {
 // (which the grader believes); off, by the material's own
 TEST(SimWorldTissue, TheScannerImagesTheTissuesDrawnGroupIndex) {
   for (const bool on : {false, true}) {
-    Scenario s;
+    Scenario s = testing::ExactBench({});
     s.tissue.mesh.fine_spacing_m = 0.4e-3;
     s.tissue.material = "porcine_skin";
     s.errors.group_index = on;

@@ -16,6 +16,7 @@
 #include <cmath>
 
 #include "sim/trial.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -38,13 +39,13 @@ void ExpectWithin(const ScriptedGrade& r, double tolerance_m) {
 const Eigen::Vector3d kPlanOffset_O(80e-6, -56e-6, 24e-6);
 
 TEST(SutureGrading, FindsTheCrossingsOfAKnownCircularTrackInPhantom) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.errors.tissue_deformation = false;
   ExpectWithin(GradeScriptedStitch(s, kPlanOffset_O), kCircularTrack_m);
 }
 
 TEST(SutureGrading, FindsTheCrossingsOfAKnownCircularTrackInPorcineSkin) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.tissue.material = "porcine_skin";
   s.errors.tissue_deformation = false;
   ExpectWithin(GradeScriptedStitch(s, -kPlanOffset_O), kCircularTrack_m);
@@ -58,7 +59,7 @@ constexpr double kGapLine_m = 10e-6;
 
 TEST(SutureGrading, FitsTheThreadAcrossTheGapThroughBothWallCrossings) {
   for (const char* material : {"phantom", "porcine_skin"}) {
-    Scenario s;
+    Scenario s = octsuture::testing::ExactBench({});
     s.tissue.material = material;
     s.errors.tissue_deformation = false;
     const ScriptedGrade r = GradeScriptedStitch(s, kPlanOffset_O);
@@ -74,7 +75,7 @@ TEST(SutureGrading, FitsTheThreadAcrossTheGapThroughBothWallCrossings) {
 }
 
 TEST(SutureGrading, FollowsARelaxedTrack) {
-  ExpectWithin(GradeScriptedStitch(Scenario{}, Eigen::Vector3d::Zero()), kRelaxedTrack_m);
+  ExpectWithin(GradeScriptedStitch(octsuture::testing::ExactBench({}), Eigen::Vector3d::Zero()), kRelaxedTrack_m);
 }
 
 }  // namespace

@@ -27,6 +27,7 @@
 #include <vector>
 
 #include "sim/trial.h"
+#include "test_util.h"
 
 namespace octsuture::sim {
 namespace {
@@ -44,7 +45,7 @@ double Rms(const std::vector<double>& v) {
 }
 
 void RunFive(const std::string& material) {
-  Scenario base;
+  Scenario base = octsuture::testing::ExactBench({});  // the method on an exact bench (the error budget measures the rest)
   base.tissue.material = material;
   base.oct.samples = Eigen::Vector3i(400, 1327, 360);
   base.calibration.views = 6;
@@ -89,7 +90,7 @@ void RunFive(const std::string& material) {
 constexpr double kGraderAtTestResolution_m = 0.2e-3;  // OCT-found against true crossings, per point: a guard
 
 void RunDefault(const std::string& material) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.tissue.material = material;
   s.oct.samples = Eigen::Vector3i(400, 1327, 360);
   s.calibration.views = 6;
@@ -119,7 +120,7 @@ void RunDefault(const std::string& material) {
 constexpr double kRegraspArc_m = 40e-6;
 
 TEST(Trial, AWoundTheGraspCannotFinishCompletesWithARegrasp) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.tissue.material = "phantom";
   s.oct.samples = Eigen::Vector3i(400, 1327, 360);
   s.calibration.views = 6;
@@ -146,7 +147,7 @@ TEST(Trial, AWoundTheGraspCannotFinishCompletesWithARegrasp) {
 // or oct.placement_error) those beliefs are the truth, and the stitch lands
 // as well as a calibrated one does.
 TEST(Trial, WithoutCalibrationTheProcedureGoesOnWithTheNominalGraspAndScannerPlace) {
-  Scenario s;
+  Scenario s = octsuture::testing::ExactBench({});
   s.tissue.material = "phantom";
   s.oct.samples = Eigen::Vector3i(400, 1327, 360);
   s.calibration.enabled = false;

@@ -291,18 +291,16 @@ struct Scenario {
     bool grasp = true;               // X_EN drawn from grasp.error
     bool repeatability = true;       // joint noise of robot.repeatability_m
     bool tissue_deformation = true;  // off: the needle cuts a rigid tissue
-    // the true arm's kinematics off the URDF by robot.accuracy (off by
-    // default until the bench's other missing error sources are in too)
-    bool robot_accuracy = false;
-    bool servo_tracking = false;     // the arm follows the path late and filtered (robot.servo), as above
+    bool robot_accuracy = true;      // the true arm's kinematics off the URDF by robot.accuracy
+    bool servo_tracking = true;      // the arm follows the path late and filtered (robot.servo), as above
     // the scan a fan about oct.optics.fan_pivot_m with the galvanometers'
     // errors (oct.galvo), as above
-    bool scanner_geometry = false;
-    bool needle_manufacture = false;  // the true needle's radius and length off the model's (needle_manufacture), as above
-    bool needle_load = false;         // the needle bends under the tissue's load and turns in the jaws (needle_load), as above
-    bool tissue_settling = false;     // the block settles between the wound scan and the insertion (tissue.settling), as above
-    bool wound_variation = false;     // the wound's walls vary along it (wound.variation), as above
-    bool group_index = false;         // the tissue's true group index drawn about the material's (materials.group_index_error)
+    bool scanner_geometry = true;
+    bool needle_manufacture = true;  // the true needle's radius and length off the model's (needle_manufacture), as above
+    bool needle_load = true;         // the needle bends under the tissue's load and turns in the jaws (needle_load), as above
+    bool tissue_settling = true;     // the block settles between the wound scan and the insertion (tissue.settling), as above
+    bool wound_variation = true;     // the wound's walls vary along it (wound.variation), as above
+    bool group_index = true;         // the tissue's true group index drawn about the material's (materials.group_index_error)
   } errors;
 
   // the calibration procedure (docs/design.md §1 step 1): its settings, the
@@ -313,7 +311,10 @@ struct Scenario {
 
   struct CollisionSetting {
     double padding_m = 0.0;             // extra clearance demanded everywhere
-    double arm_padding_m = 0.0;         // and between the arm's links and the obstacles (its absolute accuracy)
+    // and between the arm's links and the obstacles, for the arm's absolute
+    // accuracy: under robot.accuracy's errors the jaws land up to 0.46 mm
+    // off the model's (2,000 draws)
+    double arm_padding_m = 0.5e-3;
     double path_resolution_m = 0.2e-3;  // largest motion of any point between path samples
     bool allow_needle_in_tissue = false;
   } collision;
