@@ -21,11 +21,7 @@ namespace {
 void BM_Trial(benchmark::State& state) {
   Scenario s = LoadScenario(OCTSUTURE_SOURCE_DIR "/scenarios/default.yaml");
   s.tissue.material = state.range(0) == 0 ? "phantom" : "porcine_skin";
-  if (state.range(1) == 0) {
-    Scenario::Errors& e = s.errors;
-    e.robot_accuracy = e.servo_tracking = e.scanner_geometry = e.group_index = e.needle_manufacture = e.needle_load =
-        e.tissue_settling = e.wound_variation = false;
-  }
+  if (state.range(1) == 0) s = ExactBench(s);
   TrialRecord r;
   for (auto _ : state) {
     r = RunTrial(s, "scenarios/default.yaml");

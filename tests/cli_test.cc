@@ -19,6 +19,8 @@
 
 #include <gtest/gtest.h>
 
+#include "octsuture/scenario.h"
+
 namespace {
 
 struct Result {
@@ -43,11 +45,12 @@ Result RunShell(const std::string& cmd) {
 Result RunCli(const std::string& args) { return RunShell(std::string(OCTSUTURE_CLI) + " " + args + " 2>&1"); }
 
 const std::string kDefault = std::string(OCTSUTURE_SOURCE_DIR) + "/scenarios/default.yaml";
-// the default scenario on the exact bench (testing::ExactBench's switches)
-const std::string kExactBench =
-    " --set errors.robot_accuracy=false --set errors.servo_tracking=false --set errors.scanner_geometry=false"
-    " --set errors.group_index=false --set errors.needle_manufacture=false --set errors.needle_load=false"
-    " --set errors.tissue_settling=false --set errors.wound_variation=false";
+// the exact bench (octsuture::ExactBench) as --set options, for the default scenario
+const std::string kExactBench = [] {
+  std::string options;
+  for (const std::string& name : octsuture::AddedErrorSources()) options += " --set errors." + name + "=false";
+  return options;
+}();
 
 // an empty folder of this name under the build tree, for one test's outputs
 std::string FreshFolder(const std::string& name) {
@@ -90,7 +93,7 @@ TEST(Cli, HelpListsTheSubcommands) {
 
 TEST(Cli, CommandLineErrorsExitWithStatus1) {
   // an unknown option, a missing scenario, a value out of its range
-  for (const std::string args : {"check-scenario " + kDefault + " --bogus", std::string("check-scenario"),
+  for (const std::string& args : {"check-scenario " + kDefault + " --bogus", std::string("check-scenario"),
                                  "run " + kDefault + " --trials 0", std::string("no-such-subcommand")}) {
     const Result r = RunCli(args);
     EXPECT_EQ(r.status, 1) << args << "\n" << r.output;

@@ -62,6 +62,22 @@ TEST_F(ScenarioFiles, TheShippedDefaultSwitchesEveryErrorSourceOn) {
   EXPECT_EQ(s.wound.variation.centre_m, d.wound.variation.centre_m);
 }
 
+// The exact bench's sources are scenario switches by those names, and it
+// keeps the paper's three (the grasp, the repeatability, the deformation).
+TEST_F(ScenarioFiles, TheExactBenchIsTheNamedSwitchesOff) {
+  const std::string path = ProjectPath("scenarios/default.yaml");
+  std::vector<Override> off;
+  for (const std::string& name : AddedErrorSources()) off.push_back({"errors." + name, "false"});
+  EXPECT_EQ(off.size(), 8u);
+  const Scenario by_keys = LoadScenario(path, off), exact = ExactBench(LoadScenario(path));
+  EXPECT_EQ(ScenarioToYaml(by_keys), ScenarioToYaml(exact));
+  const Scenario::Errors& e = exact.errors;
+  EXPECT_TRUE(e.grasp && e.repeatability && e.tissue_deformation);
+  for (const bool on : {e.robot_accuracy, e.servo_tracking, e.scanner_geometry, e.group_index, e.needle_manufacture,
+                        e.needle_load, e.tissue_settling, e.wound_variation})
+    EXPECT_FALSE(on);
+}
+
 TEST_F(ScenarioFiles, EmptyFileGivesTheDefaults) {
   const Scenario s = LoadScenario(Write("empty.yaml", ""));
   const Scenario d;

@@ -21,23 +21,8 @@ inline JointVector RandomConfiguration(const RobotModel& m, std::mt19937_64& rng
   return q;
 }
 
-// The bench exact but for the grasp, the arm's repeatability and the
-// tissue's deformation: every other error source of the simulated world off
-// (the arm's accuracy, the servo, the scanner's geometry, the tissue's group
-// index, the needle's manufacture and load, the tissue's settling, the
-// wound's variation). For tests whose figures are those of the method on an
-// exact bench; each source has its own test against an analytic case, and
-// the error-budget campaign measures them together.
-inline Scenario ExactBench(Scenario s) {
-  s.errors.robot_accuracy = false;
-  s.errors.servo_tracking = false;
-  s.errors.scanner_geometry = false;
-  s.errors.group_index = false;
-  s.errors.needle_manufacture = false;
-  s.errors.needle_load = false;
-  s.errors.tissue_settling = false;
-  s.errors.wound_variation = false;
-  return s;
-}
+// the exact bench (scenario.h): every error source off but the grasp, the
+// arm's repeatability and the tissue's deformation
+using ::octsuture::ExactBench;
 
 }  // namespace octsuture::testing

@@ -322,6 +322,17 @@ struct Scenario {
   IkOptions ik;
 };
 
+// The exact bench: the grasp, the arm's repeatability and the tissue's
+// deformation the only error sources, as in the paper's own account of its
+// bench. The other sources' names (each the switch errors.<name>: the arm's
+// accuracy, the servo, the scanner's geometry, the tissue's group index, the
+// needle's manufacture and load, the tissue's settling, the wound's
+// variation), and a scenario with them off. For the figures of the method on
+// an exact bench (the tests of single parts, a benchmark's baseline); each
+// source has its own test against an analytic case.
+const std::vector<std::string>& AddedErrorSources();
+Scenario ExactBench(Scenario s);
+
 // One command-line override: dotted key and a YAML value ("[1, 2, 3]", "0.5").
 using Override = std::pair<std::string, std::string>;
 Override ParseOverride(const std::string& key_equals_value);  // throws on "no '='"

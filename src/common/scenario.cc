@@ -735,6 +735,33 @@ struct Writer : Visitor {
 
 }  // namespace
 
+namespace {
+// the added sources' switches, by name (AddedErrorSources, ExactBench)
+const std::vector<std::pair<std::string, bool Scenario::Errors::*>>& AddedSourceSwitches() {
+  using E = Scenario::Errors;
+  static const std::vector<std::pair<std::string, bool E::*>> switches = {
+      {"robot_accuracy", &E::robot_accuracy},         {"servo_tracking", &E::servo_tracking},
+      {"scanner_geometry", &E::scanner_geometry},     {"group_index", &E::group_index},
+      {"needle_manufacture", &E::needle_manufacture}, {"needle_load", &E::needle_load},
+      {"tissue_settling", &E::tissue_settling},       {"wound_variation", &E::wound_variation}};
+  return switches;
+}
+}  // namespace
+
+const std::vector<std::string>& AddedErrorSources() {
+  static const std::vector<std::string> names = [] {
+    std::vector<std::string> n;
+    for (const auto& [name, member] : AddedSourceSwitches()) n.push_back(name);
+    return n;
+  }();
+  return names;
+}
+
+Scenario ExactBench(Scenario s) {
+  for (const auto& [name, member] : AddedSourceSwitches()) s.errors.*member = false;
+  return s;
+}
+
 Override ParseOverride(const std::string& kv) {
   const size_t eq = kv.find('=');
   if (eq == std::string::npos || eq == 0)
