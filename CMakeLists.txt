@@ -32,6 +32,7 @@ find_package(Threads REQUIRED)
 pkg_check_modules(FFTW3F REQUIRED IMPORTED_TARGET fftw3f)
 find_package(PNG REQUIRED)
 find_package(Ceres 2.1 REQUIRED)
+find_package(Protobuf 3 REQUIRED)
 
 # Source directory baked into the binaries so that the default paths of the
 # models and scenarios resolve from any working directory.
@@ -157,11 +158,19 @@ target_link_libraries(octsuture_trial PUBLIC octsuture_sim octsuture_calibration
 target_compile_options(octsuture_trial PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- hil: real hardware links
+# EGM's messages (hil/egm.proto), compiled with Debian's protobuf; the
+# generated classes are private to the hil library
+add_library(octsuture_egm_proto STATIC hil/egm.proto)
+protobuf_generate(TARGET octsuture_egm_proto LANGUAGE cpp)
+target_include_directories(octsuture_egm_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
+target_link_libraries(octsuture_egm_proto PUBLIC protobuf::libprotobuf)
+set_target_properties(octsuture_egm_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
 add_library(octsuture_hil
   hil/egm_stream.cc
+  hil/egm_codec.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
-target_link_libraries(octsuture_hil PUBLIC octsuture_core)
+target_link_libraries(octsuture_hil PUBLIC octsuture_core PRIVATE octsuture_egm_proto)
 target_compile_options(octsuture_hil PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- the commit the tool was built from, for every result's provenance
