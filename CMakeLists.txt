@@ -168,6 +168,11 @@ set_target_properties(octsuture_egm_proto PROPERTIES POSITION_INDEPENDENT_CODE O
 add_library(octsuture_hil
   hil/egm_stream.cc
   hil/egm_codec.cc
+  hil/udp.cc
+  hil/cycle_log.cc
+  hil/safety_supervisor.cc
+  hil/egm_arm.cc
+  hil/fake_egm.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(octsuture_hil PUBLIC octsuture_core PRIVATE octsuture_egm_proto)

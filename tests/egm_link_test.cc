@@ -1,0 +1,248 @@
+// The EGM link against the fake controller over UDP on the loopback: a
+// motion completes, and each fault ends in a safe stop that the cycle log
+// explains.
+#include <atomic>
+#include <cmath>
+#include <filesystem>
+#include <limits>
+#include <thread>
+
+#include <gtest/gtest.h>
+
+#include "hil/cycle_log.h"
+#include "hil/egm_arm.h"
+#include "hil/fake_egm.h"
+#include "test_util.h"
+
+namespace octsuture::hil {
+namespace {
+
+const JointVector kStart = (JointVector() << 0.0, 0.2, 0.1, 0.0, 0.6, 0.0).finished();
+constexpr double kCycle = 0.004;
+
+// a move of joint 1 by `dq` over `duration` (two knots)
+JointTrajectory Move(const JointVector& from, double dq, double duration) {
+  JointTrajectory t;
+  t.t_s = {0.0, duration};
+  JointVector to = from;
+  to[0] += dq;
+  t.q_rad = {from, to};
+  return t;
+}
+
+struct Bench {
+  // the controller's joints as fast as the URDF says, times speed_scale
+  explicit Bench(const std::string& name, FakeEgmOptions f = {}, EgmLinkOptions l = {}, double speed_scale = 1.0)
+      : model(RobotModel::FromUrdfFile(testing::DefaultUrdf())) {
+    log = std::string(OCTSUTURE_BINARY_DIR) + "/egm_link_" + name + ".log";
+    std::filesystem::remove(log);
+    l.local = UdpEndpoint{0x7F000001u, 0};
+    l.log_path = log;
+    arm = std::make_unique<EgmArm>(model, l);
+    f.link = UdpEndpoint{0x7F000001u, arm->port()};
+    f.q0_rad = kStart;
+    for (int j = 0; j < 6; ++j) {
+      f.lower_rad[j] = model.limits()[j].lower_rad, f.upper_rad[j] = model.limits()[j].upper_rad;
+      f.max_speed_rad_s[j] = model.limits()[j].max_speed_rad_s * speed_scale;
+    }
+    fake = std::make_unique<FakeEgmController>(f);
+    thread = std::thread([this] { fake->Run(quit); });
+  }
+  ~Bench() { Close(); }
+  void Close() {
+    quit = true;
+    if (thread.joinable()) thread.join();
+    arm.reset();  // the log closed
+  }
+  std::vector<CycleRecord> Records() {
+    Close();
+    return ReadCycleLog(log);
+  }
+  RobotModel model;
+  std::string log;
+  std::unique_ptr<EgmArm> arm;
+  std::unique_ptr<FakeEgmController> fake;
+  std::atomic<bool> quit{false};
+  std::thread thread;
+};
+
+std::string ExecuteError(EgmArm& arm, const JointTrajectory& t) {
+  try {
+    arm.Execute(t);
+  } catch (const std::exception& e) {
+    return e.what();
+  }
+  return "";
+}
+
+long CountOf(const std::vector<CycleRecord>& r, CycleEvent e) {
+  return std::count_if(r.begin(), r.end(), [&](const CycleRecord& x) { return x.event == e; });
+}
+const CycleRecord* FirstOf(const std::vector<CycleRecord>& r, CycleEvent e) {
+  for (const CycleRecord& x : r)
+    if (x.event == e) return &x;
+  return nullptr;
+}
+
+TEST(EgmLink, StreamingAMotionReachesItsEnd) {
+  Bench b("motion");
+  const JointVector q0 = b.arm->JointPositions();
+  EXPECT_LT((q0 - kStart).cwiseAbs().maxCoeff(), 1e-9);  // the controller's degrees, back in radians
+  b.arm->Execute(Move(q0, 0.2, 0.6));
+  EXPECT_NEAR(b.fake->joints()[0], kStart[0] + 0.2, 0.002);  // the settle tolerance
+  const auto r = b.Records();
+  EXPECT_EQ(CountOf(r, CycleEvent::kActivate), 1);
+  EXPECT_EQ(CountOf(r, CycleEvent::kDone), 1);
+  EXPECT_EQ(CountOf(r, CycleEvent::kRefused) + CountOf(r, CycleEvent::kWatchdog), 0);
+  EXPECT_GT(CountOf(r, CycleEvent::kCycle), 0.6 / kCycle);
+}
+
+TEST(EgmLink, FivePercentLossAndTwoMillisecondsOfJitterStillComplete) {
+  FakeEgmOptions f;
+  f.loss = 0.05;
+  f.jitter_s = 0.002;
+  f.seed = 7;
+  Bench b("loss", f);
+  const JointVector q0 = b.arm->JointPositions();
+  b.arm->Execute(Move(q0, 0.3, 0.8));
+  EXPECT_NEAR(b.fake->joints()[0], kStart[0] + 0.3, 0.002);
+  const EgmArm::Counts c = b.arm->counts();
+  EXPECT_GT(c.lost, 0);
+  const auto r = b.Records();
+  EXPECT_GT(CountOf(r, CycleEvent::kGap), 0);
+  EXPECT_EQ(CountOf(r, CycleEvent::kTracking), 0);
+  EXPECT_EQ(CountOf(r, CycleEvent::kDone), 1);
+}
+
+// This host (a container on a shared machine) wakes even a SCHED_FIFO thread
+// up to tens of milliseconds late under load; the link records how late it
+// woke past the watchdog's deadline, and its own part — deadline to hold —
+// is held to a cycle.
+TEST(EgmLink, SilenceMidMotionHoldsWithinACycleOfTheWatchdog) {
+  FakeEgmOptions f;
+  f.silence_at_s = 0.5, f.silence_s = 0.1;
+  EgmLinkOptions l;
+  l.safety.watchdog_s = 0.06;
+  Bench b("silence", f, l);
+  const JointVector q0 = b.arm->JointPositions();
+  const std::string e = ExecuteError(*b.arm, Move(q0, 0.5, 2.0));
+  EXPECT_NE(e.find("watchdog"), std::string::npos) << e;
+  EXPECT_NE(b.arm->latched().find("watchdog"), std::string::npos);
+  EXPECT_NE(ExecuteError(*b.arm, Move(b.fake->joints(), 0.01, 0.2)).find("stopped earlier"), std::string::npos);
+  const auto r = b.Records();
+  const CycleRecord* dog = FirstOf(r, CycleEvent::kWatchdog);
+  const CycleRecord* hold = FirstOf(r, CycleEvent::kHold);
+  ASSERT_TRUE(dog && hold);
+  double last_cycle = 0.0;
+  for (const CycleRecord& x : r)
+    if (x.event == CycleEvent::kCycle && x.t_s < dog->t_s) last_cycle = x.t_s;
+  // the last answered message, then the watchdog's time, then within a cycle the hold
+  const double late = dog->count * 1e-6;
+  EXPECT_GT(last_cycle, f.silence_at_s - 0.05);  // the silence, not an earlier stall, set it off
+  EXPECT_GE(hold->t_s - last_cycle, l.safety.watchdog_s);
+  EXPECT_LE(hold->t_s - last_cycle - late, l.safety.watchdog_s + kCycle) << "woke " << late * 1e3 << " ms late";
+  // nothing answered after the hold
+  for (const CycleRecord& x : r)
+    if (x.t_s > hold->t_s) {
+      EXPECT_NE(x.event, CycleEvent::kCycle);
+    }
+}
+
+TEST(EgmLink, TheControllerStoppingMidPathGetsNoFurtherCommands) {
+  FakeEgmOptions f;
+  f.stop_at_s = 0.5;
+  Bench b("stop", f);
+  const JointVector q0 = b.arm->JointPositions();
+  const std::string e = ExecuteError(*b.arm, Move(q0, 0.5, 2.0));
+  EXPECT_NE(e.find("the controller stopped: motors on, EGM stopped, RAPID stopped"), std::string::npos) << e;
+  std::this_thread::sleep_for(std::chrono::milliseconds(100));
+  const FakeEgmController::Counts c = b.fake->counts();
+  EXPECT_LE(c.last_command_s, f.stop_at_s + kCycle);  // (the answer to the last message before the stop)
+  const auto r = b.Records();
+  EXPECT_EQ(CountOf(r, CycleEvent::kControllerStop), 1);
+  EXPECT_EQ(CountOf(r, CycleEvent::kHold), 0);
+}
+
+TEST(EgmLink, ACountStartingOverStopsTheMotion) {
+  FakeEgmOptions f;
+  f.sequence_reset_at_s = 0.5;
+  Bench b("reset", f);
+  const JointVector q0 = b.arm->JointPositions();
+  const std::string e = ExecuteError(*b.arm, Move(q0, 0.5, 2.0));
+  EXPECT_NE(e.find("started over"), std::string::npos) << e;
+  const auto r = b.Records();
+  EXPECT_EQ(CountOf(r, CycleEvent::kSequenceReset), 1);
+  EXPECT_EQ(CountOf(r, CycleEvent::kHold), 1);
+}
+
+TEST(EgmLink, ACommandOutsideTheLimitsOrNotFiniteIsRefusedBeforeSending) {
+  Bench b("refused");
+  const JointVector q0 = b.arm->JointPositions();
+  JointTrajectory nan = Move(q0, 0.1, 0.5);
+  nan.q_rad[1][2] = std::numeric_limits<double>::quiet_NaN();
+  JointTrajectory far = Move(q0, 0.0, 0.5);
+  far.q_rad[1][4] = b.model.limits()[4].upper_rad - 0.01;  // inside the URDF's limits, not its margin
+  const std::string e1 = ExecuteError(*b.arm, nan), e2 = ExecuteError(*b.arm, far);
+  EXPECT_NE(e1.find("refused before sending"), std::string::npos) << e1;
+  EXPECT_NE(e1.find("joint 3 is not finite"), std::string::npos) << e1;
+  EXPECT_NE(e2.find("joint 5"), std::string::npos) << e2;
+  EXPECT_NE(e2.find("outside its limits less the margin"), std::string::npos) << e2;
+  EXPECT_TRUE(b.arm->latched().empty());  // a refusal before motion does not latch
+  b.arm->Execute(Move(q0, 0.05, 0.3));    // and the link still moves
+  const auto r = b.Records();
+  EXPECT_EQ(CountOf(r, CycleEvent::kRefused), 2);
+  for (const CycleRecord& x : r)
+    for (const double v : x.commanded_deg) EXPECT_TRUE(std::isfinite(v));
+}
+
+TEST(EgmLink, AnArmThatCannotFollowIsStoppedAtTheTrackingBound) {
+  // the controller's joints a hundredth as fast as the URDF says: it falls behind
+  Bench b("tracking", {}, {}, 0.01);
+  const JointVector q0 = b.arm->JointPositions();
+  const std::string e = ExecuteError(*b.arm, Move(q0, 0.5, 0.5));
+  EXPECT_NE(e.find("tracking: joint 1"), std::string::npos) << e;
+  const auto r = b.Records();
+  EXPECT_EQ(CountOf(r, CycleEvent::kTracking), 1);
+  EXPECT_EQ(CountOf(r, CycleEvent::kHold), 1);
+}
+
+TEST(EgmLink, TheOperatorsStopHoldsTheMotion) {
+  Bench b("operator");
+  const JointVector q0 = b.arm->JointPositions();
+  std::thread stopper([&] {
+    std::this_thread::sleep_for(std::chrono::milliseconds(300));
+    b.arm->Stop();
+  });
+  const std::string e = ExecuteError(*b.arm, Move(q0, 0.5, 2.0));
+  stopper.join();
+  EXPECT_NE(e.find("the operator stopped the motion"), std::string::npos) << e;
+  const auto r = b.Records();
+  EXPECT_EQ(CountOf(r, CycleEvent::kOperatorStop), 1);
+  EXPECT_EQ(CountOf(r, CycleEvent::kHold), 1);
+}
+
+TEST(EgmLink, TheLogReaderRefusesACutOrForeignFile) {
+  Bench b("reader");
+  b.arm->Execute(Move(b.arm->JointPositions(), 0.02, 0.2));
+  const auto r = b.Records();
+  ASSERT_GT(r.size(), 10u);
+  const std::string cut = b.log + ".cut";
+  std::filesystem::copy_file(b.log, cut, std::filesystem::copy_options::overwrite_existing);
+  std::filesystem::resize_file(cut, std::filesystem::file_size(cut) - 5);
+  for (const auto& [path, says] : std::vector<std::pair<std::string, std::string>>{
+           {cut, "do not make a whole record"}, {testing::DefaultUrdf(), "not an EGM log"}}) {
+    try {
+      ReadCycleLog(path);
+      ADD_FAILURE() << path;
+    } catch (const std::exception& e) {
+      EXPECT_NE(std::string(e.what()).find(says), std::string::npos) << e.what();
+      EXPECT_NE(std::string(e.what()).find(path), std::string::npos) << e.what();
+    }
+  }
+  const std::string csv = CycleLogCsv(r);
+  EXPECT_EQ(csv.rfind("t_s,event,seqno", 0), 0u);
+  EXPECT_EQ(static_cast<size_t>(std::count(csv.begin(), csv.end(), '\n')), r.size() + 1);
+}
+
+}  // namespace
+}  // namespace octsuture::hil
