@@ -205,6 +205,7 @@ add_executable(octsuture
   src/cli/campaign_folder.cc
   src/cli/campaign_tables.cc
   src/cli/cmd_campaign.cc
+  src/cli/cmd_egm.cc
   src/cli/trial_records.cc
 )
 # octsuture_sim before octsuture_calibration: OpenBLAS (CHOLMOD's) ahead of Ceres' ATLAS BLAS

@@ -19,6 +19,8 @@
 
 #include <gtest/gtest.h>
 
+#include "hil/egm_arm.h"
+#include "octsuture/kinematics/workcell.h"
 #include "octsuture/scenario.h"
 
 namespace {
@@ -639,6 +641,46 @@ TEST(Cli, ACampaignRunsAsASlurmJobArrayOnAOneNodeCluster) {
   const std::string a = WithoutTimes(ReadFile(out + "/slurm/trials.csv"), true);
   EXPECT_GT(a.size(), 200u);
   EXPECT_EQ(a, WithoutTimes(ReadFile(out + "/local/trials.csv"), true)) << "the SLURM engine's records differ from the local one's";
+}
+
+// fake-egm in its own process drives the EGM link over the loopback; egm-log
+// reads the link's log back
+TEST(Cli, FakeEgmInItsOwnProcessDrivesTheLinkAndEgmLogReadsItsLog) {
+  using namespace octsuture;
+  const std::string dir = FreshFolder("cli_fake_egm");
+  const Scenario s = LoadScenario(kDefault);
+  const Workcell w = Workcell::FromScenario(s, kDefault);
+  hil::EgmLinkOptions l;
+  l.local = hil::UdpEndpoint{0x7F000001u, 0};
+  l.log_path = dir + "/egm.log";
+  auto arm = std::make_unique<hil::EgmArm>(w.robot, l);
+  std::thread fake([&] {
+    RunCli("fake-egm --link-port " + std::to_string(arm->port()) + " --duration 3 --loss 0.02 > " + dir + "/fake.txt");
+  });
+  const JointVector q0 = arm->JointPositions();
+  EXPECT_LT((q0 - s.robot.q_home_rad).cwiseAbs().maxCoeff(), 1e-9);  // the fake starts at the scenario's home
+  JointTrajectory t;
+  t.t_s = {0.0, 0.5};
+  t.q_rad = {q0, q0};
+  t.q_rad[1][5] += 0.1;
+  arm->Execute(t);
+  EXPECT_NEAR(arm->JointPositions()[5], q0[5] + 0.1, l.settle_tolerance_rad);
+  arm.reset();  // the log closed
+  fake.join();
+  std::ifstream out(dir + "/fake.txt");
+  const std::string said((std::istreambuf_iterator<char>(out)), std::istreambuf_iterator<char>());
+  EXPECT_NE(said.find("sending EgmRobot every 4 ms"), std::string::npos) << said;
+  const Result r = RunCli("egm-log " + dir + "/egm.log --csv " + dir + "/egm.csv");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("done: 1"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("the motion's end reached"), std::string::npos) << r.output;
+  std::ifstream csv(dir + "/egm.csv");
+  std::string header;
+  std::getline(csv, header);
+  EXPECT_EQ(header.rfind("t_s,event,seqno,tm_ms,count", 0), 0u) << header;
+  const Result bad = RunCli("egm-log " + kDefault);
+  EXPECT_EQ(bad.status, 1);
+  EXPECT_NE(bad.output.find("not an EGM log"), std::string::npos) << bad.output;
 }
 
 TEST(Cli, IkWritesItsResultsAndTheResolvedScenario) {
