@@ -173,6 +173,7 @@ add_library(octsuture_hil
   hil/safety_supervisor.cc
   hil/egm_arm.cc
   hil/fake_egm.cc
+  hil/digitizer.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(octsuture_hil PUBLIC octsuture_core PRIVATE octsuture_egm_proto)
