@@ -176,6 +176,18 @@ add_library(octsuture_hil
   hil/digitizer.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+# AlazarTech's ATS-SDK, where installed: the bench's digitizer on its board
+find_path(OCTSUTURE_ATS_INCLUDE_DIR AlazarApi.h PATHS /usr/local/AlazarTech/include /opt/AlazarTech/include)
+find_library(OCTSUTURE_ATS_LIBRARY ATSApi PATHS /usr/local/AlazarTech/lib /opt/AlazarTech/lib)
+if(OCTSUTURE_ATS_INCLUDE_DIR AND OCTSUTURE_ATS_LIBRARY)
+  message(STATUS "ATS-SDK found: the AlazarTech digitizer is built (${OCTSUTURE_ATS_INCLUDE_DIR})")
+  target_sources(octsuture_hil PRIVATE hil/alazar_digitizer.cc)
+  target_include_directories(octsuture_hil PRIVATE ${OCTSUTURE_ATS_INCLUDE_DIR})
+  target_link_libraries(octsuture_hil PRIVATE ${OCTSUTURE_ATS_LIBRARY})
+  target_compile_definitions(octsuture_hil PUBLIC OCTSUTURE_HAVE_ATS=1)
+else()
+  message(STATUS "ATS-SDK not found (AlazarApi.h, libATSApi): the AlazarTech digitizer is left out; its test builds it against a stand-in")
+endif()
 target_link_libraries(octsuture_hil PUBLIC octsuture_core PRIVATE octsuture_egm_proto)
 target_compile_options(octsuture_hil PRIVATE ${OCTSUTURE_WARNINGS})
 

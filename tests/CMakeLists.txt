@@ -31,6 +31,12 @@ octsuture_test(egm_link_test unit egm_link_test.cc)
 target_link_libraries(egm_link_test PRIVATE octsuture_hil)
 octsuture_test(digitizer_test unit digitizer_test.cc)
 target_link_libraries(digitizer_test PRIVATE octsuture_hil)
+# the ATS-SDK acquisition built against a stand-in header (the SDK's
+# documented signatures) and a fake board, where no SDK is installed
+octsuture_test(alazar_digitizer_test unit alazar_digitizer_test.cc ${CMAKE_SOURCE_DIR}/hil/alazar_digitizer.cc
+               ats_standin/fake_ats_board.cc)
+target_include_directories(alazar_digitizer_test PRIVATE ats_standin)
+target_link_libraries(alazar_digitizer_test PRIVATE octsuture_hil)
 octsuture_test(cli_test sim cli_test.cc)
 add_dependencies(cli_test octsuture)
 target_link_libraries(cli_test PRIVATE octsuture_hil)
