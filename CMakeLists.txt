@@ -153,8 +153,8 @@ target_compile_options(octsuture_sim PRIVATE ${OCTSUTURE_WARNINGS})
 # ---- trial: one whole trial in the simulated world (calibration, wound
 # analysis, planning, execution, grading); octsuture_sim first: OpenBLAS
 # (CHOLMOD's) ahead of Ceres' ATLAS BLAS
-add_library(octsuture_trial sim/trial.cc)
-target_link_libraries(octsuture_trial PUBLIC octsuture_sim octsuture_calibration octsuture_procedure)
+add_library(octsuture_trial sim/trial.cc sim/simulated_bench.cc)
+target_link_libraries(octsuture_trial PUBLIC octsuture_sim octsuture_calibration octsuture_procedure octsuture_hil)
 target_compile_options(octsuture_trial PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- hil: real hardware links
@@ -174,6 +174,7 @@ add_library(octsuture_hil
   hil/egm_arm.cc
   hil/fake_egm.cc
   hil/digitizer.cc
+  hil/bench.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
 # AlazarTech's ATS-SDK, where installed: the bench's digitizer on its board
@@ -219,6 +220,7 @@ add_executable(octsuture
   src/cli/campaign_tables.cc
   src/cli/cmd_campaign.cc
   src/cli/cmd_egm.cc
+  src/cli/cmd_move.cc
   src/cli/trial_records.cc
 )
 # octsuture_sim before octsuture_calibration: OpenBLAS (CHOLMOD's) ahead of Ceres' ATLAS BLAS

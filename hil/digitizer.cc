@@ -34,15 +34,15 @@ void FakeScanWaveform::Load(const ScanPattern& p) {
   for (const int a : {0, std::max(0, p.ascans - 1)})
     for (const int b : {0, std::max(0, p.bscans - 1)}) {
       const Eigen::Vector2d xz = p.Lateral(a, b);
-      if (!xz.allFinite() || std::abs(xz.x()) > half_x_ || std::abs(xz.y()) > half_z_) {
+      if (!xz.allFinite() || xz.x() < x0_ || xz.x() > x1_ || xz.y() < z0_ || xz.y() > z1_) {
         std::ostringstream o;
         o << "scan waveform: the pattern (" << p.Describe() << ") reaches (" << xz.x() << ", " << xz.y()
-          << ") m, past the mirrors' field of ±" << half_x_ << " × ±" << half_z_ << " m";
+          << ") m, past the mirrors' field [" << x0_ << ", " << x1_ << "] × [" << z0_ << ", " << z1_ << "] m";
         throw std::runtime_error(o.str());
       }
     }
   pattern_ = p;
-  ++starts_;
+  ++loads_;
 }
 
 DigitizerScanner::DigitizerScanner(Digitizer* board, ScanWaveform* galvo, const SweepModel& sweep,
@@ -180,6 +180,10 @@ void SourceBoard::Produce() {
         failure_ = "the source gave " + std::to_string(ascans) + " records, not " + std::to_string(setup_.records_per_buffer);
         changed_.notify_all();
         throw Stopped{};
+      }
+      if (options_.wait_for_host) {
+        changed_.wait(lock, [&] { return stop_ || !posted_.empty(); });
+        if (stop_) throw Stopped{};
       }
       uint16_t* buf = nullptr;
       if (!posted_.empty() && memory_.empty()) {

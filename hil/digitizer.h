@@ -69,23 +69,23 @@ class ScanWaveform {
 };
 
 // A stand-in for the galvanometers' driver: keeps the pattern (a SourceBoard
-// reads it), refuses one past the field's half-widths.
+// reads it), refuses one past the mirrors' field [x0, x1] × [z0, z1] in O.
 class FakeScanWaveform : public ScanWaveform {
  public:
-  explicit FakeScanWaveform(double half_width_x_m = 1.0, double half_width_z_m = 1.0)
-      : half_x_(half_width_x_m), half_z_(half_width_z_m) {}
+  FakeScanWaveform(double x0_m = -1.0, double x1_m = 1.0, double z0_m = -1.0, double z1_m = 1.0)
+      : x0_(x0_m), x1_(x1_m), z0_(z0_m), z1_(z1_m) {}
   void Load(const ScanPattern& pattern) override;
   void Start() override { running_ = true; }
   void Stop() override { running_ = false; }
   const ScanPattern& pattern() const { return pattern_; }
   bool running() const { return running_; }
-  int starts() const { return starts_; }
+  int loads() const { return loads_; }
 
  private:
-  double half_x_, half_z_;
+  double x0_, x1_, z0_, z1_;
   ScanPattern pattern_;
   std::atomic<bool> running_{false};
-  int starts_ = 0;
+  int loads_ = 0;
 };
 
 struct DigitizerScannerOptions {
@@ -118,6 +118,9 @@ struct SourceBoardOptions {
   double sweep_rate_hz = 100e3;  // sweeps (A-scans) per second, as a swept source triggers (0: as fast as the source gives them)
   int memory_buffers = 8;        // the board's own memory, in buffers, holding sweeps until a buffer is posted
   int stall_after_buffers = -1;  // fault: no trigger after this many buffers (every wait then times out)
+  // a source slower than real time (the simulated scanner) waits for the
+  // host's next buffer rather than overflowing: it never runs ahead
+  bool wait_for_host = false;
 };
 
 class SourceBoard : public Digitizer {

@@ -142,6 +142,7 @@ void EgmArm::Loop() {
   bool have_last = false;
   const std::vector<JointVector>* motion = nullptr;  // the thread's copy of motion_
   size_t k = 0;
+  bool first = false;
   {
     const bool rt = TryRealtimeScheduling(options_.realtime_priority);
     std::snprintf(text_, sizeof text_, rt ? "the link's thread under SCHED_FIFO, priority %d"
@@ -149,7 +150,9 @@ void EgmArm::Loop() {
                   options_.realtime_priority);
     Log(CycleEvent::kNote, m, hold_, 0, text_);
   }
-  Clock::time_point last_valid = Clock::now(), end_sent{};
+  Clock::time_point last_valid = Clock::now();
+  double end_t = 0.0, rest_t = 0.0;  // the controller's clock at the motion's last setpoint, and since the arm rests
+  JointVector q_prev = JointVector::Zero();
   bool end_reached = false, latched = false;
   UdpEndpoint from;
   const char* why = nullptr;
@@ -248,6 +251,7 @@ void EgmArm::Loop() {
         motion = motion_;
         motion_started_ = true;
         k = 0;
+        first = true;  // the motion's first message is answered with its first setpoint
         end_reached = false;
         supervisor_.StartAt(hold_);
       }
@@ -272,7 +276,8 @@ void EgmArm::Loop() {
     JointVector q = hold_;
     uint32_t index = 0;
     if (motion) {
-      k = std::min(k + cycles, motion->size() - 1);
+      k = first ? 0 : std::min(k + cycles, motion->size() - 1);
+      first = false;
       index = static_cast<uint32_t>(k);
       q = (*motion)[k];
       if (!supervisor_.CheckCommand(q, static_cast<int>(cycles), &why)) {
@@ -293,18 +298,26 @@ void EgmArm::Loop() {
       ++counts_.answered;
     }
     Log(CycleEvent::kCycle, m, q, index, nullptr);
+    // the motion ends once the arm has come to rest after its last setpoint
+    // (on the controller's clock): slower than rest_speed for settle_s; a
+    // load may hold it off the command (the tracking bound limits by how much)
+    const double t_ctrl = m.has_tm ? m.tm_ms * 1e-3 : Seconds(now - t0_);
+    const bool moving = (q_meas - q_prev).cwiseAbs().maxCoeff() >
+                        options_.rest_speed_rad_s * options_.safety.cycle_s * static_cast<double>(cycles);
+    q_prev = q_meas;
     if (motion && k + 1 == motion->size()) {
-      if (!end_reached) end_reached = true, end_sent = now;
-      if ((q_meas - q).cwiseAbs().maxCoeff() <= options_.settle_tolerance_rad) {
-        Log(CycleEvent::kDone, m, q, index, "the motion's end reached");
+      if (!end_reached) end_reached = true, end_t = rest_t = t_ctrl;
+      if (moving) rest_t = t_ctrl;
+      if (t_ctrl - rest_t >= options_.settle_s) {
+        Log(CycleEvent::kDone, m, q, index, "the motion's end reached, the arm at rest");
         std::lock_guard<std::mutex> lock(mutex_);
         hold_ = q;
         motion_ = nullptr;
         motion_result_.clear();
         motion = nullptr;
         changed_.notify_all();
-      } else if (Seconds(now - end_sent) > options_.settle_timeout_s) {
-        Fault(CycleEvent::kError, m, "the arm did not settle at the motion's end in time", true);
+      } else if (t_ctrl - end_t > options_.settle_timeout_s) {
+        Fault(CycleEvent::kError, m, "the arm did not come to rest at the motion's end in time", true);
         motion = nullptr;
       }
     }
@@ -324,13 +337,25 @@ void EgmArm::Execute(const JointTrajectory& trajectory) {
     std::lock_guard<std::mutex> lock(mutex_);
     if (!latched_.empty()) throw std::runtime_error("EGM link: stopped earlier (" + latched_ + "): no further motion");
   }
-  const std::vector<JointVector> setpoints =
+  std::vector<JointVector> setpoints =
       EgmMotionSetpoints(trajectory, options_.safety.cycle_s, options_.safety.max_accel_rad_s2);
   const JointVector q = JointPositions();
   JointVector hold;
   {
     std::lock_guard<std::mutex> lock(mutex_);
     hold = hold_;
+  }
+  // the stream starts at the hold command, not at the first knot (the
+  // measured joints, which a load on the arm holds off the command): the
+  // difference fades out over the motion's first kStartFade_s
+  {
+    const JointVector d = hold - setpoints.front();
+    const double c = options_.safety.cycle_s;
+    for (size_t k = 0; k < setpoints.size(); ++k) {
+      const double u = std::min(1.0, static_cast<double>(k) * c / kStartFade_s);
+      if (u >= 1.0) break;
+      setpoints[k] += 0.5 * (1.0 + std::cos(M_PI * u)) * d;
+    }
   }
   std::string why;
   auto refuse = [&](const std::string& reason) {

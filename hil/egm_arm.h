@@ -38,8 +38,11 @@ struct EgmLinkOptions {
   UdpEndpoint local{0, 6510};         // where the link listens (0.0.0.0: every interface); EGM's usual port
   double connect_timeout_s = 10.0;    // a motion waits this long for the controller's first message
   double start_tolerance_rad = 0.01;  // a motion's first knot this close to the measured joints
-  double settle_tolerance_rad = 0.002;  // its end: the measured joints this close to the last setpoint
-  double settle_timeout_s = 2.0;      // and reached within this after the last setpoint is sent
+  // its end: after the last setpoint, the measured joints slower than
+  // rest_speed_rad_s for settle_s, within settle_timeout_s (the controller's clock)
+  double rest_speed_rad_s = 1e-3;
+  double settle_s = 0.1;
+  double settle_timeout_s = 2.0;
   SafetyLimits safety;
   std::string log_path;  // the cycle log (empty: none)
   // the link's thread under SCHED_FIFO at this priority where the system
@@ -57,6 +60,11 @@ std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& trajectory, d
 
 class EgmArm : public Arm {
  public:
+  // A motion's stream starts at the hold command; its difference from the
+  // first knot (where the arm is measured: a load holds the arm off its
+  // command) fades out over this long, on a half cosine.
+  static constexpr double kStartFade_s = 0.25;
+
   // binds the socket (throws naming the endpoint) and starts the link's thread
   EgmArm(const RobotModel& model, const EgmLinkOptions& options, TipFunction tip = {});
   ~EgmArm() override;

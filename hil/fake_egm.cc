@@ -69,18 +69,34 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
   uint32_t seq = 0;
   double last_reply_s = 0.0;
   bool reset_done = false;
+  if (plant_) q_ = filtered_ = reference_ = plant_->Measured();
+  JointVector servo = q_;  // the plant's reference: the filtered command, speed-clamped
+  bool at_rest = true;
+  bool awaiting_reply = false;  // a message sent in the last cycle (lockstep)
+  Clock::time_point wall = t0;  // the pace's clock (unpaced: advanced only at rest)
   for (long k = 0; !quit; ++k) {
     const double t = static_cast<double>(k) * o_.cycle_s;
     if (o_.duration_s > 0.0 && t > o_.duration_s) break;
     const double jitter = o_.jitter_s > 0.0 ? (2.0 * u01(rng) - 1.0) * o_.jitter_s : 0.0;
-    std::this_thread::sleep_until(t0 + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(t + jitter)));
+    if (!(plant_ && unpaced_) || at_rest) {
+      wall = std::max(wall + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o_.cycle_s)),
+                      plant_ && unpaced_ ? Clock::now() : wall);
+      std::this_thread::sleep_until(wall + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(jitter)));
+    }
 
     // the link's replies that have come in
     JointVector command = reference_;
     bool got = false;
     UdpEndpoint from;
     long n;
-    while ((n = socket_.Receive(in, sizeof in, 0.0, &from)) >= 0) {
+    // unpaced (a plant slower than real time): in lockstep with the link,
+    // the reply to the last message awaited before the cycle goes on, so
+    // that every command takes effect one cycle after its message whatever
+    // the threads' timing
+    double wait = plant_ && unpaced_ && awaiting_reply ? 1.0 : 0.0;
+    awaiting_reply = false;
+    while ((n = socket_.Receive(in, sizeof in, wait, &from)) >= 0) {
+      wait = 0.0;
       EgmSensorMessage s;
       std::lock_guard<std::mutex> lock(mutex_);
       if (static_cast<size_t>(n) > kEgmMaxDatagram || !codec_.DecodeSensor(in, static_cast<size_t>(n), &s, &why)) {
@@ -120,10 +136,25 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
       if (!guided) reference_ = q_;  // stopped: the arm holds where it is
       const double a = o_.filter_tau_s > 0.0 ? o_.cycle_s / (o_.filter_tau_s + o_.cycle_s) : 1.0;
       filtered_ = guided ? JointVector(filtered_ + a * (reference_ - filtered_)) : q_;
+      if (!guided) servo = q_;
       if (motors_ == EgmMotors::kOn) {
-        const JointVector step = (filtered_ - q_).cwiseMax(-o_.max_speed_rad_s * o_.cycle_s).cwiseMin(o_.max_speed_rad_s * o_.cycle_s);
-        q_ += step;
+        const JointVector base = plant_ ? servo : q_;
+        const JointVector step = (filtered_ - base).cwiseMax(-o_.max_speed_rad_s * o_.cycle_s).cwiseMin(o_.max_speed_rad_s * o_.cycle_s);
+        if (plant_) {
+          servo += step;
+        } else {
+          q_ += step;
+        }
       }
+    }
+    if (plant_) {
+      // the plant steps unless it rests at an unchanged reference
+      const JointVector measured = plant_->Measured();
+      at_rest = (servo - reference_).cwiseAbs().maxCoeff() < 1e-9 && (measured - servo).cwiseAbs().maxCoeff() < 1e-7;
+      if (!at_rest && motors() == EgmMotors::kOn) plant_->Follow(servo, o_.cycle_s);
+      const JointVector now = plant_->Measured();
+      std::lock_guard<std::mutex> lock(mutex_);
+      q_ = now;
     }
     if (on_joints) on_joints(t, joints());
 
@@ -162,6 +193,7 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
       continue;
     }
     send(out, size);
+    awaiting_reply = true;
     if (o_.duplicate > 0.0 && u01(rng) < o_.duplicate) send(out, size);
     if (held_size) send(held, held_size), held_size = 0;
   }

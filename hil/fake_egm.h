@@ -48,11 +48,26 @@ struct FakeEgmOptions {
   bool IsValid(std::string* why) const;  // false with *why naming the option
 };
 
+// What the fake controller moves, where not its own model of the arm: a
+// plant stepped each cycle toward the controller's reference (the
+// simulated world's arm, so that a whole trial runs over real UDP).
+class FakeEgmPlant {
+ public:
+  virtual ~FakeEgmPlant() = default;
+  virtual JointVector Measured() = 0;                                // the encoders
+  virtual void Follow(const JointVector& reference, double dt) = 0;  // one cycle toward it
+};
+
 class FakeEgmController {
  public:
   explicit FakeEgmController(const FakeEgmOptions& options);  // binds a free port; throws on bad options
   // cycles until `quit` (or duration_s); blocking
   void Run(const std::atomic<bool>& quit);
+  // Moves `plant` instead of its own model (set before Run).  unpaced: the
+  // cycles run as fast as the plant steps while it moves (a simulated world
+  // is not real-time: its clock is the controller's), and at the wall
+  // clock's pace while it rests at its reference.
+  void SetPlant(FakeEgmPlant* plant, bool unpaced) { plant_ = plant, unpaced_ = unpaced; }
   // each cycle with the controller's time and joints (a simulated arm follows)
   std::function<void(double t_s, const JointVector& q_rad)> on_joints;
 
@@ -70,6 +85,8 @@ class FakeEgmController {
   FakeEgmOptions o_;
   UdpSocket socket_;
   EgmCodec codec_;
+  FakeEgmPlant* plant_ = nullptr;
+  bool unpaced_ = false;
   mutable std::mutex mutex_;
   JointVector q_, filtered_, reference_;
   EgmMotors motors_ = EgmMotors::kOn;

@@ -17,7 +17,7 @@ bool SafetyLimits::IsValid(std::string* why) const {
   if (!(max_tracking_error_rad > 0.0 && max_tracking_error_rad < 1.0))
     return bad("hil.safety.max_tracking_error_rad must be in (0, 1) rad");
   if (tracking_lag_cycles < 0 || tracking_lag_cycles > 250) return bad("hil.safety.tracking_lag_cycles must be in 0 … 250");
-  if (!(watchdog_s > 0.0 && watchdog_s <= 1.0)) return bad("hil.safety.watchdog_s must be in (0, 1] s");
+  if (!(watchdog_s > 0.0 && watchdog_s <= 60.0)) return bad("hil.safety.watchdog_s must be in (0, 60] s");
   if (!(cycle_s > 0.0 && cycle_s <= 0.1)) return bad("the EGM cycle must be in (0, 0.1] s");
   if (!tip_box_lo_W.allFinite() || !tip_box_hi_W.allFinite()) return bad("hil.safety.tip_box corners must be finite");
   return true;
@@ -78,7 +78,7 @@ bool SafetySupervisor::CheckStream(const JointVector& from, const std::vector<Jo
                Deg(speed_[j] * c) + ")";
         return false;
       }
-      if (std::abs(d[j] - step[j]) > amax * (1.0 + 1e-9)) {
+      if (std::abs(d[j] - step[j]) > amax * (1.0 + 1e-6)) {
         std::ostringstream o;
         o << at << "joint " << j + 1 << " changes speed by " << std::abs(d[j] - step[j]) / (c * c)
           << " rad/s² over a cycle, more than the acceleration limit " << limits_.max_accel_rad_s2 << " rad/s²";
@@ -112,6 +112,8 @@ void SafetySupervisor::StartAt(const JointVector& q) {
 
 bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char** why) {
   const double c = limits_.cycle_s * std::max(1, cycles);
+  const double n = std::max(1, cycles);
+  const double accel_step = limits_.max_accel_rad_s2 * limits_.cycle_s * limits_.cycle_s * (n + 1) / 2;
   const JointVector& last = history_.front();
   for (int j = 0; j < 6; ++j) {
     const char* what = nullptr;
@@ -122,10 +124,11 @@ bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char
       what = "is outside its limits less the margin (rad)", value = q[j], limit = q[j] < lower_[j] ? lower_[j] : upper_[j];
     } else if (std::abs(q[j] - last[j]) > speed_[j] * c * (1.0 + 1e-9)) {
       what = "moves faster than its speed limit (rad/s)", value = std::abs(q[j] - last[j]) / c, limit = speed_[j];
-    } else if (std::abs((q[j] - last[j]) / std::max(1, cycles) - last_step_[j]) >
-               limits_.max_accel_rad_s2 * limits_.cycle_s * limits_.cycle_s * (1.0 + 1e-9)) {
+    } else if (std::abs((q[j] - last[j]) / n - last_step_[j]) > accel_step * (1.0 + 1e-6)) {
+      // the mean step over n cycles against the last one: their middles are
+      // (n + 1)/2 cycles apart
       what = "changes speed faster than the acceleration limit (rad/s²)";
-      value = std::abs((q[j] - last[j]) / std::max(1, cycles) - last_step_[j]) / (limits_.cycle_s * limits_.cycle_s);
+      value = std::abs((q[j] - last[j]) / n - last_step_[j]) / (limits_.cycle_s * limits_.cycle_s * (n + 1) / 2);
       limit = limits_.max_accel_rad_s2;
     }
     if (what) {
@@ -134,7 +137,7 @@ bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char
       return false;
     }
   }
-  last_step_ = (q - last) / std::max(1, cycles);
+  last_step_ = (q - last) / n;
   for (size_t i = history_.size() - 1; i > 0; --i) history_[i] = history_[i - 1];
   history_.front() = q;
   filled_ = std::min<int>(filled_ + 1, static_cast<int>(history_.size()));

@@ -127,4 +127,34 @@ void SimArm::Execute(const JointTrajectory& tr) {
   offset_ = new_offset;
 }
 
+void SimArm::BeginStream(const JointVector& q_end, double duration_s) {
+  if (streaming_) EndStream();
+  stop_ = false;
+  ++moves_;
+  stream_from_ = offset_;
+  NewOffset(q_end);
+  stream_to_ = offset_;
+  offset_ = stream_from_;
+  stream_t_ = 0.0;
+  stream_T_ = std::max(0.0, duration_s);
+  streaming_ = true;
+}
+
+void SimArm::Follow(const JointVector& q_ref, const JointVector& qd_ref, double dt) {
+  const double h = scene_->model()->opt.timestep;
+  for (double t = 0.0; t < dt - 0.5 * h; t += h) {
+    if (streaming_) {
+      stream_t_ += h;
+      const double fade = stream_T_ > 0.0 ? std::clamp(stream_t_ / stream_T_, 0.0, 1.0) : 1.0;
+      offset_ = stream_from_ + fade * (stream_to_ - stream_from_);
+    }
+    Step(q_ref, qd_ref);
+  }
+}
+
+void SimArm::EndStream() {
+  if (streaming_) offset_ = stream_to_;
+  streaming_ = false;
+}
+
 }  // namespace octsuture::sim

@@ -40,6 +40,15 @@ class SimArm : public Arm {
   void Execute(const JointTrajectory& trajectory) override;
   void Stop() override;
 
+  // Streaming, as a controller follows a reference cycle by cycle (the
+  // bench's EGM path on the simulated world): BeginStream starts a move
+  // toward q_end over about duration_s (the repeatability's new offset faded
+  // in over it; the checks are the caller's), Follow steps the servo dt
+  // toward the reference.  The same physics and step callback as Execute.
+  void BeginStream(const JointVector& q_end, double duration_s);
+  void Follow(const JointVector& q_ref, const JointVector& qd_ref, double dt);
+  void EndStream();
+
   void SetChecker(const CollisionChecker* checker) { checker_ = checker; }
   const CollisionChecker* checker() const { return checker_; }
   // called after every physics step with the simulated time (s)
@@ -64,6 +73,10 @@ class SimArm : public Arm {
   int moves_ = 0;
   std::function<void(double)> on_step_;
   std::vector<double> M_;  // mass matrix work space, (nv x nv)
+  // a stream's offsets and clock
+  JointVector stream_from_ = JointVector::Zero(), stream_to_ = JointVector::Zero();
+  double stream_t_ = 0.0, stream_T_ = 0.0;
+  bool streaming_ = false;
 };
 
 }  // namespace octsuture::sim

@@ -1,5 +1,7 @@
 #include "sim/trial.h"
 
+#include "sim/simulated_bench.h"
+
 #include <algorithm>
 #include <chrono>
 #include <cmath>
@@ -89,8 +91,17 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
   hooks.open_jaws = [&] { world.OpenJaws(); };
   hooks.close_jaws = [&] { world.CloseJaws(); };
   hooks.on_stage = opt.on_stage;
-  rec.estimates = RunProcedure(world.arm(), world.scanner(), world.workcell(), rec.s,
-                               ProcedureOptions::FromScenario(rec.s), hooks);
+  if (rec.s.backend == "hil") {
+    // the bench's software on this world: the EGM link, the digitizer path
+    if (rec.s.hil.world != "simulated")
+      throw std::invalid_argument("a trial in the simulated world with backend hil needs hil.world: simulated");
+    SimulatedBench bench(world, rec.s, opt.egm_log);
+    rec.estimates = RunProcedure(bench.arm(), bench.scanner(), world.workcell(), rec.s,
+                                 ProcedureOptions::FromScenario(rec.s), bench.Hooks(hooks));
+  } else {
+    rec.estimates = RunProcedure(world.arm(), world.scanner(), world.workcell(), rec.s,
+                                 ProcedureOptions::FromScenario(rec.s), hooks);
+  }
   Evaluate(rec.estimates, world, &rec.evaluation);
   switch (rec.estimates.outcome) {
     case ProcedureOutcome::kDone:

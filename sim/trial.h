@@ -20,6 +20,7 @@ namespace octsuture::sim {
 
 struct TrialOptions {
   std::function<void(const std::string& stage)> on_stage;  // progress
+  std::string egm_log;  // backend hil (hil.world simulated): the EGM link's cycle log (empty: none)
 };
 
 // What evaluation found, from the world's truth.

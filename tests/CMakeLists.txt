@@ -73,6 +73,8 @@ octsuture_test(suture_grading_test sim suture_grading_test.cc)
 target_link_libraries(suture_grading_test PRIVATE octsuture_trial)
 octsuture_test(trial_test sim trial_test.cc)
 target_link_libraries(trial_test PRIVATE octsuture_trial)
+octsuture_test(simulated_bench_test sim simulated_bench_test.cc)
+target_link_libraries(simulated_bench_test PRIVATE octsuture_trial)
 
 # the architecture: the core (src/, include/) includes neither the simulator,
 # nor the bench links, nor MuJoCo

@@ -194,16 +194,38 @@ TEST(Cli, ChecksTheDefaultScenario) {
   EXPECT_NE(r.output.find("collision-free"), std::string::npos) << r.output;
 }
 
-TEST(Cli, TheBenchBackendIsRefusedUntilItIsBuilt) {
-  // at once, before any trial starts, naming the key and where it was set
-  const Result r = RunCli("run " + kDefault + " --set backend=hil --out " + testing::TempDir() + "/hil_refused");
+TEST(Cli, ACommandOfTheSimulatedWorldAloneRefusesTheBench) {
+  // at once, naming the key, before anything runs
+  const Result r = RunCli("calibrate " + kDefault + " --set backend=hil --out " + testing::TempDir() + "/hil_refused");
   EXPECT_EQ(r.status, 1) << r.output;
-  EXPECT_NE(r.output.find("--set backend=hil: key 'backend'"), std::string::npos) << r.output;
-  EXPECT_NE(r.output.find("bench"), std::string::npos) << r.output;
-  EXPECT_EQ(r.output.find("trial 0"), std::string::npos) << r.output;
+  EXPECT_NE(r.output.find("key 'backend': 'hil' (the bench): this command runs on the simulated world only"),
+            std::string::npos) << r.output;
   const Result check = RunCli("check-scenario " + kDefault + " --set backend=hil");
-  EXPECT_EQ(check.status, 1) << check.output;
-  EXPECT_NE(check.output.find("key 'backend'"), std::string::npos) << check.output;
+  EXPECT_EQ(check.status, 0) << check.output;
+  EXPECT_NE(check.output.find("backend hil"), std::string::npos) << check.output;
+  // a board this build does not have, or a simulated board off the simulated world, is named
+  const Result board = RunCli("check-scenario " + kDefault + " --set backend=hil --set hil.digitizer.board=simulated");
+  EXPECT_EQ(board.status, 1) << board.output;
+  EXPECT_NE(board.output.find("hil.digitizer.board"), std::string::npos) << board.output;
+}
+
+// the bench's path (the EGM link to a fake controller moving the simulated
+// world's arm) brings the arm to its park pose; bad joints are named
+TEST(Cli, MoveTakesTheArmToItsParkPoseOverTheBenchsPath) {
+  const std::string dir = FreshFolder("cli_move");
+  const Result r = RunCli("move " + kDefault + " --to park --set backend=hil --set hil.world=simulated"
+                          " --set hil.safety.watchdog_s=30 --yes --out " + dir + "/park");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_NE(r.output.find("reached"), std::string::npos) << r.output;
+  std::ifstream j(dir + "/park/move.json");
+  EXPECT_TRUE(j.good());
+  const Result log = RunCli("egm-log " + dir + "/park/egm.log");
+  EXPECT_NE(log.output.find("done: 1"), std::string::npos) << log.output;
+  for (const std::string& to : {std::string("1,2,3"), std::string("0,0,0,0,0,x")}) {
+    const Result bad = RunCli("move " + kDefault + " --to " + to);
+    EXPECT_EQ(bad.status, 1) << bad.output;
+    EXPECT_NE(bad.output.find("--to:"), std::string::npos) << bad.output;
+  }
 }
 
 TEST(Cli, BadInputGivesAClearErrorAndFailure) {
@@ -664,7 +686,7 @@ TEST(Cli, FakeEgmInItsOwnProcessDrivesTheLinkAndEgmLogReadsItsLog) {
   t.q_rad = {q0, q0};
   t.q_rad[1][5] += 0.1;
   arm->Execute(t);
-  EXPECT_NEAR(arm->JointPositions()[5], q0[5] + 0.1, l.settle_tolerance_rad);
+  EXPECT_NEAR(arm->JointPositions()[5], q0[5] + 0.1, 1e-3);  // at rest there (the fake's servo converges)
   arm.reset();  // the log closed
   fake.join();
   std::ifstream out(dir + "/fake.txt");

@@ -23,7 +23,9 @@ struct Recording {
     sweep = SweepModel::FromScenario(s.oct);
     config = ProcessorConfig::FromScenario(s.oct);
     pattern = ScanPattern::Region(-1e-3, 1e-3, -0.5e-3, 0.5e-3, 32, 6);
-    path = std::string(OCTSUTURE_BINARY_DIR) + "/digitizer_test.octraw";
+    // one file per test: ctest runs the tests side by side
+    path = std::string(OCTSUTURE_BINARY_DIR) + "/digitizer_" +
+           ::testing::UnitTest::GetInstance()->current_test_info()->name() + ".octraw";
     RawWriter w(path, sweep, pattern);
     std::mt19937 rng(5);
     std::normal_distribution<double> noise(0.0, 30.0);
@@ -134,7 +136,7 @@ TEST(Digitizer, AHostThatDoesNotKeepUpOverflowsTheBoard) {
 TEST(Digitizer, TheMirrorsRefuseAPatternPastTheirField) {
   Recording rec;
   RawReplayScanner replay(rec.path);
-  FakeScanWaveform galvo(0.5e-3, 0.5e-3);
+  FakeScanWaveform galvo(-0.5e-3, 0.5e-3, -0.5e-3, 0.5e-3);
   SourceBoard board(&replay, &galvo);
   DigitizerScanner bench(&board, &galvo, replay.sweep(), {});
   try {

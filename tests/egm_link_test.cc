@@ -89,7 +89,7 @@ TEST(EgmLink, StreamingAMotionReachesItsEnd) {
   const JointVector q0 = b.arm->JointPositions();
   EXPECT_LT((q0 - kStart).cwiseAbs().maxCoeff(), 1e-9);  // the controller's degrees, back in radians
   b.arm->Execute(Move(q0, 0.2, 0.6));
-  EXPECT_NEAR(b.fake->joints()[0], kStart[0] + 0.2, 0.002);  // the settle tolerance
+  EXPECT_NEAR(b.fake->joints()[0], kStart[0] + 0.2, 1e-4);  // at rest at its end
   const auto r = b.Records();
   EXPECT_EQ(CountOf(r, CycleEvent::kActivate), 1);
   EXPECT_EQ(CountOf(r, CycleEvent::kDone), 1);
@@ -105,7 +105,7 @@ TEST(EgmLink, FivePercentLossAndTwoMillisecondsOfJitterStillComplete) {
   Bench b("loss", f);
   const JointVector q0 = b.arm->JointPositions();
   b.arm->Execute(Move(q0, 0.3, 0.8));
-  EXPECT_NEAR(b.fake->joints()[0], kStart[0] + 0.3, 0.002);
+  EXPECT_NEAR(b.fake->joints()[0], kStart[0] + 0.3, 1e-4);
   const EgmArm::Counts c = b.arm->counts();
   EXPECT_GT(c.lost, 0);
   const auto r = b.Records();

@@ -78,6 +78,19 @@ TEST_F(ScenarioFiles, TheExactBenchIsTheNamedSwitchesOff) {
     EXPECT_FALSE(on);
 }
 
+TEST_F(ScenarioFiles, TheShippedBenchScenarioSelectsTheBench) {
+  const Scenario s = LoadScenario(ProjectPath("scenarios/bench.yaml"));
+  EXPECT_EQ(s.backend, "hil");
+  EXPECT_EQ(s.hil.world, "none");
+  EXPECT_FALSE(s.hil.yes);
+  EXPECT_EQ(s.hil.egm.port, 6510);
+  EXPECT_EQ(s.hil.safety.speed_fraction, 0.5);
+  EXPECT_EQ(s.hil.digitizer.board, "alazar");
+  // a replay board needs its recording; a simulated one, the simulated world
+  ExpectError(ProjectPath("scenarios/bench.yaml"), {{"hil.digitizer.board", "replay"}}, {"hil.digitizer.replay"});
+  ExpectError(ProjectPath("scenarios/bench.yaml"), {{"hil.digitizer.board", "simulated"}}, {"hil.world: simulated"});
+}
+
 TEST_F(ScenarioFiles, EmptyFileGivesTheDefaults) {
   const Scenario s = LoadScenario(Write("empty.yaml", ""));
   const Scenario d;

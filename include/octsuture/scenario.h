@@ -320,6 +320,53 @@ struct Scenario {
   } collision;
 
   IkOptions ik;
+
+  // the bench (backend: hil): the ABB controller over EGM, the safety
+  // supervisor in front of it, the OCT's digitizer and galvanometers
+  // (hil.<group>.<field>; docs/design.md, the bench)
+  struct Hil {
+    // none: the real bench; simulated: the bench's software — the EGM link
+    // over UDP on the loopback to a fake controller that moves the simulated
+    // world's arm, and the digitizer path on a board fed by the simulated
+    // scanner — on the simulated world (evaluated against its truth)
+    std::string world = "none";
+    bool yes = false;  // the operator's steps answered yes without asking (unattended runs against fakes)
+    struct Egm {
+      std::string host = "0.0.0.0";  // the link listens here (the PC is EGM's UDP server)
+      int port = 6510;
+      double connect_timeout_s = 10.0;
+      double start_tolerance_rad = 0.01;
+      double rest_speed_rad_s = 1e-3;
+      double settle_s = 0.1;
+      double settle_timeout_s = 2.0;
+      int realtime_priority = 40;
+      // the fake controller's model (hil.world: simulated, and fake-egm)
+      int fake_latency_cycles = 0;
+      double fake_filter_s = 0.0;
+    } egm;
+    struct Safety {
+      double joint_margin_rad = 0.035;
+      double speed_fraction = 1.0;
+      double max_accel_rad_s2 = 40.0;
+      double max_tracking_error_rad = 0.05;
+      int tracking_lag_cycles = 10;
+      double watchdog_s = 0.04;
+      // the needle tip's workspace: a box this half-size (W axes) about the
+      // scanner's nominal origin
+      Eigen::Vector3d tip_box_half_m{0.1, 0.1, 0.1};
+    } safety;
+    struct Digitizer {
+      std::string board = "alazar";  // alazar | replay (hil.digitizer.replay) | simulated (hil.world: simulated)
+      int system_id = 1, board_id = 1;
+      int trigger_level = 160;
+      double buffer_timeout_s = 2.0;
+      int posted_buffers = 4;
+      std::string replay = "none";  // a recording's .octraw (none: no recording)
+    } digitizer;
+    // the mirrors reach the volume's field (oct.field_of_view_m from 0) and
+    // this much beyond each side (the grading's region may pass the field's edge)
+    double galvo_margin_m = 5e-3;
+  } hil;
 };
 
 // The exact bench: the grasp, the arm's repeatability and the tissue's

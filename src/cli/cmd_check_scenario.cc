@@ -68,6 +68,7 @@ const Register reg{{"check-scenario", "Validate a scenario (keys, types, ranges,
                     [](CLI::App* sub) {
                       auto args = std::make_shared<Args>();
                       args->common.scenario_path = "";
+                      args->common.bench = true;
                       sub->add_option("scenario", args->common.scenario_path, "scenario YAML file");
                       sub->add_option("--out", args->common.out_dir, "also write the resolved scenario into this folder");
                       AddSeedOption(sub, &args->common.seed);

@@ -18,6 +18,7 @@
 #include "octsuture/oct/oct.h"
 #include "octsuture/oct/picture.h"
 #include "octsuture/progress.h"
+#include "hil/bench.h"
 #include "sim/trial.h"
 #include "trial_records.h"
 
@@ -31,6 +32,7 @@ struct Args {
   StudyArgs study;
   bool pictures = true;
   bool volumes = false;
+  bool yes = false;  // the operator's steps answered yes (hil)
 };
 
 // O → (column, row) of a B-scan image of the wound analysis
@@ -70,10 +72,75 @@ void PostPicture(const ProcedureRecord& r, const std::string& path) {
   GradingPicture(r.grading_volume, r.grade, r.plan.points_O, nullptr, path);
 }
 
+// The real bench (backend hil, hil.world none): one procedure over the EGM
+// link and the digitizer, the operator's steps asked at the terminal.
+void RunBench(const Args& a, const Scenario& s, const std::string& dir) {
+  if (a.study.trials != 1 || a.study.random_wounds)
+    throw std::runtime_error("backend hil on the real bench runs one procedure: --trials 1, the scenario's wound");
+  const Workcell w = Workcell::FromScenario(s, a.common.scenario_path);
+  const bool yes = a.yes || s.hil.yes;
+  auto ask = [&](const std::string& what) {
+    std::cout << what << (yes ? " [--yes: yes]" : " [y/N] ") << std::flush;
+    if (yes) {
+      std::cout << "\n";
+      return true;
+    }
+    std::string line;
+    if (!std::getline(std::cin, line)) return false;
+    return line == "y" || line == "Y" || line == "yes";
+  };
+  auto step = [&](const std::string& what) {
+    if (!ask(what + ": done?")) throw std::runtime_error("the operator did not confirm: " + what);
+  };
+  hil::BenchOct oct = hil::MakeBenchOct(s);
+  hil::EgmArm arm(w.robot, hil::LinkOptionsFromScenario(s, dir + "/egm.log"), hil::NominalTip(w));
+  std::cout << "EGM link listening on " << hil::LinkOptionsFromScenario(s, "").local.ToString()
+            << "; waiting for the controller (RAPID: EGMRunJoint)\n";
+  const OperatorStop stop(&arm);  // Ctrl-C stops the motion
+  const JointVector q = arm.JointPositions();
+  std::cout << "the arm is at [" << q.transpose() << "] rad; Ctrl-C stops any motion\n";
+  if (!ask("The arm jogs the needle under the scanner from where it is, to calibrate. Go"))
+    throw std::runtime_error("the operator did not confirm the calibration's jog: nothing moved");
+  ProcedureHooks hooks;
+  hooks.place_tissue = [&] { step("Place the tissue block on the stage (the arm is parked)"); };
+  hooks.approve_plan = [&](const SuturePlan& plan, const SuturePath&, std::string* why) {
+    std::cout << std::setprecision(4) << "the plan: bite at (" << plan.points_O[0].transpose() * 1e3 << ") mm, exit at ("
+              << plan.points_O[3].transpose() * 1e3 << ") mm in the scanner's frame\n";
+    if (ask("Approve the plan: the needle goes into the tissue")) return true;
+    *why = "the operator did not approve the plan";
+    return false;
+  };
+  hooks.release_needle = [&] { step("Release the needle from the jaws and pull the suture through"); };
+  hooks.open_jaws = [&] { step("Open the jaws (the needle stays in the tissue)"); };
+  hooks.close_jaws = [&] { step("Close the jaws on the needle"); };
+  hooks.on_stage = [](const std::string& st) { std::cerr << "  " << st << "...\n"; };
+  sim::TrialRecord r;
+  r.s = s;
+  r.estimates = RunProcedure(arm, *oct.scanner, w, s, ProcedureOptions::FromScenario(s), hooks);
+  switch (r.estimates.outcome) {
+    case ProcedureOutcome::kDone: r.outcome = sim::TrialOutcome::kComplete; break;
+    case ProcedureOutcome::kRefused: r.outcome = sim::TrialOutcome::kRefused; break;
+    case ProcedureOutcome::kStopped: r.outcome = sim::TrialOutcome::kStopped; break;
+    case ProcedureOutcome::kFailed: r.outcome = sim::TrialOutcome::kFailed; break;
+  }
+  if (!r.estimates.ok()) r.message = r.estimates.stage + ": " + r.estimates.message;
+  json j = TrialJson(r);
+  j["trial"] = 0;
+  j["bench"] = true;  // no truth: the record is the pipeline's alone
+  WriteFileAtomically(dir + "/trials.json", json::array({j}).dump(1) + "\n");
+  if (a.pictures) {
+    if (!r.estimates.wound_bscan.voxels.empty()) WoundPicture(r.estimates, dir + "/wound_0.png");
+    if (!r.estimates.grading_volume.voxels.empty()) PostPicture(r.estimates, dir + "/post_suture_0.png");
+  }
+  std::cout << r.estimates.BriefReport() << "\nwrote " << dir << "/trials.json, egm.log (octsuture egm-log reads it)\n";
+  if (!r.estimates.ok()) throw CLI::RuntimeError(1);
+}
+
 void Run(const Args& a) {
   Scenario base = LoadFromArgs(a.common);
   ApplyReduced(a.study.reduced, &base);
   const std::string dir = PrepareOutDir(a.common, "run", base);
+  if (base.backend == "hil" && base.hil.world == "none") return RunBench(a, base, dir);
   json trials = json::array();
   // per point, per axis (X, Y, Z, 3-D): OCT-found − plan, and truth − plan
   std::array<std::array<std::vector<double>, 4>, 4> found, truth;
@@ -85,6 +152,7 @@ void Run(const Args& a) {
   for (int t = a.study.start; t < a.study.start + a.study.trials; ++t) {
     const Scenario s = TrialScenario(base, a.study, t);
     sim::TrialOptions opt;
+    if (s.backend == "hil") opt.egm_log = dir + "/egm_" + std::to_string(t) + ".log";
     std::cerr << "trial " << t << " (seed " << s.seed << ", " << s.tissue.material << ", " << s.wound.shape << " wound "
               << s.wound.width_m * 1e3 << " x " << s.wound.depth_m * 1e3 << " mm)\n";
     opt.on_stage = [&](const std::string& st) { std::cerr << "  " << st << "...\n"; };
@@ -141,12 +209,15 @@ void Run(const Args& a) {
 }
 
 const Register reg{{"run",
-                    "Whole trials in the simulated world: calibrate, analyse the wound, plan, execute, grade from OCT",
+                    "Whole trials (the simulated world, or the bench with backend hil): calibrate, analyse the wound, plan, execute, grade from OCT",
                     [](CLI::App* sub) {
                       auto a = std::make_shared<Args>();
                       AddCommonOptions(sub, &a->common);
+                      a->common.bench = true;
                       AddStudyOptions(sub, &a->study, "trial", 1, true, true);
                       sub->add_flag("!--no-pictures", a->pictures, "no PNGs");
+                      sub->add_flag("--yes", a->yes,
+                                    "backend hil: answer the operator's steps yes without asking (unattended runs against fakes)");
                       sub->add_flag("--volumes", a->volumes,
                                     "also write each trial's wound B-scan and grading volume (volumes/*.nrrd, about "
                                     "20 MB a trial): `octsuture regrade` grades them again");

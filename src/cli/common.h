@@ -7,6 +7,7 @@
 #include <string>
 #include <vector>
 
+#include "octsuture/kinematics/arm.h"
 #include "octsuture/scenario.h"
 
 namespace CLI {
@@ -21,6 +22,7 @@ struct CommonArgs {
   std::optional<std::uint64_t> seed;   // overrides the scenario's seed
   std::vector<std::string> sets;       // key=value
   bool force = false;                  // --force: clear the output folder's earlier results first
+  bool bench = false;                  // the command runs on the bench too (backend hil)
 };
 
 // The command line as typed (set by main), for provenance.
@@ -76,6 +78,18 @@ void ApplyReduced(bool reduced, Scenario* s);
 double Rms(const std::vector<double>& v);
 // one CSV field: as it is, or quoted (RFC 4180) when it holds a comma, a quote or a line break
 std::string CsvField(const std::string& text);
+
+// The operator's stop on the bench: while one lives, Ctrl-C (SIGINT) or
+// SIGTERM stops the arm's motion (Arm::Stop: the link holds and latches)
+// instead of killing the process; the signals' former handling comes back
+// when it goes.
+class OperatorStop {
+ public:
+  explicit OperatorStop(Arm* arm);
+  ~OperatorStop();
+  OperatorStop(const OperatorStop&) = delete;
+  OperatorStop& operator=(const OperatorStop&) = delete;
+};
 
 // A subcommand registers itself with a name, a one-line help and a setup
 // function that adds its options and sets its callback.

@@ -4,6 +4,8 @@
 #include <CLI/CLI.hpp>
 
 #include <algorithm>
+#include <atomic>
+#include <csignal>
 #include <cmath>
 #include <ctime>
 #include <filesystem>
@@ -58,6 +60,29 @@ void AddCommonOptions(CLI::App* sub, CommonArgs* a) {
       ->check(CLI::Range(1, 256));
 }
 
+namespace {
+std::atomic<Arm*> g_stoppable{nullptr};
+extern "C" void StopTheArm(int) {
+  if (Arm* a = g_stoppable.load()) a->Stop();  // (Stop sets a flag: safe in a handler)
+}
+struct sigaction g_old_int, g_old_term;
+}  // namespace
+
+OperatorStop::OperatorStop(Arm* arm) {
+  g_stoppable = arm;
+  struct sigaction sa {};
+  sa.sa_handler = StopTheArm;
+  sigemptyset(&sa.sa_mask);
+  sigaction(SIGINT, &sa, &g_old_int);
+  sigaction(SIGTERM, &sa, &g_old_term);
+}
+
+OperatorStop::~OperatorStop() {
+  sigaction(SIGINT, &g_old_int, nullptr);
+  sigaction(SIGTERM, &g_old_term, nullptr);
+  g_stoppable = nullptr;
+}
+
 bool RunFolderArgs::Takes(int trial) const { return only.empty() || std::find(only.begin(), only.end(), trial) != only.end(); }
 
 void AddRunFolderOptions(CLI::App* sub, RunFolderArgs* a) {
@@ -69,7 +94,11 @@ Scenario LoadFromArgs(const CommonArgs& a) {
   std::vector<Override> overrides;
   for (const auto& kv : a.sets) overrides.push_back(ParseOverride(kv));
   if (a.seed) overrides.emplace_back("seed", std::to_string(*a.seed));
-  return LoadScenario(a.scenario_path, overrides);
+  Scenario s = LoadScenario(a.scenario_path, overrides);
+  if (s.backend == "hil" && !a.bench)
+    throw std::runtime_error(a.scenario_path + ": key 'backend': 'hil' (the bench): this command runs on the simulated "
+                             "world only; `octsuture run` and `octsuture move` run on the bench");
+  return s;
 }
 
 double Rms(const std::vector<double>& v) {

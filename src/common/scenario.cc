@@ -442,6 +442,52 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("ik.restart_spread_rad", s.ik.restart_spread_rad, Between(0.0, 3.2), "seed perturbation on IK restart (rad)");
   f.Unsigned("ik.restart_seed", s.ik.restart_seed, "random seed of the IK restarts");
   vis.Flag("ik.wrist_flip", s.ik.wrist_flip, "restarts also try the flipped spherical wrist (q4 ± π, −q5, q6 ± π)");
+
+  {
+    Scenario::Hil& h = s.hil;
+    vis.Choice("hil.world", h.world, {"none", "simulated"},
+               "backend hil: none, the real bench; simulated, the bench's software (EGM over UDP to a fake controller, the digitizer path) on the simulated world");
+    vis.Flag("hil.yes", h.yes, "the operator's steps answered yes without asking (unattended runs against fakes; --yes)");
+    vis.Text("hil.egm.host", h.egm.host, "the EGM link listens on this IPv4 address (0.0.0.0: every interface)");
+    f.Int("hil.egm.port", h.egm.port, 1, 65535, "and this UDP port (the controller's EGM sensor's port)");
+    vis.Real("hil.egm.connect_timeout_s", h.egm.connect_timeout_s, Between(0.01, 600.0),
+             "a motion waits this long for the controller's first message (s)");
+    vis.Real("hil.egm.start_tolerance_rad", h.egm.start_tolerance_rad, Between(1e-6, 0.5),
+             "a motion's first knot this close to the measured joints (rad)");
+    vis.Real("hil.egm.rest_speed_rad_s", h.egm.rest_speed_rad_s, Between(1e-7, 1.0),
+             "a motion ends when, after its last setpoint, every joint is measured slower than this (rad/s) …");
+    vis.Real("hil.egm.settle_s", h.egm.settle_s, Between(0.0, 10.0), "… for this long, on the controller's clock (s)");
+    vis.Real("hil.egm.settle_timeout_s", h.egm.settle_timeout_s, Between(0.01, 60.0),
+             "and it must within this after the last setpoint (s; else the motion faults)");
+    f.Int("hil.egm.realtime_priority", h.egm.realtime_priority, 0, 99,
+          "the link's thread under SCHED_FIFO at this priority where allowed (0: the ordinary scheduler)");
+    f.Int("hil.egm.fake_latency_cycles", h.egm.fake_latency_cycles, 0, 250,
+          "hil.world simulated: the fake controller's command latency (cycles; the world's servo adds robot.servo where errors.servo_tracking is on)");
+    vis.Real("hil.egm.fake_filter_s", h.egm.fake_filter_s, Between(0.0, 1.0), "and its low-pass time constant (s)");
+    vis.Real("hil.safety.joint_margin_rad", h.safety.joint_margin_rad, Between(0.0, 0.5),
+             "commands this far inside the URDF's joint limits (rad)");
+    vis.Real("hil.safety.speed_fraction", h.safety.speed_fraction, Between(0.001, 1.0), "of the URDF's joint speed limits");
+    vis.Real("hil.safety.max_accel_rad_s2", h.safety.max_accel_rad_s2, Between(0.01, 1e4),
+             "any joint's change of speed per second; motions ramp from and to rest at it (rad/s²)");
+    vis.Real("hil.safety.max_tracking_error_rad", h.safety.max_tracking_error_rad, Between(1e-5, 1.0),
+             "measured this far from the recent commands: hold and stop (rad)");
+    f.Int("hil.safety.tracking_lag_cycles", h.safety.tracking_lag_cycles, 0, 250, "the recent commands: this many cycles (the servo's lag)");
+    vis.Real("hil.safety.watchdog_s", h.safety.watchdog_s, Between(0.005, 60.0),
+             "no valid controller message for this long during a motion: hold and stop (s)");
+    f.Vec3("hil.safety.tip_box_half_m", h.safety.tip_box_half_m, Between(1e-3, 2.0),
+           "the needle tip's workspace: a box this half-size (W axes) about the scanner's nominal origin (m)");
+    vis.Choice("hil.digitizer.board", h.digitizer.board, {"alazar", "replay", "simulated"},
+               "alazar: an AlazarTech board (ATS-SDK); replay: a recording (hil.digitizer.replay); simulated: the simulated scanner's spectra (hil.world simulated)");
+    f.Int("hil.digitizer.system_id", h.digitizer.system_id, 1, 64, "the AlazarTech board's system");
+    f.Int("hil.digitizer.board_id", h.digitizer.board_id, 1, 64, "and board");
+    f.Int("hil.digitizer.trigger_level", h.digitizer.trigger_level, 0, 255, "its external trigger's level (128: 0 V)");
+    vis.Real("hil.digitizer.buffer_timeout_s", h.digitizer.buffer_timeout_s, Between(0.001, 600.0),
+             "a B-scan's buffer not filled in this long: the scan is refused (s)");
+    f.Int("hil.digitizer.posted_buffers", h.digitizer.posted_buffers, 2, 64, "buffers kept posted to the board");
+    vis.Text("hil.digitizer.replay", h.digitizer.replay, "the board replay's recording (.octraw; relative: from the project root; none: no recording)");
+    vis.Real("hil.galvo.margin_m", h.galvo_margin_m, Between(0.0, 0.05),
+             "the galvanometers reach the volume's field (oct.field_of_view_m, from 0 in x_O and z_O) and this much beyond each side (m)");
+  }
 }
 
 // ---- reading
@@ -630,9 +676,10 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
     const auto it = origin.find(key);
     throw std::runtime_error((it != origin.end() ? it->second : file) + ": key '" + key + "': " + what);
   };
-  if (s.backend == "hil")
-    fail("backend", "'hil' selects the bench (the ABB EGM link and the OCT digitizer), which this build does not "
-                    "have yet; only 'sim' runs");
+  if (s.hil.digitizer.board == "simulated" && s.hil.world != "simulated")
+    fail("hil.digitizer.board", "'simulated' is the board fed by the simulated scanner: it needs hil.world: simulated");
+  if (s.hil.digitizer.board == "replay" && s.hil.digitizer.replay == "none")
+    fail("hil.digitizer.replay", "the board 'replay' plays a recording: name its .octraw here");
   // the name is a folder's name under results/: it may not leave it
   if (s.name.empty() || s.name.size() > 64 || s.name[0] == '.' ||
       s.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-") != std::string::npos)

@@ -112,7 +112,14 @@ bool AnalyseWound(Run& r) {
   const auto t0 = std::chrono::steady_clock::now();
   const Eigen::Vector3d& fov = r.s.oct.field_of_view_m;
   const ScanPattern bscan = ScanPattern::Bscan(0.5 * fov.x(), 0.5 * fov.z(), 0.0, fov.x(), r.s.oct.samples.x());
-  r.rec.wound_bscan = ScanVolume(r.scanner, bscan, r.processing, r.X_WO);
+  // a scan the scanner refuses (a digitizer's timeout or overflow) leaves
+  // no volume: the procedure stops before any motion toward the tissue
+  try {
+    r.rec.wound_bscan = ScanVolume(r.scanner, bscan, r.processing, r.X_WO);
+  } catch (const std::exception& e) {
+    r.rec.wound_bscan = Volume8{};
+    return r.End(ProcedureOutcome::kRefused, std::string("the wound's B-scan: ") + e.what());
+  }
   r.rec.wound = AnalyzeWound(r.rec.wound_bscan, 0, r.o.wound);
   r.rec.analyse_s = Since(t0);
   if (!r.rec.wound.ok) return r.End(ProcedureOutcome::kRefused, "wound analysis: " + r.rec.wound.message);
@@ -239,7 +246,12 @@ bool Grade(Run& r) {
   r.Stage("grade");
   const auto t0 = std::chrono::steady_clock::now();
   const ScanPattern region = GradingPattern(r.rec.plan, r.rec.wound, r.s.oct, r.o.grading);
-  r.rec.grading_volume = ScanVolume(r.scanner, region, r.processing, r.X_WO);
+  try {
+    r.rec.grading_volume = ScanVolume(r.scanner, region, r.processing, r.X_WO);
+  } catch (const std::exception& e) {
+    r.rec.grading_volume = Volume8{};
+    return r.End(ProcedureOutcome::kFailed, std::string("the grading volume: ") + e.what());
+  }
   r.rec.grade = GradeSuture(r.rec.grading_volume, r.rec.plan, r.o.grading);
   r.rec.grade_s = Since(t0);
   if (!r.rec.grade.ok) return r.End(ProcedureOutcome::kFailed, "grading: " + r.rec.grade.message);
