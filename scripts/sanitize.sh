@@ -22,7 +22,8 @@ cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTSUTURE_BUILD
   "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" "-DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
-core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test campaign_test output_file_test egm_stream_test)
+core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test campaign_test output_file_test egm_stream_test
+      egm_codec_test digitizer_test alazar_digitizer_test)
 case "${1:-}" in
   --all)
     cmake --build "$build" -j "$jobs" >/dev/null
