@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <cstring>
 #include <sstream>
@@ -354,7 +355,7 @@ void EgmArm::Execute(const JointTrajectory& trajectory) {
     for (size_t k = 0; k < setpoints.size(); ++k) {
       const double u = std::min(1.0, static_cast<double>(k) * c / kStartFade_s);
       if (u >= 1.0) break;
-      setpoints[k] += 0.5 * (1.0 + std::cos(M_PI * u)) * d;
+      setpoints[k] += 0.5 * (1.0 + std::cos(std::numbers::pi * u)) * d;
     }
   }
   std::string why;

@@ -1,6 +1,7 @@
 #include "hil/safety_supervisor.h"
 
 #include <cmath>
+#include <numbers>
 #include <cstdio>
 #include <sstream>
 
@@ -37,7 +38,7 @@ namespace {
 std::string Deg(double rad) {
   std::ostringstream o;
   o.precision(4);
-  o << rad * 180.0 / M_PI << "°";
+  o << rad * 180.0 / std::numbers::pi << "°";
   return o.str();
 }
 }  // namespace

@@ -1,10 +1,10 @@
 #include "sim/trial.h"
 
-#include "sim/simulated_bench.h"
-
 #include <algorithm>
 #include <chrono>
 #include <cmath>
+
+#include "sim/simulated_bench.h"
 
 namespace octsuture::sim {
 
