@@ -165,15 +165,22 @@ protobuf_generate(TARGET octsuture_egm_proto LANGUAGE cpp)
 target_include_directories(octsuture_egm_proto SYSTEM PUBLIC ${CMAKE_CURRENT_BINARY_DIR})
 target_link_libraries(octsuture_egm_proto PUBLIC protobuf::libprotobuf)
 set_target_properties(octsuture_egm_proto PROPERTIES POSITION_INDEPENDENT_CODE ON)
+# the wire (EGM's units and messages, UDP) and the digitizer path, each a
+# small library of its own, so that their tests (the sanitized fast tests
+# among them) build without the rest of the bench
+add_library(octsuture_egm hil/egm_stream.cc hil/egm_codec.cc hil/udp.cc)
+target_include_directories(octsuture_egm PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(octsuture_egm PUBLIC octsuture_core PRIVATE octsuture_egm_proto)
+target_compile_options(octsuture_egm PRIVATE ${OCTSUTURE_WARNINGS})
+add_library(octsuture_digitizer hil/digitizer.cc)
+target_include_directories(octsuture_digitizer PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(octsuture_digitizer PUBLIC octsuture_core)
+target_compile_options(octsuture_digitizer PRIVATE ${OCTSUTURE_WARNINGS})
 add_library(octsuture_hil
-  hil/egm_stream.cc
-  hil/egm_codec.cc
-  hil/udp.cc
   hil/cycle_log.cc
   hil/safety_supervisor.cc
   hil/egm_arm.cc
   hil/fake_egm.cc
-  hil/digitizer.cc
   hil/bench.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -189,7 +196,7 @@ if(OCTSUTURE_ATS_INCLUDE_DIR AND OCTSUTURE_ATS_LIBRARY)
 else()
   message(STATUS "ATS-SDK not found (AlazarApi.h, libATSApi): the AlazarTech digitizer is left out; its test builds it against a stand-in")
 endif()
-target_link_libraries(octsuture_hil PUBLIC octsuture_core PRIVATE octsuture_egm_proto)
+target_link_libraries(octsuture_hil PUBLIC octsuture_core octsuture_egm octsuture_digitizer)
 target_compile_options(octsuture_hil PRIVATE ${OCTSUTURE_WARNINGS})
 
 # ---- the commit the tool was built from, for every result's provenance

@@ -1,7 +1,7 @@
 #!/usr/bin/env bash
 # Fuzzes the readers with libFuzzer (Debian's clang and libfuzzer-14-dev):
 # the scenario YAML, the campaign YAML, the URDF, the raw spectra (.octraw) and the NRRD volume,
-# each built with AddressSanitizer and UndefinedBehaviorSanitizer.
+# each built with AddressSanitizer and UndefinedBehaviorSanitizer; one target per core at a time.
 #
 #   scripts/fuzz.sh [SECONDS [TARGET ...]]   (default: 60 s each, all five)
 #
@@ -25,18 +25,32 @@ if [ ! -f "$build/CMakeCache.txt" ]; then
     "-DCMAKE_CXX_FLAGS=-fsanitize=fuzzer-no-link,address,undefined -fno-sanitize-recover=undefined" >/dev/null
 fi
 cmake --build "$build" -j "$(nproc)" --target "${targets[@]/#/fuzz_}" >/dev/null
-status=0
-for t in "${targets[@]}"; do
-  corpus="$build/corpus/$t"
+# one target per core at a time (each is single-threaded), reported in order
+fuzz_one() {
+  local t="$1" corpus="$build/corpus/$1" log="$build/fuzz_$1.log"
   mkdir -p "$corpus"
-  log="$build/fuzz_$t.log"
-  echo "== fuzz_$t: $seconds s"
   # the scenario names its URDF relative to the repository
   if (cd "$root" && "$build/fuzz/fuzz_$t" "$corpus" "$root/fuzz/corpus/$t" -max_total_time="$seconds" \
         -timeout="${OCTSUTURE_FUZZ_TIMEOUT:-1}" -malloc_limit_mb=64 -rss_limit_mb=1024 -max_len=16384 -print_final_stats=1 \
         -artifact_prefix="$build/" >"$log" 2>&1); then
+    echo 0 >"$build/fuzz_$t.status"
+  else
+    echo 1 >"$build/fuzz_$t.status"
+  fi
+}
+parallel="$(nproc 2>/dev/null || echo 2)"
+for t in "${targets[@]}"; do
+  fuzz_one "$t" &
+  while [ "$(jobs -rp | wc -l)" -ge "$parallel" ]; do wait -n || true; done
+done
+wait
+status=0
+for t in "${targets[@]}"; do
+  log="$build/fuzz_$t.log"
+  echo "== fuzz_$t: $seconds s"
+  if [ "$(cat "$build/fuzz_$t.status" 2>/dev/null)" = 0 ]; then
     grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed 's/^/   /'
-    echo "   corpus: $(ls "$corpus" | wc -l) inputs; no crash, leak, timeout or over-allocation"
+    echo "   corpus: $(ls "$build/corpus/$t" | wc -l) inputs; no crash, leak, timeout or over-allocation"
   else
     status=1
     echo "   FAILED: see $log" >&2

@@ -4,13 +4,24 @@ include(GoogleTest)
 # octsuture_test(NAME LABEL SOURCES...): LABEL is unit (the core alone, fast)
 # or sim (the simulated world: MuJoCo, tissue, synthetic OCT, whole trials);
 # `ctest -L unit` runs the fast ones
+# The executables whose tests are the slowest, with a COST each: under
+# ctest -j the higher costs start first, so that on a clean checkout (no
+# measured costs yet) the long trials do not start last and run alone.
+set(OCTSUTURE_TEST_COSTS trial_test=100 cli_test=60 simulated_bench_test=60 insertion_test=50 suture_grading_test=30
+    needle_tissue_test=20 tissue_fem_test=20)
 function(octsuture_test name label)
   add_executable(${name} ${ARGN})
   target_link_libraries(${name} PRIVATE octsuture_core GTest::gtest GTest::gtest_main)
   target_compile_options(${name} PRIVATE ${OCTSUTURE_WARNINGS})
   target_compile_definitions(${name} PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUTURE_SOURCE_DIR}"
                                              OCTSUTURE_BINARY_DIR="${CMAKE_BINARY_DIR}")
-  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label})
+  set(cost 1)
+  foreach(pair ${OCTSUTURE_TEST_COSTS})
+    if(pair MATCHES "^${name}=([0-9]+)$")
+      set(cost ${CMAKE_MATCH_1})
+    endif()
+  endforeach()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES LABELS ${label} COST ${cost})
 endfunction()
 
 octsuture_test(se3_test unit se3_test.cc)
@@ -24,19 +35,19 @@ octsuture_test(output_file_test unit output_file_test.cc)
 octsuture_test(mujoco_fk_test sim mujoco_fk_test.cc)
 target_link_libraries(mujoco_fk_test PRIVATE octsuture_sim)
 octsuture_test(egm_stream_test unit egm_stream_test.cc)
-target_link_libraries(egm_stream_test PRIVATE octsuture_hil)
+target_link_libraries(egm_stream_test PRIVATE octsuture_egm)
 octsuture_test(egm_codec_test unit egm_codec_test.cc)
-target_link_libraries(egm_codec_test PRIVATE octsuture_hil)
+target_link_libraries(egm_codec_test PRIVATE octsuture_egm)
 octsuture_test(egm_link_test unit egm_link_test.cc)
 target_link_libraries(egm_link_test PRIVATE octsuture_hil)
 octsuture_test(digitizer_test unit digitizer_test.cc)
-target_link_libraries(digitizer_test PRIVATE octsuture_hil)
+target_link_libraries(digitizer_test PRIVATE octsuture_digitizer)
 # the ATS-SDK acquisition built against a stand-in header (the SDK's
 # documented signatures) and a fake board, where no SDK is installed
 octsuture_test(alazar_digitizer_test unit alazar_digitizer_test.cc ${CMAKE_SOURCE_DIR}/hil/alazar_digitizer.cc
                ats_standin/fake_ats_board.cc)
 target_include_directories(alazar_digitizer_test PRIVATE ats_standin)
-target_link_libraries(alazar_digitizer_test PRIVATE octsuture_hil)
+target_link_libraries(alazar_digitizer_test PRIVATE octsuture_digitizer)
 octsuture_test(cli_test sim cli_test.cc)
 add_dependencies(cli_test octsuture)
 target_link_libraries(cli_test PRIVATE octsuture_hil)
