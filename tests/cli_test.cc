@@ -675,6 +675,7 @@ TEST(Cli, FakeEgmInItsOwnProcessDrivesTheLinkAndEgmLogReadsItsLog) {
   hil::EgmLinkOptions l;
   l.local = hil::UdpEndpoint{0x7F000001u, 0};
   l.log_path = dir + "/egm.log";
+  l.safety.watchdog_s = 0.2;  // this host stalls for tens of ms under load (egm_link_test)
   auto arm = std::make_unique<hil::EgmArm>(w.robot, l);
   std::thread fake([&] {
     RunCli("fake-egm --link-port " + std::to_string(arm->port()) + " --duration 3 --loss 0.02 > " + dir + "/fake.txt");

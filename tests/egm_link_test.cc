@@ -30,9 +30,20 @@ JointTrajectory Move(const JointVector& from, double dq, double duration) {
   return t;
 }
 
+// This host is a container on a shared machine: under load (ctest runs
+// the trials beside these tests) it wakes even a SCHED_FIFO thread up to
+// ~35 ms late, and a lost message or two more set off the default 40 ms
+// watchdog.  The tests of the other faults run with a 200 ms watchdog; the
+// watchdog's own test sets its own (and accounts for the lateness).
+EgmLinkOptions TestLink() {
+  EgmLinkOptions l;
+  l.safety.watchdog_s = 0.2;
+  return l;
+}
+
 struct Bench {
   // the controller's joints as fast as the URDF says, times speed_scale
-  explicit Bench(const std::string& name, FakeEgmOptions f = {}, EgmLinkOptions l = {}, double speed_scale = 1.0)
+  explicit Bench(const std::string& name, FakeEgmOptions f = {}, EgmLinkOptions l = TestLink(), double speed_scale = 1.0)
       : model(RobotModel::FromUrdfFile(testing::DefaultUrdf())) {
     log = std::string(OCTSUTURE_BINARY_DIR) + "/egm_link_" + name + ".log";
     std::filesystem::remove(log);
@@ -197,7 +208,7 @@ TEST(EgmLink, ACommandOutsideTheLimitsOrNotFiniteIsRefusedBeforeSending) {
 
 TEST(EgmLink, AnArmThatCannotFollowIsStoppedAtTheTrackingBound) {
   // the controller's joints a hundredth as fast as the URDF says: it falls behind
-  Bench b("tracking", {}, {}, 0.01);
+  Bench b("tracking", {}, TestLink(), 0.01);
   const JointVector q0 = b.arm->JointPositions();
   const std::string e = ExecuteError(*b.arm, Move(q0, 0.5, 0.5));
   EXPECT_NE(e.find("tracking: joint 1"), std::string::npos) << e;
