@@ -279,4 +279,5 @@ if(OCTSUTURE_BUILD_BENCHMARKS)
   target_compile_definitions(trial_benchmark PRIVATE OCTSUTURE_SOURCE_DIR="${OCTSUTURE_SOURCE_DIR}")
   octsuture_benchmark(egm_benchmark bench/egm_benchmark.cc)
   target_link_libraries(egm_benchmark PRIVATE octsuture_hil)
+  target_include_directories(egm_benchmark PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/tests)  # count_allocations.h
 endif()

@@ -23,19 +23,7 @@
 #include "hil/egm_stream.h"
 #include "octsuture/scenario.h"
 
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
+#include "count_allocations.h"
 
 namespace octsuture::hil {
 namespace {
@@ -89,11 +77,11 @@ void BM_EgmCycle(benchmark::State& state) {
       EgmSensorMessage s;
       if (!codec.DecodeSensor(in, static_cast<size_t>(r), &s, &why)) state.SkipWithError(why.c_str());
       m.feedback_deg = s.joints_deg;  // an arm that follows exactly
-      if (++answered == 1000) before = g_allocations.load();  // warm: the motion under way
+      if (++answered == 1000) before = octsuture::testing::Allocations().load();  // warm: the motion under way
       if (answered > 1000 && rtt_ms.size() < rtt_ms.capacity())
         rtt_ms.push_back(std::chrono::duration<double, std::milli>(back - sent).count());
     }
-    allocations = g_allocations.load() - before;
+    allocations = octsuture::testing::Allocations().load() - before;
     motion.join();
   }
   std::sort(rtt_ms.begin(), rtt_ms.end());

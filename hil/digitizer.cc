@@ -42,7 +42,6 @@ void FakeScanWaveform::Load(const ScanPattern& p) {
       }
     }
   pattern_ = p;
-  ++loads_;
 }
 
 DigitizerScanner::DigitizerScanner(Digitizer* board, ScanWaveform* galvo, const SweepModel& sweep,

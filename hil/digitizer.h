@@ -79,13 +79,11 @@ class FakeScanWaveform : public ScanWaveform {
   void Stop() override { running_ = false; }
   const ScanPattern& pattern() const { return pattern_; }
   bool running() const { return running_; }
-  int loads() const { return loads_; }
 
  private:
   double x0_, x1_, z0_, z1_;
   ScanPattern pattern_;
   std::atomic<bool> running_{false};
-  int loads_ = 0;
 };
 
 struct DigitizerScannerOptions {

@@ -67,7 +67,7 @@ std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& tr, double cy
 }
 
 EgmArm::EgmArm(const RobotModel& model, const EgmLinkOptions& options, TipFunction tip)
-    : model_(model), options_(options), socket_(options.local), supervisor_(model, options.safety, std::move(tip)) {
+    : options_(options), socket_(options.local), supervisor_(model, options.safety, std::move(tip)) {
   std::string why;
   if (!options.safety.IsValid(&why)) throw std::invalid_argument("EGM link: " + why);
   t0_ = Clock::now();

@@ -90,7 +90,6 @@ class EgmArm : public Arm {
   void Log(CycleEvent e, const EgmRobotMessage& m, const JointVector& commanded, uint32_t count, const char* reason);
   void Fault(CycleEvent e, const EgmRobotMessage& m, const char* reason, bool hold, uint32_t count = 0);
 
-  const RobotModel& model_;
   EgmLinkOptions options_;
   UdpSocket socket_;
   EgmCodec codec_;

@@ -3,6 +3,7 @@
 #include <cmath>
 #include <numbers>
 #include <cstdio>
+#include <limits>
 #include <sstream>
 
 namespace octsuture::hil {
@@ -146,12 +147,11 @@ bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char
 }
 
 bool SafetySupervisor::CheckTracking(const JointVector& measured, const char** why) {
-  const JointVector& then = history_[static_cast<size_t>(std::max(0, filled_ - 1))];
   // the measured position against every command of the lag window: the
   // nearest counts (the controller's latency is not known to the cycle)
   for (int j = 0; j < 6; ++j) {
-    double nearest = std::abs(measured[j] - then[j]);
-    for (int i = 0; i < filled_; ++i) nearest = std::min(nearest, std::abs(measured[j] - history_[i][j]));
+    double nearest = std::numeric_limits<double>::infinity();
+    for (int i = 0; i < std::max(1, filled_); ++i) nearest = std::min(nearest, std::abs(measured[j] - history_[i][j]));
     if (!std::isfinite(measured[j]) || nearest > limits_.max_tracking_error_rad) {
       std::snprintf(why_, sizeof why_, "tracking: joint %d measured %.6g rad, %.6g rad from the commands of the last %d cycles (bound %.6g)",
                     j + 1, measured[j], nearest, filled_, limits_.max_tracking_error_rad);

@@ -81,7 +81,7 @@ class SimulatedBench::LockedScanner : public OctScanner {
   std::mutex& m_;
 };
 
-SimulatedBench::SimulatedBench(World& world, const Scenario& s, const std::string& log_path) : world_(world) {
+SimulatedBench::SimulatedBench(World& world, const Scenario& s, const std::string& log_path) {
   const Workcell& w = world.workcell();
   hil::EgmLinkOptions l = hil::LinkOptionsFromScenario(s, log_path);
   l.local = hil::UdpEndpoint{0x7F000001u, 0};  // the loopback, a free port

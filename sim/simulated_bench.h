@@ -39,13 +39,11 @@ class SimulatedBench {
   OctScanner& scanner() { return *scanner_; }
   // the world's hooks, each under the world's lock
   ProcedureHooks Hooks(const ProcedureHooks& base);
-  hil::EgmArm& link() { return *link_; }
 
  private:
   class Plant;
   class StreamingArm;
   class LockedScanner;
-  World& world_;
   std::mutex mutex_;  // the world
   std::unique_ptr<hil::EgmArm> link_;
   std::unique_ptr<Plant> plant_;

@@ -15,21 +15,7 @@
 
 #include <gtest/gtest.h>
 
-// every allocation of this program counted (the codec's cycle allocates nothing)
-namespace {
-std::atomic<long> g_allocations{0};
-}
-void* operator new(std::size_t n) {
-  g_allocations.fetch_add(1, std::memory_order_relaxed);
-  if (void* p = std::malloc(n ? n : 1)) return p;
-  throw std::bad_alloc();
-}
-// (the replaced operator new's blocks are malloc's: freeing them is right)
-#pragma GCC diagnostic push
-#pragma GCC diagnostic ignored "-Wmismatched-new-delete"
-void operator delete(void* p) noexcept { std::free(p); }
-void operator delete(void* p, std::size_t) noexcept { std::free(p); }
-#pragma GCC diagnostic pop
+#include "count_allocations.h"  // the codec's cycle allocates nothing
 
 namespace octsuture::hil {
 namespace {
@@ -192,12 +178,12 @@ TEST(EgmCodec, ACycleAllocatesNothingOnceWarm) {
     s.joints_deg = r.feedback_deg;
     ASSERT_GT(codec.EncodeSensor(s, buf, sizeof buf, &why), 0u);
   };
-  const long start = g_allocations.load();
+  const long start = octsuture::testing::Allocations().load();
   cycle(0);  // the messages' fields are made on first use
-  const long before = g_allocations.load();
+  const long before = octsuture::testing::Allocations().load();
   EXPECT_GT(before, start) << "the count sees the codec's allocations";
   for (int i = 1; i <= 1000; ++i) cycle(i);
-  EXPECT_EQ(g_allocations.load() - before, 0);
+  EXPECT_EQ(octsuture::testing::Allocations().load() - before, 0);
 }
 
 }  // namespace

@@ -73,9 +73,9 @@ void Run(const Args& a) {
     }
   } else {
     believed = std::make_unique<Workcell>(Workcell::FromScenario(s, a.common.scenario_path));
-    link = std::make_unique<hil::EgmArm>(believed->robot, hil::LinkOptionsFromScenario(s, dir.empty() ? "" : dir + "/egm.log"),
-                                         hil::NominalTip(*believed));
-    std::cout << "EGM link on " << hil::LinkOptionsFromScenario(s, "").local.ToString() << "; waiting for the controller\n";
+    const hil::EgmLinkOptions options = hil::LinkOptionsFromScenario(s, dir.empty() ? "" : dir + "/egm.log");
+    link = std::make_unique<hil::EgmArm>(believed->robot, options, hil::NominalTip(*believed));
+    std::cout << "EGM link on " << options.local.ToString() << "; waiting for the controller\n";
     arm = link.get();
   }
   const Workcell& w = world ? world->workcell() : *believed;

@@ -93,8 +93,9 @@ void RunBench(const Args& a, const Scenario& s, const std::string& dir) {
     if (!ask(what + ": done?")) throw std::runtime_error("the operator did not confirm: " + what);
   };
   hil::BenchOct oct = hil::MakeBenchOct(s);
-  hil::EgmArm arm(w.robot, hil::LinkOptionsFromScenario(s, dir + "/egm.log"), hil::NominalTip(w));
-  std::cout << "EGM link listening on " << hil::LinkOptionsFromScenario(s, "").local.ToString()
+  const hil::EgmLinkOptions link = hil::LinkOptionsFromScenario(s, dir + "/egm.log");
+  hil::EgmArm arm(w.robot, link, hil::NominalTip(w));
+  std::cout << "EGM link listening on " << link.local.ToString()
             << "; waiting for the controller (RAPID: EGMRunJoint)\n";
   const OperatorStop stop(&arm);  // Ctrl-C stops the motion
   const JointVector q = arm.JointPositions();
