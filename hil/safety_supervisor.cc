@@ -110,12 +110,16 @@ void SafetySupervisor::StartAt(const JointVector& q) {
   for (JointVector& h : history_) h = q;
   filled_ = 1;
   last_step_.setZero();
+  last_cycles_ = 1;
 }
 
 bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char** why) {
   const double c = limits_.cycle_s * std::max(1, cycles);
   const double n = std::max(1, cycles);
-  const double accel_step = limits_.max_accel_rad_s2 * limits_.cycle_s * limits_.cycle_s * (n + 1) / 2;
+  // the mean step over these n cycles against the mean step over the last
+  // command's: their middles are (n + that command's cycles)/2 cycles apart
+  const double apart = (n + last_cycles_) / 2.0;
+  const double accel_step = limits_.max_accel_rad_s2 * limits_.cycle_s * limits_.cycle_s * apart;
   const JointVector& last = history_.front();
   for (int j = 0; j < 6; ++j) {
     const char* what = nullptr;
@@ -127,10 +131,8 @@ bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char
     } else if (std::abs(q[j] - last[j]) > speed_[j] * c * (1.0 + 1e-9)) {
       what = "moves faster than its speed limit (rad/s)", value = std::abs(q[j] - last[j]) / c, limit = speed_[j];
     } else if (std::abs((q[j] - last[j]) / n - last_step_[j]) > accel_step * (1.0 + 1e-6)) {
-      // the mean step over n cycles against the last one: their middles are
-      // (n + 1)/2 cycles apart
       what = "changes speed faster than the acceleration limit (rad/s²)";
-      value = std::abs((q[j] - last[j]) / n - last_step_[j]) / (limits_.cycle_s * limits_.cycle_s * (n + 1) / 2);
+      value = std::abs((q[j] - last[j]) / n - last_step_[j]) / (limits_.cycle_s * limits_.cycle_s * apart);
       limit = limits_.max_accel_rad_s2;
     }
     if (what) {
@@ -140,6 +142,7 @@ bool SafetySupervisor::CheckCommand(const JointVector& q, int cycles, const char
     }
   }
   last_step_ = (q - last) / n;
+  last_cycles_ = static_cast<int>(n);
   for (size_t i = history_.size() - 1; i > 0; --i) history_[i] = history_[i - 1];
   history_.front() = q;
   filled_ = std::min<int>(filled_ + 1, static_cast<int>(history_.size()));

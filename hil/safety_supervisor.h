@@ -73,7 +73,8 @@ class SafetySupervisor {
   // the last commands, newest first (tracking_lag_cycles + 1 of them)
   std::vector<JointVector> history_;
   int filled_ = 0;
-  JointVector last_step_ = JointVector::Zero();
+  JointVector last_step_ = JointVector::Zero();  // the last command's mean step per cycle
+  int last_cycles_ = 1;                          // over this many cycles
   char why_[160] = {};
 };
 

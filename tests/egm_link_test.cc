@@ -125,6 +125,43 @@ TEST(EgmLink, FivePercentLossAndTwoMillisecondsOfJitterStillComplete) {
   EXPECT_EQ(CountOf(r, CycleEvent::kDone), 1);
 }
 
+// The supervisor's acceleration check across lost messages: a motion that
+// ramps at exactly the acceleration limit passes with one or two messages
+// lost before any of its commands (the mean step over a gap is centred half
+// the gap before its end, so the next step is compared over the two
+// intervals' half-lengths), and one that ramps a quarter faster is refused
+// with or without a loss.  The commands go as the link sends them: the
+// setpoint `cycles` on from the last, held at the last setpoint.
+std::string StreamRefusal(const std::vector<JointVector>& sp, size_t lost_at, int lost) {
+  const RobotModel model = RobotModel::FromUrdfFile(testing::DefaultUrdf());
+  SafetySupervisor s(model, SafetyLimits{});
+  s.StartAt(sp.front());
+  const char* why = nullptr;
+  size_t k = 0;
+  for (size_t message = 0; message < sp.size() + 5; ++message) {
+    const int cycles = message == 0 ? 1 : message == lost_at ? lost + 1 : 1;
+    if (message > 0) k = std::min(k + cycles, sp.size() - 1);
+    if (!s.CheckCommand(sp[k], cycles, &why)) return "message " + std::to_string(message) + ": " + why;
+  }
+  return "";
+}
+
+TEST(SafetySupervisor, AMotionAtTheAccelerationLimitPassesWhereverMessagesAreLost) {
+  const double limit = SafetyLimits{}.max_accel_rad_s2;
+  const std::vector<JointVector> at_limit = EgmMotionSetpoints(Move(kStart, 0.5, 1.0), kCycle, limit);
+  ASSERT_GT(at_limit.size(), 200u);
+  EXPECT_EQ(StreamRefusal(at_limit, 0, 0), "");
+  for (int lost = 1; lost <= 2; ++lost)
+    for (size_t at = 1; at < at_limit.size() + 2; ++at) {
+      const std::string why = StreamRefusal(at_limit, at, lost);
+      EXPECT_EQ(why, "") << lost << " lost before message " << at;
+      if (!why.empty()) return;
+    }
+  const std::vector<JointVector> faster = EgmMotionSetpoints(Move(kStart, 0.5, 1.0), kCycle, 1.25 * limit);
+  EXPECT_NE(StreamRefusal(faster, 0, 0).find("faster than the acceleration limit"), std::string::npos);
+  EXPECT_NE(StreamRefusal(faster, 2, 1).find("faster than the acceleration limit"), std::string::npos);
+}
+
 // This host (a container on a shared machine) wakes even a SCHED_FIFO thread
 // up to tens of milliseconds late under load; the link records how late it
 // woke past the watchdog's deadline, and its own part — deadline to hold —
