@@ -181,6 +181,7 @@ add_library(octsuture_hil
   hil/safety_supervisor.cc
   hil/egm_arm.cc
   hil/fake_egm.cc
+  hil/plant_wire.cc
   hil/bench.cc
 )
 target_include_directories(octsuture_hil PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})

@@ -16,6 +16,11 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
+std::string Number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%g", v);
+  return b;
+}
 
 JointVector ToRad(const std::array<double, 6>& deg) {
   JointVector q;
@@ -329,7 +334,7 @@ JointVector EgmArm::JointPositions() {
   std::unique_lock<std::mutex> lock(mutex_);
   if (!changed_.wait_for(lock, std::chrono::duration<double>(options_.connect_timeout_s), [&] { return have_measured_; }))
     throw std::runtime_error("EGM link: no message from the controller on UDP port " + std::to_string(port()) +
-                             " in " + std::to_string(options_.connect_timeout_s) + " s");
+                             " in " + Number(options_.connect_timeout_s) + " s");
   return measured_;
 }
 

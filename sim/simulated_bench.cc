@@ -1,9 +1,22 @@
 #include "sim/simulated_bench.h"
 
+#include <fcntl.h>
+#include <signal.h>
+#include <spawn.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <chrono>
+#include <cstdio>
+#include <cstring>
+#include <filesystem>
 #include <iostream>
 #include <stdexcept>
+#include <vector>
 
 #include "hil/bench.h"
+
+extern char** environ;
 
 namespace octsuture::sim {
 
@@ -35,8 +48,14 @@ class SimulatedBench::Plant : public hil::FakeEgmPlant {
 // own Execute does)
 class SimulatedBench::StreamingArm : public Arm {
  public:
-  StreamingArm(hil::EgmArm& link, World& w, std::mutex& m) : link_(link), w_(w), m_(m) {}
-  JointVector JointPositions() override { return link_.JointPositions(); }
+  StreamingArm(hil::EgmArm& link, World& w, std::mutex& m, SimulatedBench& bench) : link_(link), w_(w), m_(m), bench_(bench) {}
+  JointVector JointPositions() override {
+    try {
+      return link_.JointPositions();
+    } catch (const std::exception& e) {
+      throw std::runtime_error(e.what() + bench_.FakeTrouble());
+    }
+  }
   void Execute(const JointTrajectory& t) override {
     {
       std::lock_guard<std::mutex> lock(m_);
@@ -50,6 +69,14 @@ class SimulatedBench::StreamingArm : public Arm {
     }
     try {
       link_.Execute(t);
+    } catch (const std::exception& e) {
+      {
+        std::lock_guard<std::mutex> lock(m_);
+        w_.arm().EndStream();
+      }
+      const std::string trouble = bench_.FakeTrouble();
+      if (trouble.empty()) throw;
+      throw std::runtime_error(e.what() + trouble);
     } catch (...) {
       std::lock_guard<std::mutex> lock(m_);
       w_.arm().EndStream();
@@ -64,6 +91,7 @@ class SimulatedBench::StreamingArm : public Arm {
   hil::EgmArm& link_;
   World& w_;
   std::mutex& m_;
+  SimulatedBench& bench_;
 };
 
 // the world's scanner under the world's lock
@@ -81,28 +109,85 @@ class SimulatedBench::LockedScanner : public OctScanner {
   std::mutex& m_;
 };
 
-SimulatedBench::SimulatedBench(World& world, const Scenario& s, const std::string& log_path) {
+namespace {
+
+std::string Number(double v) {
+  char b[32];
+  std::snprintf(b, sizeof b, "%.17g", v);
+  return b;
+}
+
+// the octsuture executable: this process's own where it is octsuture
+std::string FakeProgram(const std::string& given) {
+  if (!given.empty()) return given;
+  std::error_code ec;
+  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+  if (!ec && self.filename() == "octsuture") return self.string();
+  throw std::invalid_argument(
+      "hil.egm.fake process: this program is not octsuture, and no octsuture executable was given to run fake-egm "
+      "(set hil.egm.fake: thread, or give the program)");
+}
+
+}  // namespace
+
+SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedBenchOptions& o) {
   const Workcell& w = world.workcell();
-  hil::EgmLinkOptions l = hil::LinkOptionsFromScenario(s, log_path);
+  hil::EgmLinkOptions l = hil::LinkOptionsFromScenario(s, o.log_path);
   l.local = hil::UdpEndpoint{0x7F000001u, 0};  // the loopback, a free port
   link_ = std::make_unique<hil::EgmArm>(w.robot, l, hil::NominalTip(w));
   plant_ = std::make_unique<Plant>(world, mutex_);
-  hil::FakeEgmOptions f;
-  f.link = hil::UdpEndpoint{0x7F000001u, link_->port()};
-  f.q0_rad = plant_->Measured();
+  hil::PlantDescription arm;
+  arm.q_rad = plant_->Measured();
   for (int j = 0; j < 6; ++j) {
-    f.lower_rad[j] = w.robot.limits()[j].lower_rad;
-    f.upper_rad[j] = w.robot.limits()[j].upper_rad;
-    f.max_speed_rad_s[j] = w.robot.limits()[j].max_speed_rad_s;
+    arm.lower_rad[j] = w.robot.limits()[j].lower_rad;
+    arm.upper_rad[j] = w.robot.limits()[j].upper_rad;
+    arm.max_speed_rad_s[j] = w.robot.limits()[j].max_speed_rad_s;
   }
-  f.latency_cycles = s.hil.egm.fake_latency_cycles;
-  f.filter_tau_s = s.hil.egm.fake_filter_s;
-  // the world's steps can outlast the session's timeout in wall time
-  f.comm_timeout_s = 60.0;
-  f.seed = s.seed;
-  controller_ = std::make_unique<hil::FakeEgmController>(f);
-  controller_->SetPlant(plant_.get(), true);
-  arm_ = std::make_unique<StreamingArm>(*link_, world, mutex_);
+  if (s.hil.egm.fake == "thread") {
+    hil::FakeEgmOptions f;
+    f.link = hil::UdpEndpoint{0x7F000001u, link_->port()};
+    f.q0_rad = arm.q_rad;
+    f.lower_rad = arm.lower_rad;
+    f.upper_rad = arm.upper_rad;
+    f.max_speed_rad_s = arm.max_speed_rad_s;
+    f.latency_cycles = s.hil.egm.fake_latency_cycles;
+    f.filter_tau_s = s.hil.egm.fake_filter_s;
+    // the world's steps can outlast the session's timeout in wall time
+    f.comm_timeout_s = 60.0;
+    f.seed = s.seed;
+    controller_ = std::make_unique<hil::FakeEgmController>(f);
+    controller_->SetPlant(plant_.get(), true);
+  } else {
+    wire_ = std::make_unique<hil::PlantServer>(*plant_, arm, static_cast<uint16_t>(s.hil.egm.world_port));
+    const std::vector<std::string> args = {
+        "fake-egm", "--link-port", std::to_string(link_->port()), "--world-port", std::to_string(wire_->port()),
+        "--latency-cycles", std::to_string(s.hil.egm.fake_latency_cycles), "--filter-ms",
+        Number(s.hil.egm.fake_filter_s * 1e3), "--seed", std::to_string(s.seed)};
+    if (s.hil.egm.fake == "process") {
+      const std::string program = FakeProgram(o.fake_program);
+      child_output_ = !o.fake_output.empty() ? o.fake_output : o.log_path.empty() ? "/dev/null" : o.log_path + ".fake-egm.txt";
+      posix_spawn_file_actions_t fa;
+      posix_spawn_file_actions_init(&fa);
+      posix_spawn_file_actions_addopen(&fa, 1, child_output_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+      posix_spawn_file_actions_adddup2(&fa, 1, 2);
+      std::vector<char*> argv;
+      argv.push_back(const_cast<char*>(program.c_str()));
+      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+      argv.push_back(nullptr);
+      pid_t pid = -1;
+      const int rc = posix_spawn(&pid, program.c_str(), &fa, nullptr, argv.data(), environ);
+      posix_spawn_file_actions_destroy(&fa);
+      if (rc != 0)
+        throw std::runtime_error("hil.egm.fake process: cannot start " + program + " fake-egm: " + std::strerror(rc));
+      child_ = pid;
+    } else {
+      std::cerr << "the simulated bench waits " << s.hil.egm.connect_timeout_s
+                << " s (hil.egm.connect_timeout_s) for its fake controller; start it with\n  octsuture";
+      for (const std::string& a : args) std::cerr << " " << a;
+      std::cerr << std::endl;
+    }
+  }
+  arm_ = std::make_unique<StreamingArm>(*link_, world, mutex_, *this);
   source_ = std::make_unique<LockedScanner>(world.scanner(), mutex_);
   galvo_ = hil::MakeGalvo(s);
   hil::SourceBoardOptions b;
@@ -113,18 +198,64 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const std::strin
   d.buffer_timeout_s = std::max(s.hil.digitizer.buffer_timeout_s, 60.0);  // a synthesised B-scan takes the world's time
   d.posted_buffers = s.hil.digitizer.posted_buffers;
   scanner_ = std::make_unique<hil::DigitizerScanner>(board_.get(), galvo_.get(), world.scanner().sweep(), d);
-  thread_ = std::thread([this] {
-    try {
-      controller_->Run(quit_);
-    } catch (const std::exception& e) {
-      std::cerr << "simulated bench: the fake controller stopped: " << e.what() << "\n";
-    }
-  });
+  if (controller_) {
+    thread_ = std::thread([this] {
+      try {
+        controller_->Run(quit_);
+      } catch (const std::exception& e) {
+        std::cerr << "simulated bench: the fake controller stopped: " << e.what() << "\n";
+      }
+    });
+  } else {
+    const double accept_s = s.hil.egm.connect_timeout_s;
+    thread_ = std::thread([this, accept_s] {
+      std::string ended;
+      try {
+        ended = wire_->Serve(quit_, accept_s);
+      } catch (const std::exception& e) {
+        ended = e.what();
+      }
+      std::lock_guard<std::mutex> lock(trouble_mutex_);
+      wire_ended_ = ended.empty() ? "the fake controller closed the plant's wire" : ended;
+    });
+  }
 }
 
 SimulatedBench::~SimulatedBench() {
+  // the fake's process told to end first, while the wire still answers it,
+  // so that it ends between two cycles
+  if (child_ > 0) {
+    ::kill(child_, SIGTERM);
+    int status = 0;
+    const auto deadline = std::chrono::steady_clock::now() + std::chrono::seconds(5);
+    while (::waitpid(child_, &status, WNOHANG) == 0) {
+      if (std::chrono::steady_clock::now() > deadline) {
+        ::kill(child_, SIGKILL);
+        ::waitpid(child_, &status, 0);
+        break;
+      }
+      std::this_thread::sleep_for(std::chrono::milliseconds(10));
+    }
+  }
   quit_ = true;
   if (thread_.joinable()) thread_.join();
+}
+
+std::string SimulatedBench::FakeTrouble() {
+  std::string out;
+  if (child_ > 0) {
+    int status = 0;
+    if (::waitpid(child_, &status, WNOHANG) == child_) {
+      out += " (the fake controller, octsuture fake-egm, pid " + std::to_string(child_) +
+             (WIFEXITED(status) ? ", exited with status " + std::to_string(WEXITSTATUS(status))
+                                : ", ended by signal " + std::to_string(WTERMSIG(status))) +
+             "; its output: " + child_output_ + ")";
+      child_ = -1;
+    }
+  }
+  std::lock_guard<std::mutex> lock(trouble_mutex_);
+  if (!wire_ended_.empty()) out += " (the plant's wire: " + wire_ended_ + ")";
+  return out;
 }
 
 Arm& SimulatedBench::arm() { return *arm_; }

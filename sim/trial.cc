@@ -95,7 +95,10 @@ TrialRecord RunTrial(const Scenario& scenario, const std::string& source, const 
     // the bench's software on this world: the EGM link, the digitizer path
     if (rec.s.hil.world != "simulated")
       throw std::invalid_argument("a trial in the simulated world with backend hil needs hil.world: simulated");
-    SimulatedBench bench(world, rec.s, opt.egm_log);
+    SimulatedBenchOptions bo;
+    bo.log_path = opt.egm_log;
+    bo.fake_program = opt.fake_egm_program;
+    SimulatedBench bench(world, rec.s, bo);
     rec.estimates = RunProcedure(bench.arm(), bench.scanner(), world.workcell(), rec.s,
                                  ProcedureOptions::FromScenario(rec.s), bench.Hooks(hooks));
   } else {

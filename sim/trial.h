@@ -21,6 +21,9 @@ namespace octsuture::sim {
 struct TrialOptions {
   std::function<void(const std::string& stage)> on_stage;  // progress
   std::string egm_log;  // backend hil (hil.world simulated): the EGM link's cycle log (empty: none)
+  // and, for hil.egm.fake process, the octsuture executable that runs
+  // fake-egm (empty: this process's own, where it is octsuture)
+  std::string fake_egm_program;
 };
 
 // What evaluation found, from the world's truth.

@@ -38,6 +38,8 @@ octsuture_test(egm_stream_test unit egm_stream_test.cc)
 target_link_libraries(egm_stream_test PRIVATE octsuture_egm)
 octsuture_test(egm_codec_test unit egm_codec_test.cc)
 target_link_libraries(egm_codec_test PRIVATE octsuture_egm)
+octsuture_test(plant_wire_test unit plant_wire_test.cc)
+target_link_libraries(plant_wire_test PRIVATE octsuture_hil)
 octsuture_test(egm_link_test unit egm_link_test.cc)
 target_link_libraries(egm_link_test PRIVATE octsuture_hil)
 octsuture_test(digitizer_test unit digitizer_test.cc)
@@ -86,6 +88,8 @@ octsuture_test(trial_test sim trial_test.cc)
 target_link_libraries(trial_test PRIVATE octsuture_trial)
 octsuture_test(simulated_bench_test sim simulated_bench_test.cc)
 target_link_libraries(simulated_bench_test PRIVATE octsuture_trial)
+add_dependencies(simulated_bench_test octsuture)  # the fake controller's process
+target_compile_definitions(simulated_bench_test PRIVATE OCTSUTURE_CLI="$<TARGET_FILE:octsuture>")
 
 # the architecture: the core (src/, include/) includes neither the simulator,
 # nor the bench links, nor MuJoCo

@@ -1,14 +1,18 @@
 // A whole trial over the bench's path — the EGM link over UDP on the
-// loopback to the fake controller moving the simulated world's arm, and the
-// digitizer path on a board fed by the world's scanner — against the same
-// seed on the simulated backend, at test resolution on the exact bench.
+// loopback to `octsuture fake-egm` in a process of its own, moving the
+// simulated world's arm over the plant's wire, and the digitizer path on a
+// board fed by the world's scanner — against the same seed on the simulated
+// backend, at test resolution on the exact bench; and the fake in its own
+// process moving the world's arm as the fake on a thread does.
 #include <gtest/gtest.h>
 
 #include <cmath>
 #include <filesystem>
+#include <fstream>
 #include <iostream>
 
 #include "hil/cycle_log.h"
+#include "sim/simulated_bench.h"
 #include "sim/trial.h"
 #include "test_util.h"
 
@@ -18,6 +22,9 @@ namespace {
 // the four points' true crossings against the plan: the bench path's RMS
 // difference from the simulated backend's, over the four (the bound)
 constexpr double kSameTrial_m = 20e-6;
+// the two fakes' ends of one motion: a settled arm (hil.egm.rest_speed_rad_s
+// 1 mrad/s) moves less than this in the settle's 0.1 s
+constexpr double kSameMotion_rad = 1e-4;
 
 TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
   Scenario s = octsuture::testing::ExactBench({});
@@ -30,10 +37,13 @@ TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
   Scenario b = s;
   b.backend = "hil";
   b.hil.world = "simulated";
+  b.hil.egm.fake = "process";
   b.hil.safety.watchdog_s = 30.0;  // the simulated world is not real-time: a step may take seconds of wall time
   TrialOptions opt;
   opt.egm_log = std::string(OCTSUTURE_BINARY_DIR) + "/simulated_bench_trial.log";
+  opt.fake_egm_program = OCTSUTURE_CLI;
   std::filesystem::remove(opt.egm_log);
+  std::filesystem::remove(opt.egm_log + ".fake-egm.txt");
   const TrialRecord bench = RunTrial(b, "(test)", opt);
   ASSERT_TRUE(bench.complete()) << TrialOutcomeName(bench.outcome) << ": " << bench.message;
 
@@ -58,6 +68,69 @@ TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
   EXPECT_GT(done, 10);
   EXPECT_GT(cycles, 1000);
   EXPECT_EQ(stops, 0);
+  // and the controller was the fake-egm process, on the world's arm
+  std::ifstream fake(opt.egm_log + ".fake-egm.txt");
+  const std::string said((std::istreambuf_iterator<char>(fake)), std::istreambuf_iterator<char>());
+  EXPECT_NE(said.find("moving the simulated world's arm at 127.0.0.1:"), std::string::npos) << said;
+}
+
+// The same motion with the fake controller on a thread and as a process of
+// its own: the world's arm steps through the same references, so it ends
+// where the thread's does (to within the steps of a settled arm, which run
+// at the wall clock's pace after the motion's end), and at the motion's goal
+TEST(SimulatedBench, TheFakeInItsOwnProcessMovesTheWorldsArmAsTheThreadDoes) {
+  Scenario s = octsuture::testing::ExactBench({});
+  s.backend = "hil";
+  s.hil.world = "simulated";
+  s.hil.safety.watchdog_s = 30.0;
+  JointVector end[2];
+  for (int k = 0; k < 2; ++k) {
+    s.hil.egm.fake = k == 0 ? "thread" : "process";
+    WorldOptions wo;
+    wo.tissue_placed = false;
+    World world(s, "(test)", wo);
+    SimulatedBenchOptions o;
+    o.fake_program = OCTSUTURE_CLI;
+    SimulatedBench bench(world, s, o);
+    const JointVector q0 = bench.arm().JointPositions();
+    JointTrajectory t;
+    t.t_s = {0.0, 0.4};
+    t.q_rad = {q0, q0};
+    t.q_rad[1][0] += 0.05;
+    t.q_rad[1][4] -= 0.05;
+    bench.arm().Execute(t);
+    end[k] = world.arm().JointPositions();
+    EXPECT_LT((end[k] - t.q_rad[1]).cwiseAbs().maxCoeff(), 1e-3) << s.hil.egm.fake;
+    EXPECT_EQ(bench.FakeTrouble(), "") << s.hil.egm.fake;
+  }
+  std::cout << "the world's arm after the motion, process against thread: " << (end[1] - end[0]).cwiseAbs().maxCoeff()
+            << " rad apart at most\n";
+  EXPECT_LT((end[1] - end[0]).cwiseAbs().maxCoeff(), kSameMotion_rad) << "thread " << end[0].transpose() << "\nprocess " << end[1].transpose();
+}
+
+// a fake controller's process that ends at once: the link's error names it
+// and its exit, and the wire that no controller came to
+TEST(SimulatedBench, AFakeProcessThatExitsIsNamedInTheLinksError) {
+  Scenario s = octsuture::testing::ExactBench({});
+  s.backend = "hil";
+  s.hil.world = "simulated";
+  s.hil.egm.connect_timeout_s = 0.5;
+  WorldOptions wo;
+  wo.tissue_placed = false;
+  World world(s, "(test)", wo);
+  SimulatedBenchOptions o;
+  o.fake_program = "/bin/false";
+  SimulatedBench bench(world, s, o);
+  try {
+    bench.arm().JointPositions();
+    ADD_FAILURE() << "the link found a controller";
+  } catch (const std::runtime_error& e) {
+    const std::string said = e.what();
+    EXPECT_NE(said.find("exited with status 1"), std::string::npos) << said;
+  }
+  // a program that is not there
+  o.fake_program = "/nonexistent/octsuture";
+  EXPECT_THROW(SimulatedBench(world, s, o), std::runtime_error);
 }
 
 }  // namespace

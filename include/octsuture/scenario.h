@@ -340,6 +340,14 @@ struct Scenario {
       double settle_s = 0.1;
       double settle_timeout_s = 2.0;
       int realtime_priority = 40;
+      // hil.world simulated: the fake controller — thread, on a thread of
+      // the trial's process; process, `octsuture fake-egm --world-port` as
+      // a child of the trial's process; external, one the operator starts
+      // (the trial says the command) — the latter two moving the world's
+      // arm over the plant's wire (hil/plant_wire.h) on world_port (0: a
+      // free port)
+      std::string fake = "process";
+      int world_port = 0;
       // the fake controller's model (hil.world: simulated, and fake-egm)
       int fake_latency_cycles = 0;
       double fake_filter_s = 0.0;

@@ -14,6 +14,7 @@
 #include "hil/cycle_log.h"
 #include "hil/egm_stream.h"
 #include "hil/fake_egm.h"
+#include "hil/plant_wire.h"
 #include "octsuture/kinematics/workcell.h"
 #include "octsuture/output_file.h"
 
@@ -27,36 +28,61 @@ struct FakeArgs {
   std::string scenario = ProjectPath("scenarios/default.yaml");
   std::string host = "127.0.0.1";
   int port = 6510;
+  std::string world_host = "127.0.0.1";
+  int world_port = 0;  // 0: its own model of the arm
+  bool comm_timeout_given = false;
   double speed_scale = 1.0;
   double filter_ms = 8.0, jitter_ms = 0.0, silence_ms = 0.0;
   hil::FakeEgmOptions o;
 };
 
 int RunFake(FakeArgs a) {
-  const Scenario s = LoadScenario(a.scenario);
-  const Workcell w = Workcell::FromScenario(s, a.scenario);
   hil::FakeEgmOptions o = a.o;
   o.link = hil::ParseUdpEndpoint(a.host, a.port, "--link-host/--link-port");
-  o.q0_rad = s.robot.q_home_rad;
-  for (int j = 0; j < 6; ++j) {
-    o.lower_rad[j] = w.robot.limits()[j].lower_rad;
-    o.upper_rad[j] = w.robot.limits()[j].upper_rad;
-    o.max_speed_rad_s[j] = w.robot.limits()[j].max_speed_rad_s * a.speed_scale;
+  std::unique_ptr<hil::RemotePlant> world;
+  std::string arm;
+  if (a.world_port > 0) {
+    // the simulated world's arm, from the arm's side of the wire: where it
+    // is, its limits; the world steps as fast as it can, not in real time
+    const hil::UdpEndpoint at = hil::ParseUdpEndpoint(a.world_host, a.world_port, "--world-host/--world-port");
+    world = std::make_unique<hil::RemotePlant>(at, 10.0, 120.0);
+    const hil::PlantDescription d = world->Describe();
+    o.q0_rad = d.q_rad;
+    o.lower_rad = d.lower_rad;
+    o.upper_rad = d.upper_rad;
+    o.max_speed_rad_s = d.max_speed_rad_s * a.speed_scale;
+    if (!a.comm_timeout_given) o.comm_timeout_s = 60.0;  // the world's steps can outlast the session's timeout
+    arm = "the simulated world's arm at " + at.ToString();
+  } else {
+    const Scenario s = LoadScenario(a.scenario);
+    const Workcell w = Workcell::FromScenario(s, a.scenario);
+    o.q0_rad = s.robot.q_home_rad;
+    for (int j = 0; j < 6; ++j) {
+      o.lower_rad[j] = w.robot.limits()[j].lower_rad;
+      o.upper_rad[j] = w.robot.limits()[j].upper_rad;
+      o.max_speed_rad_s[j] = w.robot.limits()[j].max_speed_rad_s * a.speed_scale;
+    }
+    arm = "its own model of the arm (" + w.robot.source() + ") at home";
   }
   o.filter_tau_s = a.filter_ms * 1e-3;
   o.jitter_s = a.jitter_ms * 1e-3;
   o.silence_s = a.silence_ms * 1e-3;
   hil::FakeEgmController fake(o);
+  if (world) fake.SetPlant(world.get(), true);
   std::signal(SIGINT, OnSignal);
   std::signal(SIGTERM, OnSignal);
-  std::cout << "fake-egm: the IRB 120's controller (" << w.robot.source() << ") at home, sending EgmRobot every "
-            << o.cycle_s * 1e3 << " ms to " << o.link.ToString() << "; Ctrl-C ends it" << std::endl;
+  std::cout << "fake-egm: the IRB 120's controller, moving " << arm << ", sending EgmRobot every " << o.cycle_s * 1e3
+            << " ms to " << o.link.ToString() << "; Ctrl-C ends it" << std::endl;
+  int rc = 0;
   std::atomic<bool> done{false};
   std::thread run([&] {
     try {
       fake.Run(g_quit);
+    } catch (const hil::PlantWireClosed&) {
+      std::cout << "fake-egm: the simulated world ended the wire (its trial is over)" << std::endl;
     } catch (const std::exception& e) {
       std::cerr << "fake-egm: " << e.what() << "\n";
+      rc = 1;
     }
     done = true;
   });
@@ -71,16 +97,21 @@ int RunFake(FakeArgs a) {
     std::cout << "]" << std::endl;
   }
   run.join();
-  return 0;
+  return rc;
 }
 
 const Register fake_reg{
     {"fake-egm", "A fake IRB 120 controller on EGM over UDP (for the bench's software without a robot), with fault injection",
      [](CLI::App* sub) {
        auto a = std::make_shared<FakeArgs>();
-       sub->add_option("--scenario", a->scenario, "the robot (URDF) and its home pose from this scenario")->capture_default_str();
+       sub->add_option("--scenario", a->scenario, "the robot (URDF) and its home pose from this scenario (without --world-port)")
+           ->capture_default_str();
        sub->add_option("--link-host", a->host, "the EGM link's address (the PC)")->capture_default_str();
        sub->add_option("--link-port", a->port, "and port")->capture_default_str()->check(CLI::Range(1, 65535));
+       sub->add_option("--world-host", a->world_host, "the simulated world's arm, served by a trial (hil.egm.fake process or external)")
+           ->capture_default_str();
+       sub->add_option("--world-port", a->world_port, "on this TCP port: the fake moves that arm instead of its own model (0: its own)")
+           ->capture_default_str()->check(CLI::Range(0, 65535));
        sub->add_option("--duration", a->o.duration_s, "stop after this long (s; 0: at Ctrl-C)")->check(CLI::Range(0.0, 1e6));
        sub->add_option("--latency-cycles", a->o.latency_cycles, "a command takes effect this many cycles late")
            ->capture_default_str()->check(CLI::Range(0, 250));
@@ -88,8 +119,9 @@ const Register fake_reg{
            ->capture_default_str()->check(CLI::Range(0.0, 1000.0));
        sub->add_option("--speed-scale", a->speed_scale, "the joints' speed limits, times this")
            ->capture_default_str()->check(CLI::Range(0.001, 1.0));
-       sub->add_option("--comm-timeout", a->o.comm_timeout_s, "no reply this long ends the EGM session (s)")
-           ->capture_default_str()->check(CLI::Range(0.001, 60.0));
+       sub->add_option("--comm-timeout", a->o.comm_timeout_s, "no reply this long ends the EGM session (s; 60 with --world-port)")
+           ->capture_default_str()->check(CLI::Range(0.001, 60.0))
+           ->each([a](const std::string&) { a->comm_timeout_given = true; });
        sub->add_option("--loss", a->o.loss, "fault: this fraction of messages never sent")->check(CLI::Range(0.0, 1.0));
        sub->add_option("--jitter-ms", a->jitter_ms, "fault: each message up to this far off its cycle (ms, at most half a cycle)")
            ->check(CLI::Range(0.0, 2.0));

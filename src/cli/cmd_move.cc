@@ -66,7 +66,9 @@ void Run(const Args& a) {
     wo.tissue_placed = false;
     world = std::make_unique<sim::World>(s, a.common.scenario_path, wo);
     if (bench) {
-      simulated = std::make_unique<sim::SimulatedBench>(*world, s, dir.empty() ? "" : dir + "/egm.log");
+      sim::SimulatedBenchOptions bo;
+      bo.log_path = dir.empty() ? "" : dir + "/egm.log";
+      simulated = std::make_unique<sim::SimulatedBench>(*world, s, bo);
       arm = &simulated->arm();
     } else {
       arm = &world->arm();

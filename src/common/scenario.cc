@@ -461,6 +461,10 @@ void VisitScenario(Scenario& s, Visitor& vis) {
              "and it must within this after the last setpoint (s; else the motion faults)");
     f.Int("hil.egm.realtime_priority", h.egm.realtime_priority, 0, 99,
           "the link's thread under SCHED_FIFO at this priority where allowed (0: the ordinary scheduler)");
+    vis.Choice("hil.egm.fake", h.egm.fake, {"thread", "process", "external"},
+               "hil.world simulated: the fake controller on a thread of the trial (thread), as a child process `octsuture fake-egm` (process), or one the operator starts (external)");
+    f.Int("hil.egm.world_port", h.egm.world_port, 0, 65535,
+          "hil.egm.fake process or external: the world's arm is served to the fake controller on this loopback TCP port (0: a free one)");
     f.Int("hil.egm.fake_latency_cycles", h.egm.fake_latency_cycles, 0, 250,
           "hil.world simulated: the fake controller's command latency (cycles; the world's servo adds robot.servo where errors.servo_tracking is on)");
     vis.Real("hil.egm.fake_filter_s", h.egm.fake_filter_s, Between(0.0, 1.0), "and its low-pass time constant (s)");
