@@ -9,7 +9,6 @@
 #include <chrono>
 #include <cstdio>
 #include <cstring>
-#include <filesystem>
 #include <iostream>
 #include <stdexcept>
 #include <vector>
@@ -117,18 +116,21 @@ std::string Number(double v) {
   return b;
 }
 
-// the octsuture executable: this process's own where it is octsuture
+std::string& DefaultFakeProgram() {
+  static std::string path;
+  return path;
+}
+
 std::string FakeProgram(const std::string& given) {
   if (!given.empty()) return given;
-  std::error_code ec;
-  const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
-  if (!ec && self.filename() == "octsuture") return self.string();
+  if (!DefaultFakeProgram().empty()) return DefaultFakeProgram();
   throw std::invalid_argument(
-      "hil.egm.fake process: this program is not octsuture, and no octsuture executable was given to run fake-egm "
-      "(set hil.egm.fake: thread, or give the program)");
+      "hil.egm.fake process: no octsuture executable was named to run fake-egm (set hil.egm.fake: thread, or name the program)");
 }
 
 }  // namespace
+
+void SetFakeEgmProgram(const std::string& path) { DefaultFakeProgram() = path; }
 
 SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedBenchOptions& o) {
   const Workcell& w = world.workcell();

@@ -35,11 +35,15 @@ namespace octsuture::sim {
 struct SimulatedBenchOptions {
   std::string log_path;  // the link's cycle log (empty: none)
   // hil.egm.fake process: the octsuture executable that runs fake-egm
-  // (empty: this process's own executable where that is octsuture)
+  // (empty: the one SetFakeEgmProgram named)
   std::string fake_program;
   // and where the fake's output goes (empty: beside the log, or nowhere)
   std::string fake_output;
 };
+
+// The octsuture executable for hil.egm.fake process where the bench's
+// options name none (the command-line program names itself at its start)
+void SetFakeEgmProgram(const std::string& path);
 
 class SimulatedBench {
  public:

@@ -15,6 +15,7 @@
 #include "common.h"
 #include "octsuture/oct/oct.h"
 #include "sim/insertion.h"
+#include "sim/simulated_bench.h"
 #include "octsuture_version.h"
 
 namespace octsuture::cli {
@@ -207,6 +208,12 @@ int main(int argc, char** argv) {
       for (char c : a) quoted += c == '\'' ? std::string("'\\''") : std::string(1, c);
       line += " " + (plain ? a : quoted + "'");
     }
+  }
+  {
+    // this executable runs the fake controller of a simulated bench (hil.egm.fake process)
+    std::error_code ec;
+    const std::filesystem::path self = std::filesystem::read_symlink("/proc/self/exe", ec);
+    if (!ec) octsuture::sim::SetFakeEgmProgram(self.string());
   }
   app.set_version_flag("--version", std::string("octsuture 0.1.0 (") + OCTSUTURE_COMMIT + ")");
   auto& reg = Registry();
