@@ -1,12 +1,7 @@
-// Pieces of the ABB Externally Guided Motion (EGM) link that do not need the
-// network: the wire's units, and the 4 ms setpoint stream a joint trajectory
-// becomes.  (EGM speaks degrees for joints and mm for positions.)
+// The ABB Externally Guided Motion (EGM) link's units: EGM speaks degrees
+// for joints and mm for positions, on a 4 ms cycle.  (The setpoint stream a
+// trajectory becomes is the link's: EgmMotionSetpoints, hil/egm_arm.h.)
 #pragma once
-
-#include <array>
-#include <vector>
-
-#include "octsuture/kinematics/arm.h"
 
 namespace octsuture::hil {
 
@@ -16,13 +11,5 @@ double RadToEgmDeg(double rad);
 double EgmDegToRad(double deg);
 double MToEgmMm(double m);
 double EgmMmToM(double mm);
-
-// One joint setpoint per cycle from t = 0 to the trajectory's end (the last
-// knot included), in degrees, linearly interpolated.  Throws
-// std::invalid_argument naming the knot when times do not increase or a
-// segment demands more than the given joint speeds (rad/s).
-std::vector<std::array<double, 6>> EgmSetpointsDeg(const JointTrajectory& trajectory,
-                                                   const std::vector<double>& max_speed_rad_s,
-                                                   double cycle_s = kEgmCycle_s);
 
 }  // namespace octsuture::hil

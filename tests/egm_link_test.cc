@@ -125,6 +125,59 @@ TEST(EgmLink, FivePercentLossAndTwoMillisecondsOfJitterStillComplete) {
   EXPECT_EQ(CountOf(r, CycleEvent::kDone), 1);
 }
 
+// A motion's setpoint stream: one per cycle on the trajectory's path, from
+// its first knot to its last exactly, every joint's change of step within
+// the acceleration limit (the ramps from and to rest) and its step within
+// the trajectory's own top speed.  The ramps are the stream's only
+// smoothing: a corner of the path passes through as it is, and the
+// supervisor refuses such a stream before the motion, naming its setpoint.
+TEST(EgmMotion, TheStreamFollowsThePathFromKnotToKnotWithinTheAcceleration) {
+  constexpr double kAccel = 40.0, kOnPath_rad = 1e-12;
+  JointTrajectory t;  // joint 1 at 1 rad/s through a middle knot
+  t.t_s = {0.0, 0.3, 0.5};
+  JointVector mid = kStart, end = kStart;
+  mid[0] += 0.3;
+  end[0] += 0.5;
+  t.q_rad = {kStart, mid, end};
+  const std::vector<JointVector> sp = EgmMotionSetpoints(t, kCycle, kAccel);
+  ASSERT_GE(sp.size(), 0.5 / kCycle);
+  EXPECT_EQ(sp.front(), kStart);
+  EXPECT_EQ(sp.back(), end);
+  for (size_t k = 0; k < sp.size(); ++k) {
+    JointVector others = sp[k] - kStart;
+    others[0] = 0.0;
+    EXPECT_LT(others.cwiseAbs().maxCoeff(), kOnPath_rad) << "setpoint " << k << " is off the path";
+    if (k == 0) continue;
+    const JointVector step = sp[k] - sp[k - 1];
+    EXPECT_LE(step.cwiseAbs().maxCoeff(), 1.0 * kCycle * (1.0 + 1e-9)) << "setpoint " << k;
+    const JointVector before = k >= 2 ? JointVector(sp[k - 1] - sp[k - 2]) : JointVector::Zero();
+    EXPECT_LE((step - before).cwiseAbs().maxCoeff(), kAccel * kCycle * kCycle * (1.0 + 1e-6)) << "setpoint " << k;
+  }
+  // to rest at the end: the last step within one cycle's deceleration
+  EXPECT_LE((sp.back() - sp[sp.size() - 2]).cwiseAbs().maxCoeff(), kAccel * kCycle * kCycle * (1.0 + 1e-6));
+
+  // a corner: joint 1 stops at the middle knot as joint 5 starts
+  JointVector corner = mid;
+  corner[4] += 0.2;
+  t.q_rad = {kStart, mid, corner};
+  const std::vector<JointVector> cornered = EgmMotionSetpoints(t, kCycle, kAccel);
+  const RobotModel model = RobotModel::FromUrdfFile(testing::DefaultUrdf());
+  SafetySupervisor supervisor(model, SafetyLimits{});
+  std::string why;
+  EXPECT_FALSE(supervisor.CheckStream(kStart, cornered, &why));
+  EXPECT_NE(why.find("changes speed by"), std::string::npos) << why;
+
+  t.t_s[2] = 0.3;
+  try {
+    EgmMotionSetpoints(t, kCycle, kAccel);
+    ADD_FAILURE() << "times that do not increase were taken";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("knot 2: times must increase"), std::string::npos) << e.what();
+  }
+  t.t_s = {0.1, 0.2, 0.3};
+  EXPECT_THROW(EgmMotionSetpoints(t, kCycle, kAccel), std::invalid_argument);
+}
+
 // The supervisor's acceleration check across lost messages: a motion that
 // ramps at exactly the acceleration limit passes with one or two messages
 // lost before any of its commands (the mean step over a gap is centred half
