@@ -19,6 +19,8 @@ hil:
     settle_s: 0.1             # … for this long
     settle_timeout_s: 2
     realtime_priority: 40     # SCHED_FIFO for the link's thread where allowed
+    fake: process             # hil.world simulated: fake-egm as the trial's child (external: you start it; thread)
+    world_port: 0             # and the world's arm served to it on this TCP port (0: a free one)
   safety:
     joint_margin_rad: 0.035   # 2° inside the URDF's limits
     speed_fraction: 0.5       # half the IRB 120's joint speeds on a first bring-up
