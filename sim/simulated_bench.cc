@@ -145,6 +145,7 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedB
     arm.upper_rad[j] = w.robot.limits()[j].upper_rad;
     arm.max_speed_rad_s[j] = w.robot.limits()[j].max_speed_rad_s;
   }
+  std::vector<std::string> args;  // fake-egm's, out of this process
   if (s.hil.egm.fake == "thread") {
     hil::FakeEgmOptions f;
     f.link = hil::UdpEndpoint{0x7F000001u, link_->port()};
@@ -161,33 +162,10 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedB
     controller_->SetPlant(plant_.get(), true);
   } else {
     wire_ = std::make_unique<hil::PlantServer>(*plant_, arm, static_cast<uint16_t>(s.hil.egm.world_port));
-    const std::vector<std::string> args = {
+    args = {
         "fake-egm", "--link-port", std::to_string(link_->port()), "--world-port", std::to_string(wire_->port()),
         "--latency-cycles", std::to_string(s.hil.egm.fake_latency_cycles), "--filter-ms",
         Number(s.hil.egm.fake_filter_s * 1e3), "--seed", std::to_string(s.seed)};
-    if (s.hil.egm.fake == "process") {
-      const std::string program = FakeProgram(o.fake_program);
-      child_output_ = !o.fake_output.empty() ? o.fake_output : o.log_path.empty() ? "/dev/null" : o.log_path + ".fake-egm.txt";
-      posix_spawn_file_actions_t fa;
-      posix_spawn_file_actions_init(&fa);
-      posix_spawn_file_actions_addopen(&fa, 1, child_output_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
-      posix_spawn_file_actions_adddup2(&fa, 1, 2);
-      std::vector<char*> argv;
-      argv.push_back(const_cast<char*>(program.c_str()));
-      for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
-      argv.push_back(nullptr);
-      pid_t pid = -1;
-      const int rc = posix_spawn(&pid, program.c_str(), &fa, nullptr, argv.data(), environ);
-      posix_spawn_file_actions_destroy(&fa);
-      if (rc != 0)
-        throw std::runtime_error("hil.egm.fake process: cannot start " + program + " fake-egm: " + std::strerror(rc));
-      child_ = pid;
-    } else {
-      std::cerr << "the simulated bench waits " << s.hil.egm.connect_timeout_s
-                << " s (hil.egm.connect_timeout_s) for its fake controller; start it with\n  octsuture";
-      for (const std::string& a : args) std::cerr << " " << a;
-      std::cerr << std::endl;
-    }
   }
   arm_ = std::make_unique<StreamingArm>(*link_, world, mutex_, *this);
   source_ = std::make_unique<LockedScanner>(world.scanner(), mutex_);
@@ -200,6 +178,30 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedB
   d.buffer_timeout_s = std::max(s.hil.digitizer.buffer_timeout_s, 60.0);  // a synthesised B-scan takes the world's time
   d.posted_buffers = s.hil.digitizer.posted_buffers;
   scanner_ = std::make_unique<hil::DigitizerScanner>(board_.get(), galvo_.get(), world.scanner().sweep(), d);
+  // the fake's process last, once nothing here can fail
+  if (s.hil.egm.fake == "process") {
+    const std::string program = FakeProgram(o.fake_program);
+    child_output_ = !o.fake_output.empty() ? o.fake_output : o.log_path.empty() ? "/dev/null" : o.log_path + ".fake-egm.txt";
+    posix_spawn_file_actions_t fa;
+    posix_spawn_file_actions_init(&fa);
+    posix_spawn_file_actions_addopen(&fa, 1, child_output_.c_str(), O_WRONLY | O_CREAT | O_TRUNC, 0644);
+    posix_spawn_file_actions_adddup2(&fa, 1, 2);
+    std::vector<char*> argv;
+    argv.push_back(const_cast<char*>(program.c_str()));
+    for (const std::string& a : args) argv.push_back(const_cast<char*>(a.c_str()));
+    argv.push_back(nullptr);
+    pid_t pid = -1;
+    const int rc = posix_spawn(&pid, program.c_str(), &fa, nullptr, argv.data(), environ);
+    posix_spawn_file_actions_destroy(&fa);
+    if (rc != 0)
+      throw std::runtime_error("hil.egm.fake process: cannot start " + program + " fake-egm: " + std::strerror(rc));
+    child_ = pid;
+  } else if (s.hil.egm.fake == "external") {
+    std::cerr << "the simulated bench waits " << s.hil.egm.connect_timeout_s
+              << " s (hil.egm.connect_timeout_s) for its fake controller; start it with\n  octsuture";
+    for (const std::string& a : args) std::cerr << " " << a;
+    std::cerr << std::endl;
+  }
   if (controller_) {
     thread_ = std::thread([this] {
       try {
