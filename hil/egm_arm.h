@@ -51,11 +51,12 @@ struct EgmLinkOptions {
 };
 
 // The setpoints of a motion, one per cycle (radians): the trajectory's
-// joint path, linearly interpolated between knots, timed so that its speed
-// rises from rest and falls to rest at `max_accel_rad_s2` (a ramp of the
-// trajectory's own clock: the path is the same; a move faster than its
-// knots' times allow is refused).  Throws std::invalid_argument naming the
-// knot on a trajectory whose times do not increase.
+// joint path, linearly interpolated between knots, on the trajectory's own
+// clock slowed where it must be so that no joint changes speed faster than
+// `max_accel_rad_s2` — rising from rest and falling to rest, and through
+// each knot where the path turns (the path is the same; never faster than
+// its knots' times).  Throws std::invalid_argument naming the knot on a
+// trajectory whose times do not increase.
 std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& trajectory, double cycle_s, double max_accel_rad_s2);
 
 class EgmArm : public Arm {

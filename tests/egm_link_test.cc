@@ -127,10 +127,9 @@ TEST(EgmLink, FivePercentLossAndTwoMillisecondsOfJitterStillComplete) {
 
 // A motion's setpoint stream: one per cycle on the trajectory's path, from
 // its first knot to its last exactly, every joint's change of step within
-// the acceleration limit (the ramps from and to rest) and its step within
-// the trajectory's own top speed.  The ramps are the stream's only
-// smoothing: a corner of the path passes through as it is, and the
-// supervisor refuses such a stream before the motion, naming its setpoint.
+// the acceleration limit (the ramps from and to rest, and the turns of the
+// path at its knots, taken slower) and its step within the trajectory's own
+// top speed, so that the supervisor's check of the whole stream passes.
 TEST(EgmMotion, TheStreamFollowsThePathFromKnotToKnotWithinTheAcceleration) {
   constexpr double kAccel = 40.0, kOnPath_rad = 1e-12;
   JointTrajectory t;  // joint 1 at 1 rad/s through a middle knot
@@ -156,16 +155,36 @@ TEST(EgmMotion, TheStreamFollowsThePathFromKnotToKnotWithinTheAcceleration) {
   // to rest at the end: the last step within one cycle's deceleration
   EXPECT_LE((sp.back() - sp[sp.size() - 2]).cwiseAbs().maxCoeff(), kAccel * kCycle * kCycle * (1.0 + 1e-6));
 
-  // a corner: joint 1 stops at the middle knot as joint 5 starts
+  // a corner: joint 1 stops at the middle knot as joint 5 starts, each at
+  // 1 rad/s; and a path of many knots turning a little at each (joint 2
+  // along a parabola against joint 1), as the planner's paths do
   JointVector corner = mid;
   corner[4] += 0.2;
+  JointTrajectory bend;
+  for (int i = 0; i <= 40; ++i) {
+    const double x = i / 40.0;
+    JointVector q = kStart;
+    q[0] += 0.4 * x;
+    q[1] += 0.3 * x * x;
+    bend.t_s.push_back(0.8 * x);
+    bend.q_rad.push_back(q);
+  }
   t.q_rad = {kStart, mid, corner};
-  const std::vector<JointVector> cornered = EgmMotionSetpoints(t, kCycle, kAccel);
   const RobotModel model = RobotModel::FromUrdfFile(testing::DefaultUrdf());
-  SafetySupervisor supervisor(model, SafetyLimits{});
-  std::string why;
-  EXPECT_FALSE(supervisor.CheckStream(kStart, cornered, &why));
-  EXPECT_NE(why.find("changes speed by"), std::string::npos) << why;
+  SafetyLimits limits;
+  limits.max_accel_rad_s2 = kAccel;
+  SafetySupervisor supervisor(model, limits);
+  for (const JointTrajectory* path : {&t, &bend}) {
+    const std::vector<JointVector> turning = EgmMotionSetpoints(*path, kCycle, kAccel);
+    std::string why;
+    EXPECT_TRUE(supervisor.CheckStream(kStart, turning, &why)) << why;
+    EXPECT_EQ(turning.back(), path->q_rad.back());
+    // never faster than the path's own times: at least as long
+    EXPECT_GE((turning.size() - 1) * kCycle, path->t_s.back() - 1e-12);
+  }
+  // the corner's stream on its two legs: joint 1 moving with joint 5 at its start, or joint 5 with joint 1 at the knot
+  for (const JointVector& q : EgmMotionSetpoints(t, kCycle, kAccel))
+    EXPECT_TRUE(std::abs(q[4] - kStart[4]) < kOnPath_rad || std::abs(q[0] - mid[0]) < kOnPath_rad) << q.transpose();
 
   t.t_s[2] = 0.3;
   try {
@@ -199,9 +218,24 @@ std::string StreamRefusal(const std::vector<JointVector>& sp, size_t lost_at, in
   return "";
 }
 
+// joint 1 from rest to rest, each step `accel` · cycle² more than the last
+// for 12 cycles, on for 200, and less again
+std::vector<JointVector> Ramped(double accel) {
+  std::vector<double> steps;
+  for (int k = 1; k <= 12; ++k) steps.push_back(k * accel * kCycle * kCycle);
+  for (int k = 0; k < 200; ++k) steps.push_back(steps[11]);
+  for (int k = 12; k >= 1; --k) steps.push_back(k * accel * kCycle * kCycle);
+  std::vector<JointVector> sp = {kStart};
+  for (double d : steps) {
+    sp.push_back(sp.back());
+    sp.back()[0] += d;
+  }
+  return sp;
+}
+
 TEST(SafetySupervisor, AMotionAtTheAccelerationLimitPassesWhereverMessagesAreLost) {
   const double limit = SafetyLimits{}.max_accel_rad_s2;
-  const std::vector<JointVector> at_limit = EgmMotionSetpoints(Move(kStart, 0.5, 1.0), kCycle, limit);
+  const std::vector<JointVector> at_limit = Ramped(limit);
   ASSERT_GT(at_limit.size(), 200u);
   EXPECT_EQ(StreamRefusal(at_limit, 0, 0), "");
   for (int lost = 1; lost <= 2; ++lost)
@@ -210,7 +244,7 @@ TEST(SafetySupervisor, AMotionAtTheAccelerationLimitPassesWhereverMessagesAreLos
       EXPECT_EQ(why, "") << lost << " lost before message " << at;
       if (!why.empty()) return;
     }
-  const std::vector<JointVector> faster = EgmMotionSetpoints(Move(kStart, 0.5, 1.0), kCycle, 1.25 * limit);
+  const std::vector<JointVector> faster = Ramped(1.25 * limit);
   EXPECT_NE(StreamRefusal(faster, 0, 0).find("faster than the acceleration limit"), std::string::npos);
   EXPECT_NE(StreamRefusal(faster, 2, 1).find("faster than the acceleration limit"), std::string::npos);
 }
