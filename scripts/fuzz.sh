@@ -1,9 +1,10 @@
 #!/usr/bin/env bash
 # Fuzzes the readers with libFuzzer (Debian's clang and libfuzzer-14-dev):
-# the scenario YAML, the campaign YAML, the URDF, the raw spectra (.octraw) and the NRRD volume,
+# the scenario YAML, the campaign YAML, the URDF, the raw spectra (.octraw), the NRRD volume
+# and what comes in over the network (EGM's datagrams, the plant's wire frames),
 # each built with AddressSanitizer and UndefinedBehaviorSanitizer; one target per core at a time.
 #
-#   scripts/fuzz.sh [SECONDS [TARGET ...]]   (default: 60 s each, all five)
+#   scripts/fuzz.sh [SECONDS [TARGET ...]]   (default: 60 s each, all six)
 #
 # Each target starts from its seed corpus (fuzz/corpus/TARGET, committed) and
 # grows a working corpus in build-fuzz/corpus/TARGET (kept between runs).
@@ -16,7 +17,7 @@ root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 seconds="${1:-60}"
 shift || true
 targets=("$@")
-[ ${#targets[@]} -gt 0 ] || targets=(scenario campaign urdf octraw nrrd)
+[ ${#targets[@]} -gt 0 ] || targets=(scenario campaign urdf octraw nrrd network)
 build="$root/build-fuzz"
 command -v clang++ >/dev/null || { echo "fuzz.sh: clang++ not found (scripts/setup.sh installs it)" >&2; exit 1; }
 if [ ! -f "$build/CMakeCache.txt" ]; then
