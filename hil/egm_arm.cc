@@ -47,61 +47,81 @@ std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& tr, double cy
   }
   if (n == 1 || vpeak == 0.0) return {tr.q_rad.front()};
   // The clock's speed u = dτ/dt, at most 1 (the trajectory's own timing),
-  // changes at most at α = kRampShare · max_accel / vpeak, so that the
-  // speed along the path changes no joint faster than that share of the
-  // limit; it is 0 at both ends (from rest, to rest).  Where the path turns
-  // at a knot, a joint's velocity jumps by u · |v_i − v_{i−1}| within a
-  // cycle: the knot's u is held to the rest of the limit over a cycle.
-  constexpr double kRampShare = 0.8;
-  const double alpha = kRampShare * max_accel / vpeak;
-  std::vector<double> u(n, 1.0);
-  u.front() = u.back() = 0.0;
+  // changes at most at α = max_accel / vpeak, so that the speed along the
+  // path changes no joint faster than the limit; it is 0 at both ends (from
+  // rest, to rest).  Where the path turns at a knot, a joint's velocity
+  // jumps by u · |v_i − v_{i−1}| within a cycle: the knot's u is held to
+  // what the limit allows over a cycle.  Where a cycle still breaks the
+  // limit (a turn within a ramp: both in one cycle), the knots about it are
+  // slowed further and the clock made again.
+  const double alpha = max_accel / vpeak;
+  std::vector<double> cap(n, 1.0);
+  cap.front() = cap.back() = 0.0;
   for (size_t i = 1; i + 1 < n; ++i) {
     const double jump = (v[i] - v[i - 1]).cwiseAbs().maxCoeff();
-    if (jump > 0.0) u[i] = std::min(1.0, (1.0 - kRampShare) * max_accel * cycle_s / jump);
+    if (jump > 0.0) cap[i] = std::min(1.0, max_accel * cycle_s / jump);
   }
-  auto reach = [&](double from, double length) { return std::sqrt(from * from + 2.0 * alpha * length); };
-  for (size_t i = 0; i + 1 < n; ++i) u[i + 1] = std::min(u[i + 1], reach(u[i], tr.t_s[i + 1] - tr.t_s[i]));
-  for (size_t i = n - 1; i > 0; --i) u[i - 1] = std::min(u[i - 1], reach(u[i], tr.t_s[i] - tr.t_s[i - 1]));
-  // each segment: from u_a up at α to a peak, on at the peak, down at α to
-  // u_b — pieces of constant acceleration in time
-  struct Piece {
-    double t0, tau0, u0, accel;
-  };
-  std::vector<Piece> pieces;
-  double t = 0.0;
-  for (size_t i = 0; i + 1 < n; ++i) {
-    const double a = u[i], b = u[i + 1], L = tr.t_s[i + 1] - tr.t_s[i];
-    const double peak = std::max({a, b, std::min(1.0, std::sqrt(alpha * L + 0.5 * (a * a + b * b)))});
-    const double up = (peak * peak - a * a) / (2.0 * alpha), down = (peak * peak - b * b) / (2.0 * alpha);
-    const double on = std::max(0.0, L - up - down);
-    double tau = tr.t_s[i];
-    pieces.push_back({t, tau, a, alpha});
-    t += (peak - a) / alpha, tau += up;
-    if (on > 0.0) {
-      pieces.push_back({t, tau, peak, 0.0});
-      t += on / peak, tau += on;
-    }
-    pieces.push_back({t, tau, peak, -alpha});
-    t += (peak - b) / alpha;
-  }
-  const double total = t;
   const double T = tr.t_s.back();
-  const auto cycles = static_cast<size_t>(std::ceil(total / cycle_s - 1e-9));
   std::vector<JointVector> out;
-  out.reserve(cycles + 1);
-  size_t piece = 0, seg = 0;
-  for (size_t k = 0; k <= cycles; ++k) {
-    const double tk = static_cast<double>(k) * cycle_s;
-    while (piece + 1 < pieces.size() && pieces[piece + 1].t0 <= tk) ++piece;
-    const Piece& p = pieces[piece];
-    const double dt = std::max(0.0, tk - p.t0);
-    // a decelerating piece ends at its speed's floor: no further
-    const double run = p.accel < 0.0 ? std::min(dt, p.u0 / -p.accel) : dt;
-    const double s = k == cycles ? T : std::clamp(p.tau0 + p.u0 * run + 0.5 * p.accel * run * run, 0.0, T);
-    while (seg + 2 < n && tr.t_s[seg + 1] < s) ++seg;
-    const double f = (s - tr.t_s[seg]) / (tr.t_s[seg + 1] - tr.t_s[seg]);
-    out.push_back(tr.q_rad[seg] + std::clamp(f, 0.0, 1.0) * (tr.q_rad[seg + 1] - tr.q_rad[seg]));
+  std::vector<double> at;  // each setpoint's τ
+  for (int attempt = 0;; ++attempt) {
+    std::vector<double> u = cap;
+    auto reach = [&](double from, double length) { return std::sqrt(from * from + 2.0 * alpha * length); };
+    for (size_t i = 0; i + 1 < n; ++i) u[i + 1] = std::min(u[i + 1], reach(u[i], tr.t_s[i + 1] - tr.t_s[i]));
+    for (size_t i = n - 1; i > 0; --i) u[i - 1] = std::min(u[i - 1], reach(u[i], tr.t_s[i] - tr.t_s[i - 1]));
+    // each segment: from u_a up at α to a peak, on at the peak, down at α
+    // to u_b — pieces of constant acceleration in time
+    struct Piece {
+      double t0, tau0, u0, accel;
+    };
+    std::vector<Piece> pieces;
+    double t = 0.0;
+    for (size_t i = 0; i + 1 < n; ++i) {
+      const double a = u[i], b = u[i + 1], L = tr.t_s[i + 1] - tr.t_s[i];
+      const double peak = std::max({a, b, std::min(1.0, std::sqrt(alpha * L + 0.5 * (a * a + b * b)))});
+      const double up = (peak * peak - a * a) / (2.0 * alpha), down = (peak * peak - b * b) / (2.0 * alpha);
+      const double on = std::max(0.0, L - up - down);
+      double tau = tr.t_s[i];
+      pieces.push_back({t, tau, a, alpha});
+      t += (peak - a) / alpha, tau += up;
+      if (on > 0.0) {
+        pieces.push_back({t, tau, peak, 0.0});
+        t += on / peak, tau += on;
+      }
+      pieces.push_back({t, tau, peak, -alpha});
+      t += (peak - b) / alpha;
+    }
+    const auto cycles = static_cast<size_t>(std::ceil(t / cycle_s - 1e-9));
+    out.clear();
+    at.clear();
+    out.reserve(cycles + 1);
+    size_t piece = 0, seg = 0;
+    for (size_t k = 0; k <= cycles; ++k) {
+      const double tk = static_cast<double>(k) * cycle_s;
+      while (piece + 1 < pieces.size() && pieces[piece + 1].t0 <= tk) ++piece;
+      const Piece& p = pieces[piece];
+      const double dt = std::max(0.0, tk - p.t0);
+      // a decelerating piece ends at its speed's floor: no further
+      const double run = p.accel < 0.0 ? std::min(dt, p.u0 / -p.accel) : dt;
+      const double s = k == cycles ? T : std::clamp(p.tau0 + p.u0 * run + 0.5 * p.accel * run * run, 0.0, T);
+      while (seg + 2 < n && tr.t_s[seg + 1] < s) ++seg;
+      const double f = (s - tr.t_s[seg]) / (tr.t_s[seg + 1] - tr.t_s[seg]);
+      out.push_back(tr.q_rad[seg] + std::clamp(f, 0.0, 1.0) * (tr.q_rad[seg + 1] - tr.q_rad[seg]));
+      at.push_back(s);
+    }
+    // every cycle's change of step within the limit (from rest, to rest)?
+    const double limit = max_accel * cycle_s * cycle_s * (1.0 - 1e-9);
+    bool slowed = false;
+    for (size_t k = 0; k <= out.size() && attempt < 40; ++k) {
+      const JointVector step = k < out.size() ? JointVector(out[k] - out[k == 0 ? 0 : k - 1]) : JointVector::Zero();
+      const JointVector before = k >= 2 && k - 1 < out.size() ? JointVector(out[k - 1] - out[k - 2]) : JointVector::Zero();
+      if ((step - before).cwiseAbs().maxCoeff() <= limit) continue;
+      // the knots within the cycles about it
+      const double lo = at[k >= 2 ? k - 2 : 0], hi = at[std::min(k, out.size() - 1)];
+      for (size_t i = 1; i + 1 < n; ++i)
+        if (tr.t_s[i] >= lo && tr.t_s[i] <= hi && cap[i] > 0.0) cap[i] *= 0.7, slowed = true;
+    }
+    if (!slowed) break;  // within the limit (or past the tries: the supervisor's check refuses it)
   }
   return out;
 }

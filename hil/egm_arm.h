@@ -52,11 +52,13 @@ struct EgmLinkOptions {
 
 // The setpoints of a motion, one per cycle (radians): the trajectory's
 // joint path, linearly interpolated between knots, on the trajectory's own
-// clock slowed where it must be so that no joint changes speed faster than
-// `max_accel_rad_s2` — rising from rest and falling to rest, and through
-// each knot where the path turns (the path is the same; never faster than
-// its knots' times).  Throws std::invalid_argument naming the knot on a
-// trajectory whose times do not increase.
+// clock, slowed only where it must be so that no joint changes speed faster
+// than `max_accel_rad_s2` over a cycle: rising from rest and falling to
+// rest, and through a knot where the path turns more sharply than that
+// allows (the path is the same; never faster than its knots' times).  A
+// stream that still breaks the limit after the tries is the supervisor's to
+// refuse.  Throws std::invalid_argument naming the knot on a trajectory
+// whose times do not increase.
 std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& trajectory, double cycle_s, double max_accel_rad_s2);
 
 class EgmArm : public Arm {
