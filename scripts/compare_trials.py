@@ -8,7 +8,11 @@ its continuation with --start); a trial counts as complete where its
 `outcome` is `complete` (or, in records older than the outcome column,
 where `ok` is 1). Prints, per point, the 3-D RMS of the true relaxed
 crossing against the plan (the *_truth_3d_m columns) for each side over the
-trials both complete, the medians, and how many trials each side has.
+trials both complete, the medians, and how many trials each side has;
+then, per trial, how far apart the two sides' true crossings (against the
+plan, from the *_truth_{x,y,z}_m columns) are at each point and their RMS
+over the four — the same seed run two ways (e.g. the simulated backend and
+the bench's path on the simulated world) should land close.
 """
 import csv
 import math
@@ -50,6 +54,14 @@ def main():
         tot['B'] += rb * rb / 4
         print(f'{p:12s} {ra:8.3f} {rb:8.3f} {statistics.median(va):9.3f} {statistics.median(vb):9.3f}')
     print(f"{'all four':12s} {math.sqrt(tot['A']):8.3f} {math.sqrt(tot['B']):8.3f}")
+    print('per trial, A and B apart (um): ' + ' / '.join(POINTS) + ', RMS over the four')
+    every = []
+    for t in both:
+        apart = [math.dist([float(a[t][f'{p}_truth_{c}_m']) for c in 'xyz'], [float(b[t][f'{p}_truth_{c}_m']) for c in 'xyz']) * 1e6
+                 for p in POINTS]
+        every += [x * x for x in apart]
+        print(f"  trial {t}: " + ' / '.join(f'{x:.1f}' for x in apart) + f", RMS {rms(apart):.1f}")
+    print(f'  all: RMS {math.sqrt(sum(every) / len(every)):.1f} um')
     return 0
 
 
