@@ -12,6 +12,11 @@
 
 namespace octsuture::hil {
 
+namespace {
+constexpr double kPlantRestRad = 1e-12;  // a plant at rest: its servo on the reference, its joints still
+constexpr double kPlantHoldS = 0.4;      // or the reference unchanged this long (a load may keep it creeping)
+}  // namespace
+
 bool FakeEgmOptions::IsValid(std::string* why) const {
   auto bad = [&](const std::string& w) {
     *why = "fake-egm: " + w;
@@ -72,6 +77,8 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
   if (plant_) q_ = filtered_ = reference_ = plant_->Measured();
   JointVector servo = q_;  // the plant's reference: the filtered command, speed-clamped
   bool at_rest = true;
+  JointVector measured_before = q_, held_reference = reference_;
+  double held_since_s = 0.0;
   bool awaiting_reply = false;  // a message sent in the last cycle (lockstep)
   Clock::time_point wall = t0;  // the pace's clock (unpaced: advanced only at rest)
   for (long k = 0; !quit; ++k) {
@@ -150,7 +157,15 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
     if (plant_) {
       // the plant steps unless it rests at an unchanged reference
       const JointVector measured = plant_->Measured();
-      at_rest = (servo - reference_).cwiseAbs().maxCoeff() < 1e-9 && (measured - servo).cwiseAbs().maxCoeff() < 1e-7;
+      // (at rest: the servo's reference on the controller's and the joints
+      // still, to far below any encoder's resolution, so that a move ends at
+      // the same rest however it went; or the reference held so long that
+      // what still moves the joints is not the controller)
+      if (reference_ != held_reference) held_reference = reference_, held_since_s = t;
+      at_rest = ((servo - reference_).cwiseAbs().maxCoeff() < kPlantRestRad &&
+                 (measured - measured_before).cwiseAbs().maxCoeff() < kPlantRestRad) ||
+                t - held_since_s >= kPlantHoldS;
+      measured_before = measured;
       if (!at_rest && motors() == EgmMotors::kOn) plant_->Follow(servo, o_.cycle_s);
       const JointVector now = plant_->Measured();
       std::lock_guard<std::mutex> lock(mutex_);

@@ -125,6 +125,17 @@ void SimArm::Execute(const JointTrajectory& tr) {
     Step(q_ref, qd_ref);
   }
   offset_ = new_offset;
+  const double rest_end = end + opt_.rest_timeout_s;
+  // (held on at the last knot until the arm rests there)
+  for (double t = end; t < rest_end && !stop_ && !AtRest(tr.q_rad.back()); t += dt) Step(tr.q_rad.back(), JointVector::Zero());
+}
+
+bool SimArm::AtRest(const JointVector& q_ref) const {
+  const mjData* d = scene_->data();
+  const double tol = opt_.rest_tolerance_rad, v_tol = tol * opt_.servo_bandwidth_rad_s;
+  for (int i = 0; i < 6; ++i)
+    if (!(std::abs(d->qpos[i] - offset_[i] - q_ref[i]) < tol && std::abs(d->qvel[i]) < v_tol)) return false;
+  return true;
 }
 
 void SimArm::BeginStream(const JointVector& q_end, double duration_s) {

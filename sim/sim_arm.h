@@ -19,6 +19,12 @@ struct SimArmOptions {
   double repeatability_m = 10e-6;   // ISO 9283 pose repeatability at the flange; 0: none
   double servo_bandwidth_rad_s = 120.0;
   double settle_time_s = 0.1;       // held at the last knot before Execute returns
+  // then held on until the joints are within rest_tolerance_rad of the last
+  // knot and still (their speed under the tolerance times the servo's
+  // bandwidth), for at most rest_timeout_s: every move ends at the same rest
+  // whatever its course, as a controller's does that holds its reference
+  double rest_tolerance_rad = 1e-12;
+  double rest_timeout_s = 0.3;
   // the controller's following of the streamed path: the reference is the
   // path this much late, through a first-order low-pass of this time
   // constant (0: none); the arm lags a path at speed v by v (latency + τ)
@@ -62,6 +68,7 @@ class SimArm : public Arm {
  private:
   void Step(const JointVector& q_ref, const JointVector& qd_ref);
   void NewOffset(const JointVector& q);
+  bool AtRest(const JointVector& q_ref) const;
 
   Scene* scene_;
   const RobotModel* robot_;

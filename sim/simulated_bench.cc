@@ -6,6 +6,7 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
@@ -110,6 +111,8 @@ class SimulatedBench::LockedScanner : public OctScanner {
 
 namespace {
 
+constexpr double kWorldRestSpeed = 2.5e-10;  // rad/s: 1e-12 rad a 4 ms cycle
+
 std::string Number(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.17g", v);
@@ -136,6 +139,11 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedB
   const Workcell& w = world.workcell();
   hil::EgmLinkOptions l = hil::LinkOptionsFromScenario(s, o.log_path);
   l.local = hil::UdpEndpoint{0x7F000001u, 0};  // the loopback, a free port
+  // a motion ends where the world's arm is still to far below an encoder's
+  // resolution (the fake stops stepping the world there, as the simulated
+  // backend's arm ends its moves): the scans then see the arm where the
+  // simulated backend's do, however the two moves went
+  l.rest_speed_rad_s = std::min(l.rest_speed_rad_s, kWorldRestSpeed);
   link_ = std::make_unique<hil::EgmArm>(w.robot, l, hil::NominalTip(w));
   plant_ = std::make_unique<Plant>(world, mutex_);
   hil::PlantDescription arm;
