@@ -77,7 +77,7 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
   if (plant_) q_ = filtered_ = reference_ = plant_->Measured();
   JointVector servo = q_;  // the plant's reference: the filtered command, speed-clamped
   bool at_rest = true;
-  JointVector measured_before = q_, held_reference = reference_;
+  JointVector measured_before = q_, servo_before = servo, held_reference = reference_;
   double held_since_s = 0.0;
   bool awaiting_reply = false;  // a message sent in the last cycle (lockstep)
   Clock::time_point wall = t0;  // the pace's clock (unpaced: advanced only at rest)
@@ -157,15 +157,19 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
     if (plant_) {
       // the plant steps unless it rests at an unchanged reference
       const JointVector measured = plant_->Measured();
-      // (at rest: the servo's reference on the controller's and the joints
-      // still, to far below any encoder's resolution, so that a move ends at
-      // the same rest however it went; or the reference held so long that
-      // what still moves the joints is not the controller)
+      // (at rest: the servo's reference on the controller's and unchanged
+      // since the last cycle, and the joints still, to far below any
+      // encoder's resolution, so that a move ends at the same rest however it
+      // went, where a load may hold the joints off the reference; or the
+      // reference held so long that what still moves them is not the
+      // controller)
       if (reference_ != held_reference) held_reference = reference_, held_since_s = t;
       at_rest = ((servo - reference_).cwiseAbs().maxCoeff() < kPlantRestRad &&
+                 (servo - servo_before).cwiseAbs().maxCoeff() < kPlantRestRad &&
                  (measured - measured_before).cwiseAbs().maxCoeff() < kPlantRestRad) ||
                 t - held_since_s >= kPlantHoldS;
       measured_before = measured;
+      servo_before = servo;
       if (!at_rest && motors() == EgmMotors::kOn) plant_->Follow(servo, o_.cycle_s);
       const JointVector now = plant_->Measured();
       std::lock_guard<std::mutex> lock(mutex_);

@@ -155,12 +155,16 @@ TEST(FakeEgm, APlantIsSteppedUntilItRestsOrItsReferenceHasLongBeenHeld) {
     const char* name;
     double push;
     bool creeping;
+    double filter_s;  // the controller's low-pass (0: its servo is on each command at once)
   };
-  for (const Case& c : {Case{"free", 0.0, false}, Case{"loaded", 1e-7, false}, Case{"creeping", 1e-9, true}}) {
+  for (const Case& c : {Case{"free", 0.0, false, 0.008}, Case{"free-unfiltered", 0.0, false, 0.0},
+                        Case{"loaded", 1e-7, false, 0.008}, Case{"creeping", 1e-9, true, 0.008}}) {
     LoadedPlant plant(c.push, c.creeping);
     EgmLinkOptions l = TestLink();
     l.rest_speed_rad_s = 2.5e-10;
-    Bench b(c.name, {}, l, 1.0, &plant);
+    FakeEgmOptions f;
+    f.filter_tau_s = c.filter_s;
+    Bench b(c.name, f, l, 1.0, &plant);
     b.arm->Execute(Move(b.arm->JointPositions(), 0.1, 0.4));
     const double moved_s = plant.time_s();
     std::this_thread::sleep_for(std::chrono::milliseconds(400));  // 100 cycles at the wall clock's pace
