@@ -8,6 +8,7 @@
 #include <sstream>
 #include <stdexcept>
 
+#include "hil/detail.h"
 #include "hil/egm_stream.h"
 
 namespace octsuture::hil {
@@ -16,11 +17,7 @@ using Clock = std::chrono::steady_clock;
 
 namespace {
 double Seconds(Clock::duration d) { return std::chrono::duration<double>(d).count(); }
-std::string Number(double v) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g", v);
-  return b;
-}
+using detail::Number;
 
 JointVector ToRad(const std::array<double, 6>& deg) {
   JointVector q;

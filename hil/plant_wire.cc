@@ -16,6 +16,8 @@
 #include <stdexcept>
 #include <thread>
 
+#include "hil/detail.h"
+
 namespace octsuture::hil {
 namespace {
 
@@ -44,20 +46,8 @@ JointVector GetJoints(const uint8_t* p) {
 }
 bool KnownKind(uint8_t k) { return k >= 1 && k <= 3; }
 
-std::string Reason() { return std::strerror(errno); }
-std::string Seconds(double s) {
-  char b[32];
-  std::snprintf(b, sizeof b, "%g s", s);
-  return b;
-}
-
-sockaddr_in Sockaddr(const UdpEndpoint& e) {
-  sockaddr_in s{};
-  s.sin_family = AF_INET;
-  s.sin_addr.s_addr = htonl(e.address);
-  s.sin_port = htons(e.port);
-  return s;
-}
+std::string Reason() { return detail::ErrnoReason(); }
+std::string Seconds(double s) { return detail::Number(s) + " s"; }
 
 // waits up to timeout_s (negative: without end) for fd to be readable; false on timeout
 bool WaitReadable(int fd, double timeout_s) {
@@ -197,7 +187,7 @@ PlantServer::PlantServer(FakeEgmPlant& plant, const PlantDescription& limits, ui
   if (listen_fd_ < 0) throw std::runtime_error("the plant's wire: a TCP socket for " + local.ToString() + ": " + Reason());
   const int one = 1;
   ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
-  const sockaddr_in s = Sockaddr(local);
+  const sockaddr_in s = detail::ToSockaddr(local);
   if (::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&s), sizeof s) != 0 || ::listen(listen_fd_, 1) != 0) {
     const std::string why = Reason();
     ::close(listen_fd_);
@@ -275,7 +265,7 @@ std::string PlantServer::Serve(const std::atomic<bool>& quit, double accept_time
 RemotePlant::RemotePlant(const UdpEndpoint& arm, double connect_timeout_s, double reply_timeout_s)
     : arm_(arm), reply_timeout_s_(reply_timeout_s) {
   const auto deadline = std::chrono::steady_clock::now() + std::chrono::duration<double>(connect_timeout_s);
-  const sockaddr_in s = Sockaddr(arm);
+  const sockaddr_in s = detail::ToSockaddr(arm);
   for (;;) {
     fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
     if (fd_ < 0) throw std::runtime_error("the plant's wire: a TCP socket: " + Reason());

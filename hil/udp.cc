@@ -1,5 +1,6 @@
 #include "hil/udp.h"
 
+
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -13,6 +14,8 @@
 #include <cstring>
 #include <ctime>
 #include <stdexcept>
+
+#include "hil/detail.h"
 
 namespace octsuture::hil {
 
@@ -34,15 +37,9 @@ UdpEndpoint ParseUdpEndpoint(const std::string& host, int port, const std::strin
   return e;
 }
 
+using detail::ToSockaddr;
 namespace {
-sockaddr_in ToSockaddr(const UdpEndpoint& e) {
-  sockaddr_in s{};
-  s.sin_family = AF_INET;
-  s.sin_addr.s_addr = htonl(e.address);
-  s.sin_port = htons(e.port);
-  return s;
-}
-std::string Reason() { return std::strerror(errno); }
+std::string Reason() { return detail::ErrnoReason(); }
 }  // namespace
 
 UdpSocket::UdpSocket(const UdpEndpoint& local) {
