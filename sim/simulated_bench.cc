@@ -112,6 +112,7 @@ class SimulatedBench::LockedScanner : public OctScanner {
 namespace {
 
 constexpr double kWorldRestSpeed = 2.5e-10;  // rad/s: 1e-12 rad a 4 ms cycle
+constexpr double kWorldHoldMarginS = 0.05;   // beyond the fake's hold: its latency's cycles and more
 
 std::string Number(double v) {
   char b[32];
@@ -140,10 +141,13 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedB
   hil::EgmLinkOptions l = hil::LinkOptionsFromScenario(s, o.log_path);
   l.local = hil::UdpEndpoint{0x7F000001u, 0};  // the loopback, a free port
   // a motion ends where the world's arm is still to far below an encoder's
-  // resolution (the fake stops stepping the world there, as the simulated
-  // backend's arm ends its moves): the scans then see the arm where the
-  // simulated backend's do, however the two moves went
+  // resolution, and once the fake has stopped stepping the world (it does
+  // where the arm rests on its reference, or after holding a loaded arm
+  // kFakePlantHoldS, as the simulated backend's arm ends its moves): the
+  // scans then see the world as the simulated backend's do, however the two
+  // moves went, and nothing steps it while the procedure goes on
   l.rest_speed_rad_s = std::min(l.rest_speed_rad_s, kWorldRestSpeed);
+  l.settle_s = std::max(l.settle_s, hil::kFakePlantHoldS + kWorldHoldMarginS);
   link_ = std::make_unique<hil::EgmArm>(w.robot, l, hil::NominalTip(w));
   plant_ = std::make_unique<Plant>(world, mutex_);
   hil::PlantDescription arm;

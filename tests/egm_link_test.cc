@@ -5,6 +5,7 @@
 #include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <limits>
 #include <mutex>
 #include <thread>
@@ -144,12 +145,13 @@ class LoadedPlant : public FakeEgmPlant {
   double time_s_ = 0.0;
 };
 
-// The fake steps a plant only while it moves: still at its held reference
+// The fake steps a plant only while it moves: at rest on its held reference
 // it is not stepped again, so that a simulated world stands still between
-// motions as the simulated backend's does; a plant that never comes still
-// is stepped until the reference has been held 0.4 s (of the controller's
-// clock), then no longer.  A link that waits for the joints to be still to
-// 1e-12 rad a cycle (the simulated world's) returns only after that.
+// motions as the simulated backend's does; a plant that a load holds off its
+// reference, or keeps creeping, is stepped until the reference has been held
+// kFakePlantHoldS (of the controller's clock), then no longer.  A link that
+// waits for the joints to be still to 1e-12 rad a cycle for longer than that
+// (as on the simulated world) returns only once the stepping has ended.
 TEST(FakeEgm, APlantIsSteppedUntilItRestsOrItsReferenceHasLongBeenHeld) {
   struct Case {
     const char* name;
@@ -162,6 +164,7 @@ TEST(FakeEgm, APlantIsSteppedUntilItRestsOrItsReferenceHasLongBeenHeld) {
     LoadedPlant plant(c.push, c.creeping);
     EgmLinkOptions l = TestLink();
     l.rest_speed_rad_s = 2.5e-10;
+    l.settle_s = kFakePlantHoldS + 0.05;
     FakeEgmOptions f;
     f.filter_tau_s = c.filter_s;
     Bench b(c.name, f, l, 1.0, &plant);
@@ -169,13 +172,24 @@ TEST(FakeEgm, APlantIsSteppedUntilItRestsOrItsReferenceHasLongBeenHeld) {
     const double moved_s = plant.time_s();
     std::this_thread::sleep_for(std::chrono::milliseconds(400));  // 100 cycles at the wall clock's pace
     EXPECT_EQ(plant.time_s(), moved_s) << c.name << ": the plant was stepped after the motion's end";
-    if (!c.creeping) {
+    // how long the plant was stepped after the motion's setpoints (their
+    // 0.4 s and the ramps to and from rest; a setpoint a cycle)
+    const auto r = b.Records();
+    ASSERT_EQ(CountOf(r, CycleEvent::kDone), 1) << c.name;
+    uint32_t last = 0;
+    for (const CycleRecord& x : r)
+      if (x.event == CycleEvent::kCycle) last = std::max(last, x.count);
+    const double after_s = moved_s - (last + 1) * kCycle;
+    std::cout << c.name << ": stepped " << after_s << " s after the motion's setpoints\n";
+    if (c.push == 0.0) {
       // (still to 1e-12 a cycle, the servo on its reference to 1e-12: within a few of them of its rest)
-      EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1 + 2.0 * c.push)), 5e-12) << c.name;
-      EXPECT_LT(moved_s, 0.4 + 0.4) << c.name << ": came still, yet held on";
+      EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1)), 5e-12) << c.name;
+      EXPECT_LT(after_s, kFakePlantHoldS) << c.name << ": came to rest, yet was held on";
     } else {
-      EXPECT_GT(moved_s, 0.4 + 0.4) << "creeping: let go before its reference had been held 0.4 s";
-      EXPECT_LT(moved_s, 0.4 + 0.2 + 0.4 + 0.05) << "creeping: stepped on after its reference had been held 0.4 s";
+      if (!c.creeping) EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1 + 2.0 * c.push)), 5e-12) << c.name;
+      // (a few cycles either way: the first setpoint, where the plant already is, and the controller's latency)
+      EXPECT_GE(after_s, kFakePlantHoldS - 3 * kCycle) << c.name << ": let go before its reference had been held";
+      EXPECT_LE(after_s, kFakePlantHoldS + 3 * kCycle) << c.name << ": stepped on after its reference had been held";
     }
   }
 }
