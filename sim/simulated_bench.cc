@@ -12,6 +12,7 @@
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 #include "hil/bench.h"
@@ -82,8 +83,23 @@ class SimulatedBench::StreamingArm : public Arm {
       w_.arm().EndStream();
       throw;
     }
-    std::lock_guard<std::mutex> lock(m_);
-    w_.arm().EndStream();
+    JointVector rest;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      w_.arm().EndStream();  // (which puts an arm at rest exactly on its goal)
+      rest = w_.arm().JointPositions();
+    }
+    // the motion ends once the link reads the arm where the world holds it
+    // (in the controller's degrees), so that what the procedure reads next
+    // is the world as it now is, as on the simulated backend
+    for (int j = 0; j < 6; ++j) rest[j] = JointDegToRad(JointRadToDeg(rest[j]));
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    while (JointPositions() != rest) {
+      if (std::chrono::steady_clock::now() > give_up)
+        throw std::runtime_error("the simulated world: the EGM link does not read the world's arm at its rest in 2 s" +
+                                 bench_.FakeTrouble());
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   }
   void Stop() override { link_.Stop(); }
 

@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 
 #include "hil/cycle_log.h"
@@ -23,9 +24,10 @@ namespace {
 // difference from the simulated backend's, over the four (the bound)
 constexpr double kSameTrial_m = 20e-6;
 // one motion's end, over the bench's path (either fake) and on the simulated
-// backend: each rests within 1e-12 rad of the goal (the world's rest), so
-// they part by no more than twice that and a few roundings
-constexpr double kSameRest_rad = 1e-11;
+// backend: the arm at rest is put on its goal to the last bits that the
+// controller's degrees carry (a few roundings from the goal), the same bits
+// whichever moved it
+constexpr double kAtGoal_rad = 1e-14;
 
 TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
   Scenario s = octsuture::testing::ExactBench({});
@@ -77,8 +79,9 @@ TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
 
 // The same motion with the fake controller on a thread, as a process of its
 // own, and on the simulated backend's arm: the world's arm rests at the same
-// place, the motion's goal, whichever moved it (so that the scans after it
-// see the same world on either backend)
+// place to the last bit, the motion's goal, whichever moved it, and reads
+// the same in the controller's degrees (so that the scans after it see the
+// same world, and the procedure reads the same joints, on either backend)
 TEST(SimulatedBench, AMotionEndsAtTheSameRestOnEitherBackendWithEitherFake) {
   Scenario s = octsuture::testing::ExactBench({});
   s.backend = "hil";
@@ -106,13 +109,14 @@ TEST(SimulatedBench, AMotionEndsAtTheSameRestOnEitherBackendWithEitherFake) {
       world.arm().Execute(t);
     }
     end[k] = world.arm().JointPositions();
-    EXPECT_LT((end[k] - t.q_rad[1]).cwiseAbs().maxCoeff(), kSameRest_rad) << how[k];
+    EXPECT_LT((end[k] - t.q_rad[1]).cwiseAbs().maxCoeff(), kAtGoal_rad) << how[k];
+    for (int j = 0; j < 6; ++j) EXPECT_EQ(JointDegToRad(JointRadToDeg(end[k][j])), end[k][j]) << how[k] << ", joint " << j + 1;
   }
   for (int k = 1; k < 3; ++k) {
     std::cout << "the world's arm after the motion, " << how[k] << " against the fake on a thread: "
               << (end[k] - end[0]).cwiseAbs().maxCoeff() << " rad apart at most\n";
-    EXPECT_LT((end[k] - end[0]).cwiseAbs().maxCoeff(), kSameRest_rad)
-        << "thread " << end[0].transpose() << "\n" << how[k] << " " << end[k].transpose();
+    EXPECT_TRUE(end[k] == end[0]) << std::setprecision(17) << "thread " << end[0].transpose() << "\n"
+                                  << how[k] << " " << end[k].transpose();
   }
 }
 
