@@ -3,7 +3,7 @@
 # (GCC) into build-asan/, and run; any report fails the test that made it.
 #
 #   scripts/sanitize.sh           the fast tests of the core (the campaign files too) and the bench links (as CI runs them:
-#                                 a clean build of these takes about 3 min on 2 cores)
+#                                 a clean build of these takes about 2.5 min on 2 cores)
 #   scripts/sanitize.sh --unit    every fast test (ctest -L unit; with the calibration, perception and
 #                                 planning libraries: about 8 min to build on 2 cores)
 #   scripts/sanitize.sh --all     the whole suite (simulation tests included)
@@ -17,8 +17,11 @@ jobs="$(nproc 2>/dev/null || echo 2)"
 # allocated in one and freed in the other would go through two allocation
 # schemes; AddressSanitizer's malloc is 16-byte aligned on x86-64 too.
 # (Configured every time: a tree configured with other flags is rebuilt.)
-cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DOCTSUTURE_BUILD_BENCHMARKS=OFF \
-  "-DCMAKE_CXX_FLAGS=-fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1" \
+# -O1 (as AddressSanitizer's documentation suggests) and -g1 (line tables:
+# a report's stack names file and line), assertions on: about half the
+# compile time of -O2 -g.
+cmake -S "$root" -B "$build" -DCMAKE_BUILD_TYPE=None -DOCTSUTURE_BUILD_BENCHMARKS=OFF \
+  "-DCMAKE_CXX_FLAGS=-O1 -g1 -fsanitize=address,undefined -fno-sanitize-recover=undefined -fno-omit-frame-pointer -DEIGEN_MALLOC_ALREADY_ALIGNED=1" \
   "-DCMAKE_EXE_LINKER_FLAGS=-fsanitize=address,undefined" "-DCMAKE_SHARED_LINKER_FLAGS=-fsanitize=address,undefined" >/dev/null
 export ASAN_OPTIONS="detect_leaks=1:abort_on_error=1:strict_string_checks=1"
 export UBSAN_OPTIONS="print_stacktrace=1:halt_on_error=1"
