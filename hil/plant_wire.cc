@@ -46,7 +46,7 @@ JointVector GetJoints(const uint8_t* p) {
 }
 bool KnownKind(uint8_t k) { return k >= 1 && k <= 3; }
 
-std::string Reason() { return detail::ErrnoReason(); }
+using detail::ErrnoReason;
 std::string Seconds(double s) { return detail::Number(s) + " s"; }
 
 // waits up to timeout_s (negative: without end) for fd to be readable; false on timeout
@@ -57,7 +57,7 @@ bool WaitReadable(int fd, double timeout_s) {
     const int r = ::poll(&p, 1, ms);
     if (r > 0) return true;
     if (r == 0) return false;
-    if (errno != EINTR) throw std::runtime_error("the plant's wire: poll: " + Reason());
+    if (errno != EINTR) throw std::runtime_error("the plant's wire: poll: " + ErrnoReason());
   }
 }
 
@@ -77,7 +77,7 @@ bool ReadFrame(int fd, uint8_t* buf, size_t n, double timeout_s, const std::stri
     if (r < 0) {
       if (errno == EINTR) continue;
       if (errno == ECONNRESET) throw PlantWireClosed(what + ": the other side reset the connection");
-      throw std::runtime_error(what + ": " + Reason());
+      throw std::runtime_error(what + ": " + ErrnoReason());
     }
     got += static_cast<size_t>(r);
   }
@@ -91,7 +91,7 @@ void WriteFrame(int fd, const uint8_t* buf, size_t n, const std::string& what) {
     if (r < 0) {
       if (errno == EINTR) continue;
       if (errno == ECONNRESET || errno == EPIPE) throw PlantWireClosed(what + ": the other side closed the connection");
-      throw std::runtime_error(what + ": " + Reason());
+      throw std::runtime_error(what + ": " + ErrnoReason());
     }
     sent += static_cast<size_t>(r);
   }
@@ -184,12 +184,12 @@ PlantServer::PlantServer(FakeEgmPlant& plant, const PlantDescription& limits, ui
     : plant_(plant), limits_(limits) {
   listen_fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
   const UdpEndpoint local{0x7F000001u, port};
-  if (listen_fd_ < 0) throw std::runtime_error("the plant's wire: a TCP socket for " + local.ToString() + ": " + Reason());
+  if (listen_fd_ < 0) throw std::runtime_error("the plant's wire: a TCP socket for " + local.ToString() + ": " + ErrnoReason());
   const int one = 1;
   ::setsockopt(listen_fd_, SOL_SOCKET, SO_REUSEADDR, &one, sizeof one);
   const sockaddr_in s = detail::ToSockaddr(local);
   if (::bind(listen_fd_, reinterpret_cast<const sockaddr*>(&s), sizeof s) != 0 || ::listen(listen_fd_, 1) != 0) {
-    const std::string why = Reason();
+    const std::string why = ErrnoReason();
     ::close(listen_fd_);
     throw std::runtime_error("the plant's wire: cannot listen on " + local.ToString() + ": " + why);
   }
@@ -216,7 +216,7 @@ std::string PlantServer::Serve(const std::atomic<bool>& quit, double accept_time
     if (!WaitReadable(listen_fd_, std::min(left, 0.1))) continue;
     fd = ::accept4(listen_fd_, nullptr, nullptr, SOCK_CLOEXEC);
     if (fd < 0 && errno != EINTR && errno != EAGAIN && errno != ECONNABORTED)
-      throw std::runtime_error("the plant's wire: accept: " + Reason());
+      throw std::runtime_error("the plant's wire: accept: " + ErrnoReason());
   }
   NoDelay(fd);
   std::string ended;
@@ -268,9 +268,9 @@ RemotePlant::RemotePlant(const UdpEndpoint& arm, double connect_timeout_s, doubl
   const sockaddr_in s = detail::ToSockaddr(arm);
   for (;;) {
     fd_ = ::socket(AF_INET, SOCK_STREAM | SOCK_CLOEXEC, 0);
-    if (fd_ < 0) throw std::runtime_error("the plant's wire: a TCP socket: " + Reason());
+    if (fd_ < 0) throw std::runtime_error("the plant's wire: a TCP socket: " + ErrnoReason());
     if (::connect(fd_, reinterpret_cast<const sockaddr*>(&s), sizeof s) == 0) break;
-    const std::string why = Reason();
+    const std::string why = ErrnoReason();
     ::close(fd_);
     fd_ = -1;
     if (std::chrono::steady_clock::now() >= deadline)

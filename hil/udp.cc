@@ -1,6 +1,5 @@
 #include "hil/udp.h"
 
-
 #include <arpa/inet.h>
 #include <netinet/in.h>
 #include <poll.h>
@@ -37,17 +36,15 @@ UdpEndpoint ParseUdpEndpoint(const std::string& host, int port, const std::strin
   return e;
 }
 
+using detail::ErrnoReason;
 using detail::ToSockaddr;
-namespace {
-std::string Reason() { return detail::ErrnoReason(); }
-}  // namespace
 
 UdpSocket::UdpSocket(const UdpEndpoint& local) {
   fd_ = ::socket(AF_INET, SOCK_DGRAM | SOCK_CLOEXEC, 0);
-  if (fd_ < 0) throw std::runtime_error("UDP socket for " + local.ToString() + ": " + Reason());
+  if (fd_ < 0) throw std::runtime_error("UDP socket for " + local.ToString() + ": " + ErrnoReason());
   const sockaddr_in s = ToSockaddr(local);
   if (::bind(fd_, reinterpret_cast<const sockaddr*>(&s), sizeof s) != 0) {
-    const std::string why = Reason();
+    const std::string why = ErrnoReason();
     ::close(fd_);
     throw std::runtime_error("UDP: cannot bind " + local.ToString() + ": " + why);
   }
@@ -68,14 +65,14 @@ long UdpSocket::Receive(uint8_t* buf, size_t capacity, double timeout_s, UdpEndp
   for (;;) {
     const int r = ::ppoll(&p, 1, &ts, nullptr);
     if (r < 0 && errno == EINTR) continue;  // (the wait starts over: a signal is rare here)
-    if (r < 0) throw std::runtime_error("UDP port " + std::to_string(port_) + ": waiting for a datagram: " + Reason());
+    if (r < 0) throw std::runtime_error("UDP port " + std::to_string(port_) + ": waiting for a datagram: " + ErrnoReason());
     if (r == 0) return -1;
     break;
   }
   sockaddr_in s{};
   socklen_t len = sizeof s;
   const ssize_t n = ::recvfrom(fd_, buf, capacity, MSG_TRUNC, reinterpret_cast<sockaddr*>(&s), &len);
-  if (n < 0) throw std::runtime_error("UDP port " + std::to_string(port_) + ": receiving: " + Reason());
+  if (n < 0) throw std::runtime_error("UDP port " + std::to_string(port_) + ": receiving: " + ErrnoReason());
   if (from) {
     from->address = ntohl(s.sin_addr.s_addr);
     from->port = ntohs(s.sin_port);
@@ -88,7 +85,7 @@ void UdpSocket::SendTo(const uint8_t* data, size_t size, const UdpEndpoint& to) 
   const ssize_t n = ::sendto(fd_, data, size, 0, reinterpret_cast<const sockaddr*>(&s), sizeof s);
   if (n < 0 || static_cast<size_t>(n) != size)
     throw std::runtime_error("UDP: sending " + std::to_string(size) + " bytes to " + to.ToString() + ": " +
-                             (n < 0 ? Reason() : "sent in part"));
+                             (n < 0 ? ErrnoReason() : "sent in part"));
 }
 
 bool TryRealtimeScheduling(int priority) {

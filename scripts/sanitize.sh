@@ -3,7 +3,7 @@
 # (GCC) into build-asan/, and run; any report fails the test that made it.
 #
 #   scripts/sanitize.sh           the fast tests of the core (the campaign files too) and the bench links (as CI runs them:
-#                                 a clean build of these takes about 2.5 min on 2 cores)
+#                                 a clean build and run of these take about 3 min on 2 cores)
 #   scripts/sanitize.sh --unit    every fast test (ctest -L unit; with the calibration, perception and
 #                                 planning libraries: about 8 min to build on 2 cores)
 #   scripts/sanitize.sh --all     the whole suite (simulation tests included)
