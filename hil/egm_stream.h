@@ -7,6 +7,7 @@ namespace octsuture::hil {
 
 constexpr double kEgmCycle_s = 0.004;  // EGM's default sensor cycle (ABB Application manual – EGM)
 
+// (the core's JointRadToDeg / JointDegToRad, which the simulated world shares)
 double RadToEgmDeg(double rad);
 double EgmDegToRad(double deg);
 double MToEgmMm(double m);

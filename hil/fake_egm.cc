@@ -12,6 +12,10 @@
 
 namespace octsuture::hil {
 
+namespace {
+constexpr double kPlantRestRad = 1e-12;  // a plant at rest: its servo on the reference, its joints on it and still
+}  // namespace
+
 bool FakeEgmOptions::IsValid(std::string* why) const {
   auto bad = [&](const std::string& w) {
     *why = "fake-egm: " + w;
@@ -72,13 +76,18 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
   if (plant_) q_ = filtered_ = reference_ = plant_->Measured();
   JointVector servo = q_;  // the plant's reference: the filtered command, speed-clamped
   bool at_rest = true;
+  JointVector measured_before = q_, held_reference = reference_;
+  double held_since_s = 0.0;
+  // unpaced, the cycles keep the plant's pace until the reference has been
+  // held kFakePlantHoldS, whether or not the plant has come to rest
+  bool held_long = true;
   bool awaiting_reply = false;  // a message sent in the last cycle (lockstep)
   Clock::time_point wall = t0;  // the pace's clock (unpaced: advanced only at rest)
   for (long k = 0; !quit; ++k) {
     const double t = static_cast<double>(k) * o_.cycle_s;
     if (o_.duration_s > 0.0 && t > o_.duration_s) break;
     const double jitter = o_.jitter_s > 0.0 ? (2.0 * u01(rng) - 1.0) * o_.jitter_s : 0.0;
-    if (!(plant_ && unpaced_) || at_rest) {
+    if (!(plant_ && unpaced_) || held_long) {
       wall = std::max(wall + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(o_.cycle_s)),
                       plant_ && unpaced_ ? Clock::now() : wall);
       std::this_thread::sleep_until(wall + std::chrono::duration_cast<Clock::duration>(std::chrono::duration<double>(jitter)));
@@ -150,7 +159,17 @@ void FakeEgmController::Run(const std::atomic<bool>& quit) {
     if (plant_) {
       // the plant steps unless it rests at an unchanged reference
       const JointVector measured = plant_->Measured();
-      at_rest = (servo - reference_).cwiseAbs().maxCoeff() < 1e-9 && (measured - servo).cwiseAbs().maxCoeff() < 1e-7;
+      // (at rest: the servo's reference on the controller's, the joints on
+      // it and still, to far below any encoder's resolution, so that a move
+      // ends at the same rest however it went; or, where a load holds the
+      // joints off it or keeps them creeping, the reference unchanged for
+      // kFakePlantHoldS, as the simulated backend's arm holds its last knot)
+      if (reference_ != held_reference) held_reference = reference_, held_since_s = t;
+      held_long = t - held_since_s >= kFakePlantHoldS;
+      at_rest = held_long || ((servo - reference_).cwiseAbs().maxCoeff() < kPlantRestRad &&
+                              (measured - servo).cwiseAbs().maxCoeff() < kPlantRestRad &&
+                              (measured - measured_before).cwiseAbs().maxCoeff() < kPlantRestRad);
+      measured_before = measured;
       if (!at_rest && motors() == EgmMotors::kOn) plant_->Follow(servo, o_.cycle_s);
       const JointVector now = plant_->Measured();
       std::lock_guard<std::mutex> lock(mutex_);

@@ -48,6 +48,13 @@ struct FakeEgmOptions {
   bool IsValid(std::string* why) const;  // false with *why naming the option
 };
 
+// A plant (below) is stepped until its joints rest on the reference, or
+// until the reference has been unchanged this long (s of the controller's
+// clock), whichever comes first; then it is left alone until the reference
+// changes.  A link that must see the plant no longer stepped when a motion
+// ends waits at least this long after it.
+constexpr double kFakePlantHoldS = 0.4;
+
 // What the fake controller moves, where not its own model of the arm: a
 // plant stepped each cycle toward the controller's reference (the
 // simulated world's arm, so that a whole trial runs over real UDP).

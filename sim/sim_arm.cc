@@ -9,8 +9,34 @@
 
 namespace octsuture::sim {
 
+namespace {
+
+// The joint position nearest `qpos` (within 64 ulps either way) whose
+// reading, qpos − offset, survives the trip to degrees and back unchanged:
+// where a resting arm is put, so that the bench's link, which reads the
+// joints in degrees, reads the bits the simulated backend reads.
+double ReadableRest(double qpos, double offset) {
+  double up = qpos, down = qpos;
+  for (int k = 0; k <= 64; ++k) {
+    for (const double c : {up, down}) {
+      const double x = c - offset;
+      if (JointDegToRad(JointRadToDeg(x)) == x) return c;
+    }
+    up = std::nextafter(up, HUGE_VAL);
+    down = std::nextafter(down, -HUGE_VAL);
+  }
+  return qpos;
+}
+
+}  // namespace
+
 SimArm::SimArm(Scene* scene, const RobotModel& robot, const CollisionChecker* checker, const SimArmOptions& options)
-    : scene_(scene), robot_(&robot), checker_(checker), opt_(options), rng_(options.seed ^ 0x2545f4914f6cdd1dULL) {}
+    : scene_(scene), robot_(&robot), checker_(checker), opt_(options), rng_(options.seed ^ 0x2545f4914f6cdd1dULL) {
+  // the arm as placed, at its nearest readable joints (still)
+  mjData* d = scene_->data();
+  for (int i = 0; i < 6; ++i) d->qpos[i] = ReadableRest(d->qpos[i], 0.0), d->qvel[i] = 0.0;
+  mj_forward(scene_->model(), d);
+}
 
 JointVector SimArm::JointPositions() { return scene_->JointPositions() - offset_; }
 
@@ -125,6 +151,27 @@ void SimArm::Execute(const JointTrajectory& tr) {
     Step(q_ref, qd_ref);
   }
   offset_ = new_offset;
+  const double rest_end = end + opt_.rest_timeout_s;
+  // (held on at the last knot until the arm rests there)
+  for (double t = end; t < rest_end && !stop_ && !AtRest(tr.q_rad.back()); t += dt) Step(tr.q_rad.back(), JointVector::Zero());
+  if (!stop_) SnapToRest(tr.q_rad.back());
+}
+
+void SimArm::SnapToRest(const JointVector& q_goal) {
+  mjData* d = scene_->data();
+  for (int i = 0; i < 6; ++i)
+    if (!(std::abs(d->qpos[i] - offset_[i] - q_goal[i]) < opt_.snap_tolerance_rad && std::abs(d->qvel[i]) < opt_.snap_speed_rad_s))
+      return;
+  for (int i = 0; i < 6; ++i) d->qpos[i] = ReadableRest(q_goal[i] + offset_[i], offset_[i]), d->qvel[i] = 0.0;
+  mj_forward(scene_->model(), d);
+}
+
+bool SimArm::AtRest(const JointVector& q_ref) const {
+  const mjData* d = scene_->data();
+  const double tol = opt_.rest_tolerance_rad, v_tol = tol * opt_.servo_bandwidth_rad_s;
+  for (int i = 0; i < 6; ++i)
+    if (!(std::abs(d->qpos[i] - offset_[i] - q_ref[i]) < tol && std::abs(d->qvel[i]) < v_tol)) return false;
+  return true;
 }
 
 void SimArm::BeginStream(const JointVector& q_end, double duration_s) {
@@ -134,6 +181,7 @@ void SimArm::BeginStream(const JointVector& q_end, double duration_s) {
   stream_from_ = offset_;
   NewOffset(q_end);
   stream_to_ = offset_;
+  stream_goal_ = q_end;
   offset_ = stream_from_;
   stream_t_ = 0.0;
   stream_T_ = std::max(0.0, duration_s);
@@ -153,7 +201,10 @@ void SimArm::Follow(const JointVector& q_ref, const JointVector& qd_ref, double 
 }
 
 void SimArm::EndStream() {
-  if (streaming_) offset_ = stream_to_;
+  if (streaming_) {
+    offset_ = stream_to_;
+    SnapToRest(stream_goal_);
+  }
   streaming_ = false;
 }
 

@@ -6,11 +6,13 @@
 #include <sys/wait.h>
 #include <unistd.h>
 
+#include <algorithm>
 #include <chrono>
 #include <cstdio>
 #include <cstring>
 #include <iostream>
 #include <stdexcept>
+#include <thread>
 #include <vector>
 
 #include "hil/bench.h"
@@ -81,8 +83,23 @@ class SimulatedBench::StreamingArm : public Arm {
       w_.arm().EndStream();
       throw;
     }
-    std::lock_guard<std::mutex> lock(m_);
-    w_.arm().EndStream();
+    JointVector rest;
+    {
+      std::lock_guard<std::mutex> lock(m_);
+      w_.arm().EndStream();  // (which puts an arm at rest exactly on its goal)
+      rest = w_.arm().JointPositions();
+    }
+    // the motion ends once the link reads the arm where the world holds it
+    // (in the controller's degrees), so that what the procedure reads next
+    // is the world as it now is, as on the simulated backend
+    for (int j = 0; j < 6; ++j) rest[j] = JointDegToRad(JointRadToDeg(rest[j]));
+    const auto give_up = std::chrono::steady_clock::now() + std::chrono::seconds(2);
+    while (JointPositions() != rest) {
+      if (std::chrono::steady_clock::now() > give_up)
+        throw std::runtime_error("the simulated world: the EGM link does not read the world's arm at its rest in 2 s" +
+                                 bench_.FakeTrouble());
+      std::this_thread::sleep_for(std::chrono::milliseconds(1));
+    }
   }
   void Stop() override { link_.Stop(); }
 
@@ -110,6 +127,9 @@ class SimulatedBench::LockedScanner : public OctScanner {
 
 namespace {
 
+constexpr double kWorldRestSpeed = 2.5e-10;  // rad/s: 1e-12 rad a 4 ms cycle
+constexpr double kWorldHoldMarginS = 0.05;   // beyond the fake's hold: its latency's cycles and more
+
 std::string Number(double v) {
   char b[32];
   std::snprintf(b, sizeof b, "%.17g", v);
@@ -136,6 +156,14 @@ SimulatedBench::SimulatedBench(World& world, const Scenario& s, const SimulatedB
   const Workcell& w = world.workcell();
   hil::EgmLinkOptions l = hil::LinkOptionsFromScenario(s, o.log_path);
   l.local = hil::UdpEndpoint{0x7F000001u, 0};  // the loopback, a free port
+  // a motion ends where the world's arm is still to far below an encoder's
+  // resolution, and once the fake has stopped stepping the world (it does
+  // where the arm rests on its reference, or after holding a loaded arm
+  // kFakePlantHoldS, as the simulated backend's arm ends its moves): the
+  // scans then see the world as the simulated backend's do, however the two
+  // moves went, and nothing steps it while the procedure goes on
+  l.rest_speed_rad_s = std::min(l.rest_speed_rad_s, kWorldRestSpeed);
+  l.settle_s = std::max(l.settle_s, hil::kFakePlantHoldS + kWorldHoldMarginS);
   link_ = std::make_unique<hil::EgmArm>(w.robot, l, hil::NominalTip(w));
   plant_ = std::make_unique<Plant>(world, mutex_);
   hil::PlantDescription arm;

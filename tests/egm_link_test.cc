@@ -2,9 +2,12 @@
 // motion completes, and each fault ends in a safe stop that the cycle log
 // explains.
 #include <atomic>
+#include <chrono>
 #include <cmath>
 #include <filesystem>
+#include <iostream>
 #include <limits>
+#include <mutex>
 #include <thread>
 
 #include <gtest/gtest.h>
@@ -43,7 +46,9 @@ EgmLinkOptions TestLink() {
 
 struct Bench {
   // the controller's joints as fast as the URDF says, times speed_scale
-  explicit Bench(const std::string& name, FakeEgmOptions f = {}, EgmLinkOptions l = TestLink(), double speed_scale = 1.0)
+  // (plant: what the fake moves instead of its own model, unpaced)
+  explicit Bench(const std::string& name, FakeEgmOptions f = {}, EgmLinkOptions l = TestLink(), double speed_scale = 1.0,
+                 FakeEgmPlant* plant = nullptr)
       : model(RobotModel::FromUrdfFile(testing::DefaultUrdf())) {
     log = std::string(OCTSUTURE_BINARY_DIR) + "/egm_link_" + name + ".log";
     std::filesystem::remove(log);
@@ -57,6 +62,7 @@ struct Bench {
       f.max_speed_rad_s[j] = model.limits()[j].max_speed_rad_s * speed_scale;
     }
     fake = std::make_unique<FakeEgmController>(f);
+    if (plant) fake->SetPlant(plant, true);
     thread = std::thread([this] { fake->Run(quit); });
   }
   ~Bench() { Close(); }
@@ -106,6 +112,86 @@ TEST(EgmLink, StreamingAMotionReachesItsEnd) {
   EXPECT_EQ(CountOf(r, CycleEvent::kDone), 1);
   EXPECT_EQ(CountOf(r, CycleEvent::kRefused) + CountOf(r, CycleEvent::kWatchdog), 0);
   EXPECT_GT(CountOf(r, CycleEvent::kCycle), 0.6 / kCycle);
+}
+
+// a plant that goes half-way to its reference each cycle, and that a load
+// pushes on in joint 1: by `push_rad` a cycle (it comes still 2 · push_rad
+// off its reference, as the arm does with the needle held in tissue), or
+// creeping, by `push_rad` more each cycle (it never comes still)
+class LoadedPlant : public FakeEgmPlant {
+ public:
+  LoadedPlant(double push_rad, bool creeping) : push_(push_rad), creeping_(creeping) {}
+  JointVector Measured() override {
+    std::lock_guard<std::mutex> lock(m_);
+    return q_;
+  }
+  void Follow(const JointVector& reference, double dt) override {
+    std::lock_guard<std::mutex> lock(m_);
+    q_ += 0.5 * (reference - q_);
+    q_[0] += creeping_ ? push_ * ++cycles_ : push_;
+    time_s_ += dt;
+  }
+  double time_s() {
+    std::lock_guard<std::mutex> lock(m_);
+    return time_s_;
+  }
+
+ private:
+  std::mutex m_;
+  JointVector q_ = kStart;
+  double push_;
+  bool creeping_;
+  long cycles_ = 0;
+  double time_s_ = 0.0;
+};
+
+// The fake steps a plant only while it moves: at rest on its held reference
+// it is not stepped again, so that a simulated world stands still between
+// motions as the simulated backend's does; a plant that a load holds off its
+// reference, or keeps creeping, is stepped until the reference has been held
+// kFakePlantHoldS (of the controller's clock), then no longer.  A link that
+// waits for the joints to be still to 1e-12 rad a cycle for longer than that
+// (as on the simulated world) returns only once the stepping has ended.
+TEST(FakeEgm, APlantIsSteppedUntilItRestsOrItsReferenceHasLongBeenHeld) {
+  struct Case {
+    const char* name;
+    double push;
+    bool creeping;
+    double filter_s;  // the controller's low-pass (0: its servo is on each command at once)
+  };
+  for (const Case& c : {Case{"free", 0.0, false, 0.008}, Case{"free-unfiltered", 0.0, false, 0.0},
+                        Case{"loaded", 1e-7, false, 0.008}, Case{"creeping", 1e-9, true, 0.008}}) {
+    LoadedPlant plant(c.push, c.creeping);
+    EgmLinkOptions l = TestLink();
+    l.rest_speed_rad_s = 2.5e-10;
+    l.settle_s = kFakePlantHoldS + 0.05;
+    FakeEgmOptions f;
+    f.filter_tau_s = c.filter_s;
+    Bench b(c.name, f, l, 1.0, &plant);
+    b.arm->Execute(Move(b.arm->JointPositions(), 0.1, 0.4));
+    const double moved_s = plant.time_s();
+    std::this_thread::sleep_for(std::chrono::milliseconds(400));  // 100 cycles at the wall clock's pace
+    EXPECT_EQ(plant.time_s(), moved_s) << c.name << ": the plant was stepped after the motion's end";
+    // how long the plant was stepped after the motion's setpoints (their
+    // 0.4 s and the ramps to and from rest; a setpoint a cycle)
+    const auto r = b.Records();
+    ASSERT_EQ(CountOf(r, CycleEvent::kDone), 1) << c.name;
+    uint32_t last = 0;
+    for (const CycleRecord& x : r)
+      if (x.event == CycleEvent::kCycle) last = std::max(last, x.count);
+    const double after_s = moved_s - (last + 1) * kCycle;
+    std::cout << c.name << ": stepped " << after_s << " s after the motion's setpoints\n";
+    if (c.push == 0.0) {
+      // (still to 1e-12 a cycle, the servo on its reference to 1e-12: within a few of them of its rest)
+      EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1)), 5e-12) << c.name;
+      EXPECT_LT(after_s, kFakePlantHoldS) << c.name << ": came to rest, yet was held on";
+    } else {
+      if (!c.creeping) EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1 + 2.0 * c.push)), 5e-12) << c.name;
+      // (a few cycles either way: the first setpoint, where the plant already is, and the controller's latency)
+      EXPECT_GE(after_s, kFakePlantHoldS - 3 * kCycle) << c.name << ": let go before its reference had been held";
+      EXPECT_LE(after_s, kFakePlantHoldS + 3 * kCycle) << c.name << ": stepped on after its reference had been held";
+    }
+  }
 }
 
 TEST(EgmLink, FivePercentLossAndTwoMillisecondsOfJitterStillComplete) {

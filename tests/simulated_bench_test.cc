@@ -9,6 +9,7 @@
 #include <cmath>
 #include <filesystem>
 #include <fstream>
+#include <iomanip>
 #include <iostream>
 
 #include "hil/cycle_log.h"
@@ -22,9 +23,11 @@ namespace {
 // the four points' true crossings against the plan: the bench path's RMS
 // difference from the simulated backend's, over the four (the bound)
 constexpr double kSameTrial_m = 20e-6;
-// the two fakes' ends of one motion: a settled arm (hil.egm.rest_speed_rad_s
-// 1 mrad/s) moves less than this in the settle's 0.1 s
-constexpr double kSameMotion_rad = 1e-4;
+// one motion's end, over the bench's path (either fake) and on the simulated
+// backend: the arm at rest is put on its goal to the last bits that the
+// controller's degrees carry (a few roundings from the goal), the same bits
+// whichever moved it
+constexpr double kAtGoal_rad = 1e-14;
 
 TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
   Scenario s = octsuture::testing::ExactBench({});
@@ -74,38 +77,47 @@ TEST(SimulatedBench, AWholeTrialOverTheBenchPathMatchesTheSimulatedBackend) {
   EXPECT_NE(said.find("moving the simulated world's arm at 127.0.0.1:"), std::string::npos) << said;
 }
 
-// The same motion with the fake controller on a thread and as a process of
-// its own: the world's arm steps through the same references, so it ends
-// where the thread's does (to within the steps of a settled arm, which run
-// at the wall clock's pace after the motion's end), and at the motion's goal
-TEST(SimulatedBench, TheFakeInItsOwnProcessMovesTheWorldsArmAsTheThreadDoes) {
+// The same motion with the fake controller on a thread, as a process of its
+// own, and on the simulated backend's arm: the world's arm rests at the same
+// place to the last bit, the motion's goal, whichever moved it, and reads
+// the same in the controller's degrees (so that the scans after it see the
+// same world, and the procedure reads the same joints, on either backend)
+TEST(SimulatedBench, AMotionEndsAtTheSameRestOnEitherBackendWithEitherFake) {
   Scenario s = octsuture::testing::ExactBench({});
   s.backend = "hil";
   s.hil.world = "simulated";
   s.hil.safety.watchdog_s = 30.0;
-  JointVector end[2];
-  for (int k = 0; k < 2; ++k) {
-    s.hil.egm.fake = k == 0 ? "thread" : "process";
+  const char* how[3] = {"thread", "process", "the simulated backend"};
+  JointVector end[3];
+  for (int k = 0; k < 3; ++k) {
     WorldOptions wo;
     wo.tissue_placed = false;
     World world(s, "(test)", wo);
-    SimulatedBenchOptions o;
-    o.fake_program = OCTSUTURE_CLI;
-    SimulatedBench bench(world, s, o);
-    const JointVector q0 = bench.arm().JointPositions();
     JointTrajectory t;
     t.t_s = {0.0, 0.4};
-    t.q_rad = {q0, q0};
+    t.q_rad = {world.arm().JointPositions(), world.arm().JointPositions()};
     t.q_rad[1][0] += 0.05;
     t.q_rad[1][4] -= 0.05;
-    bench.arm().Execute(t);
+    if (k < 2) {
+      s.hil.egm.fake = how[k];
+      SimulatedBenchOptions o;
+      o.fake_program = OCTSUTURE_CLI;
+      SimulatedBench bench(world, s, o);
+      bench.arm().Execute(t);
+      EXPECT_EQ(bench.FakeTrouble(), "") << how[k];
+    } else {
+      world.arm().Execute(t);
+    }
     end[k] = world.arm().JointPositions();
-    EXPECT_LT((end[k] - t.q_rad[1]).cwiseAbs().maxCoeff(), 1e-3) << s.hil.egm.fake;
-    EXPECT_EQ(bench.FakeTrouble(), "") << s.hil.egm.fake;
+    EXPECT_LT((end[k] - t.q_rad[1]).cwiseAbs().maxCoeff(), kAtGoal_rad) << how[k];
+    for (int j = 0; j < 6; ++j) EXPECT_EQ(JointDegToRad(JointRadToDeg(end[k][j])), end[k][j]) << how[k] << ", joint " << j + 1;
   }
-  std::cout << "the world's arm after the motion, process against thread: " << (end[1] - end[0]).cwiseAbs().maxCoeff()
-            << " rad apart at most\n";
-  EXPECT_LT((end[1] - end[0]).cwiseAbs().maxCoeff(), kSameMotion_rad) << "thread " << end[0].transpose() << "\nprocess " << end[1].transpose();
+  for (int k = 1; k < 3; ++k) {
+    std::cout << "the world's arm after the motion, " << how[k] << " against the fake on a thread: "
+              << (end[k] - end[0]).cwiseAbs().maxCoeff() << " rad apart at most\n";
+    EXPECT_TRUE(end[k] == end[0]) << std::setprecision(17) << "thread " << end[0].transpose() << "\n"
+                                  << how[k] << " " << end[k].transpose();
+  }
 }
 
 // a fake controller's process that ends at once: the link's error names it

@@ -2,6 +2,7 @@
 // Implementations: the simulated arm (sim/) and the ABB EGM link (hil/).
 #pragma once
 
+#include <numbers>
 #include <vector>
 
 #include "octsuture/kinematics/robot_model.h"
@@ -14,6 +15,13 @@ struct JointTrajectory {
   std::vector<double> t_s;
   std::vector<JointVector> q_rad;
 };
+
+// A joint angle in degrees and back, as a controller's interface carries
+// joints (EGM's): the one conversion the bench's link and the simulated
+// world share, so that a reading that survives the trip is the same bits on
+// either backend.
+inline double JointRadToDeg(double rad) { return rad * 180.0 / std::numbers::pi; }
+inline double JointDegToRad(double deg) { return deg * std::numbers::pi / 180.0; }
 
 class Arm {
  public:
