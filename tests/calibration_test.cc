@@ -1,7 +1,10 @@
 // The calibration solver on synthetic views with known X_EN and X_WO.
+#include <algorithm>
 #include <cmath>
+#include <iostream>
 #include <random>
 
+#include <Eigen/Eigenvalues>
 #include <gtest/gtest.h>
 
 #include "octsuture/calibration/calibration.h"
@@ -152,6 +155,90 @@ TEST(Calibration, RefusesTooFewDegenerateAndNonFiniteViews) {
     EXPECT_FALSE(r.ok);
     EXPECT_NE(r.message.find("view 4"), std::string::npos) << r.message;
   }
+}
+
+// Two views a turn θ about a apart: the grasp's translation along a is not
+// told from the scanner's at all, across it by 1 − cos θ (I − aaᵀ exactly);
+// a rotation common to every view, on either side, changes nothing.
+TEST(TranslationInformation, TwoViewsAreBlindAlongTheirTurnsAxis) {
+  constexpr double kTol = 1e-12;
+  const Eigen::Vector3d a = Eigen::Vector3d(1.0, -2.0, 0.5).normalized();
+  const double theta = 0.3;
+  const Eigen::Matrix3d A = ExpSO3(Eigen::Vector3d(0.4, 1.1, -0.7)), B = ExpSO3(Eigen::Vector3d(-2.0, 0.3, 0.9));
+  const Eigen::Matrix3d Q = Eigen::AngleAxisd(theta, a).toRotationMatrix();
+  const Eigen::Matrix3d expected = (1.0 - std::cos(theta)) * (Eigen::Matrix3d::Identity() - a * a.transpose());
+  EXPECT_LT((TranslationInformation({Eigen::Matrix3d::Identity(), Q}) - expected).norm(), kTol);
+  EXPECT_LT((TranslationInformation({A, A * Q}) - expected).norm(), kTol);
+  // turned on the right, the information turns with it: Bᵀ (…) B
+  EXPECT_LT((TranslationInformation({B, Q * B}) - B.transpose() * expected * B).norm(), kTol);
+  EXPECT_TRUE(std::isinf(TranslationMagnification({A, A * Q})));
+  // a third view about the same axis: still blind along it
+  EXPECT_TRUE(std::isinf(TranslationMagnification({A, A * Q, A * Q * Q})));
+  EXPECT_LT((TranslationInformation({A, A * Q, A * Q * Q}) * a).norm(), kTol);
+  // a third turned about another axis sees it
+  EXPECT_TRUE(std::isfinite(TranslationMagnification({A, A * Q, A * Eigen::AngleAxisd(theta, a.unitOrthogonal())})));
+  EXPECT_TRUE(TranslationInformation({}).isZero());
+}
+
+// With the views' rotations exact and their translations off by σ per axis,
+// the solver's grasp translation errs along the information's weakest
+// direction by σ · TranslationMagnification (RMS over the draws, within the
+// statistics of 400 draws: a relative standard error of about 4 %).
+TEST(TranslationInformation, MagnificationIsTheSolversErrorAlongTheWeakestDirection) {
+  constexpr int kDraws = 400;
+  constexpr double kSigma_m = 10e-6;
+  constexpr double kStatisticalTol = 0.15;
+  const Truth t = MakeViews(21, 6);
+  std::vector<Eigen::Matrix3d> R;
+  for (const CalibrationView& v : t.views) R.push_back(v.X_WE.linear());
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(TranslationInformation(R));
+  const Eigen::Vector3d weak = eig.eigenvectors().col(0);  // in E
+  const double magnification = TranslationMagnification(t.views);
+  EXPECT_NEAR(magnification, 1.0 / std::sqrt(eig.eigenvalues()(0)), 1e-12);
+  std::mt19937_64 rng(2121);
+  std::normal_distribution<double> n(0.0, kSigma_m);
+  double sum2 = 0.0;
+  for (int d = 0; d < kDraws; ++d) {
+    std::vector<CalibrationView> noisy = t.views;
+    for (CalibrationView& v : noisy) v.X_ON.translation() += Eigen::Vector3d(n(rng), n(rng), n(rng));
+    const CalibrationResult r = RefineCalibration(noisy, t.X_EN, t.X_WO);
+    ASSERT_TRUE(r.ok) << r.message;
+    sum2 += std::pow(weak.dot(r.X_EN.translation() - t.X_EN.translation()), 2);
+  }
+  const double rms = std::sqrt(sum2 / kDraws);
+  EXPECT_NEAR(rms / (kSigma_m * magnification), 1.0, kStatisticalTol) << "RMS " << rms << " m, magnification " << magnification;
+}
+
+// The desired poses, each orientation tried first the one of its draws that
+// spreads the views' turns most, tell the grasp from the scanner better than
+// the first draws do (the mean magnification over ten seeds), and stay
+// within the spread of the view orientation with the tip visible.
+TEST(SampleCalibrationPoses, ChoosingAmongDrawsSpreadsTheViewsTurns) {
+  const Scenario s;
+  double mean_first = 0.0, mean_chosen = 0.0;
+  constexpr int kSeeds = 10;
+  for (int seed = 1; seed <= kSeeds; ++seed) {
+    CalibrationProcedureOptions o = CalibrationProcedureOptions::FromScenario(s);
+    o.seed = static_cast<std::uint64_t>(seed);
+    o.views = 6;
+    double magnification[2];
+    for (int c : {1, 16}) {
+      o.view_candidates = c;
+      const std::vector<Pose> poses = SampleCalibrationPoses(s, o, o.views, nullptr);
+      ASSERT_EQ(poses.size(), 6u);
+      std::vector<Eigen::Matrix3d> R;
+      for (const Pose& X : poses) {
+        R.push_back(X.linear());
+        const Eigen::Matrix3d R_view = PoseFromXyzRpy(Eigen::Vector3d::Zero(), o.view_rpy_rad).linear() * Workcell::NominalR_ON();
+        EXPECT_LE(Eigen::AngleAxisd(R_view.transpose() * X.linear()).angle(), o.view_spread_rad + 1e-9);
+        EXPECT_GE(std::acos(std::clamp((X.linear() * Eigen::Vector3d::UnitX()).y(), -1.0, 1.0)), o.min_tip_angle_rad - 1e-12);
+      }
+      magnification[c == 16] = TranslationMagnification(R);
+    }
+    mean_first += magnification[0] / kSeeds, mean_chosen += magnification[1] / kSeeds;
+  }
+  std::cout << "mean magnification over " << kSeeds << " seeds: first draws " << mean_first << ", chosen " << mean_chosen << "\n";
+  EXPECT_LT(mean_chosen, 0.8 * mean_first);
 }
 
 // The needle in the volume's middle, its plane tilted as the calibration's

@@ -1,9 +1,11 @@
 #include "octsuture/calibration/calibration.h"
 
 #include <cmath>
+#include <limits>
 #include <memory>
 #include <numbers>
 
+#include <Eigen/Eigenvalues>
 #include <ceres/ceres.h>
 #include <ceres/rotation.h>
 #include <opencv2/calib3d.hpp>
@@ -61,6 +63,26 @@ Pose FromCv(const cv::Mat& R, const cv::Mat& t) {
 }
 
 }  // namespace
+
+Eigen::Matrix3d TranslationInformation(const std::vector<Eigen::Matrix3d>& R) {
+  if (R.empty()) return Eigen::Matrix3d::Zero();
+  Eigen::Matrix3d sum = Eigen::Matrix3d::Zero();
+  for (const Eigen::Matrix3d& r : R) sum += r;
+  const double n = static_cast<double>(R.size());
+  const Eigen::Matrix3d info = n * Eigen::Matrix3d::Identity() - sum.transpose() * sum / n;
+  return 0.5 * (info + info.transpose());
+}
+
+double TranslationMagnification(const std::vector<Eigen::Matrix3d>& R) {
+  const double lambda = Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(TranslationInformation(R)).eigenvalues()(0);
+  return lambda > 1e-12 ? 1.0 / std::sqrt(lambda) : std::numeric_limits<double>::infinity();
+}
+
+double TranslationMagnification(const std::vector<CalibrationView>& views) {
+  std::vector<Eigen::Matrix3d> R;
+  for (const CalibrationView& v : views) R.push_back(v.X_WE.linear());
+  return TranslationMagnification(R);
+}
 
 CalibrationResiduals EvaluateCalibration(const std::vector<CalibrationView>& views, const Pose& X_EN,
                                          const Pose& X_WO) {

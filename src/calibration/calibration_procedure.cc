@@ -159,34 +159,54 @@ std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationPro
   const Eigen::Matrix3d R0 = R_centre ? *R_centre : ViewOrientation(o).linear();
   const double fx = s.oct.field_of_view_m.x(), fz = s.oct.field_of_view_m.z(), m = o.fov_margin_m;
   std::vector<Pose> out;
-  int halton = 1, attempts = 0, refused = 0, here_refused = 0;
+  std::vector<Eigen::Matrix3d> chosen;  // the accepted poses' orientations
+  // how badly the accepted orientations and R would tell the grasp's
+  // translation from the scanner's: the mean squared magnification of a
+  // view's translation error (trace of the inverse information; the small
+  // ridge ranks the first two views, whose information is singular)
+  const auto spread_cost = [&](const Eigen::Matrix3d& R) {
+    std::vector<Eigen::Matrix3d> v = chosen;
+    v.push_back(R);
+    return (TranslationInformation(v) + 1e-3 * Eigen::Matrix3d::Identity()).inverse().trace();
+  };
+  int halton = 1, attempts = 0, refused = 0;
+  const auto count_attempt = [&] {
+    if (++attempts <= o.max_attempts) return;
+    std::ostringstream e;
+    e << "calibration: only " << out.size() << " of " << count << " desired poses after " << o.max_attempts
+      << " draws (unreachable, colliding, the tip not visible, or the needle does not fit the volume)";
+    throw std::runtime_error(e.str());
+  };
   while (static_cast<int>(out.size()) < count) {
-    if (++attempts > o.max_attempts) {
-      std::ostringstream e;
-      e << "calibration: only " << out.size() << " of " << count << " desired poses after " << o.max_attempts
-        << " draws (unreachable, colliding, or the needle does not fit the volume)";
-      throw std::runtime_error(e.str());
-    }
     const double hx = std::fmod(Halton(halton, 2) + shift_x, 1.0), hz = std::fmod(Halton(halton, 3) + shift_z, 1.0);
-    // an orientation around the view orientation whose tip stays visible
-    Eigen::Matrix3d R;
-    bool visible = false;
-    for (int k = 0; k < 50 && !visible; ++k) {
-      const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
-      R = Eigen::AngleAxisd(o.view_spread_rad * std::cbrt(u01(rng)), axis).toRotationMatrix() * R0;
-      visible = TipVisible(R, o);
+    // orientations around the view orientation whose tip stays visible, the
+    // ones that spread the views' turns most first
+    std::vector<std::pair<double, Eigen::Matrix3d>> candidates;
+    for (int c = 0; c < std::max(1, o.view_candidates); ++c)
+      for (int k = 0; k < 50; ++k) {
+        const Eigen::Vector3d axis = Eigen::Vector3d(g(rng), g(rng), g(rng)).normalized();
+        const Eigen::Matrix3d R = Eigen::AngleAxisd(o.view_spread_rad * std::cbrt(u01(rng)), axis).toRotationMatrix() * R0;
+        if (!TipVisible(R, o)) continue;
+        candidates.emplace_back(spread_cost(R), R);
+        break;
+      }
+    std::stable_sort(candidates.begin(), candidates.end(),
+                     [](const auto& a, const auto& b) { return a.first < b.first; });
+    // at most 20 of them tried at this tip place, then the next place of the sequence
+    bool placed = false;
+    for (std::size_t c = 0; c < candidates.size() && c < 20 && !placed; ++c) {
+      count_attempt();
+      const Eigen::Matrix3d& R = candidates[c].second;
+      Pose X = Pose::Identity();
+      if (!PlaceTip(s, o, R, m + hx * (fx - 2 * m), m + hz * (fz - 2 * m), u01(rng), &X) || (accept && !accept(X))) {
+        ++refused;
+        continue;
+      }
+      out.push_back(X);
+      chosen.push_back(R);
+      placed = true;
     }
-    Pose X = Pose::Identity();
-    if (!visible || !PlaceTip(s, o, R, m + hx * (fx - 2 * m), m + hz * (fz - 2 * m), u01(rng), &X) ||
-        (accept && !accept(X))) {
-      ++refused;
-      // the same tip place again with another orientation; after 20 tries
-      // there, the next place of the sequence
-      if (++here_refused >= 20) ++halton, here_refused = 0;
-      continue;
-    }
-    here_refused = 0;
-    out.push_back(X);
+    if (candidates.empty()) count_attempt(), ++refused;  // no orientation drawn kept the tip visible
     ++halton;
   }
   if (rejected) *rejected = refused;
@@ -881,6 +901,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     if (const std::string p = CalibrationViewsProblem(views); !p.empty())
       throw std::runtime_error("calibration: " + std::to_string(views.size()) + " of " + std::to_string(o.views) +
                                " views usable: " + p);
+    run.translation_magnification = TranslationMagnification(views);
     run.closed_form = ClosedFormCalibration(views);
     run.final_result = Calibrate(views, o.solver);
     if (!run.final_result.ok) throw std::runtime_error("calibration: final solve: " + run.final_result.message);

@@ -90,11 +90,13 @@ void Run(const Args& a) {
   std::vector<std::string> keys = {"residual_translation_rmse_m", "residual_rotation_rmse_rad", "X_EN_translation_error_m",
                                    "X_EN_rotation_error_rad", "X_WO_translation_error_m", "X_WO_rotation_error_rad",
                                    "tip_error_views_rmse_m", "tip_error_validation_rmse_m", "plain_icp_tip_error_m",
-                                   "closed_form_tip_error_m", "view_tip_icp_error_rmse_m", "view_plain_icp_error_rmse_m"};
+                                   "closed_form_tip_error_m", "view_tip_icp_error_rmse_m", "view_plain_icp_error_rmse_m",
+                                   "translation_magnification"};
   for (int mv : {3, 6, 9, 15})
     for (const char* k : {"tip_error_m", "residual_translation_rmse_m", "residual_rotation_rmse_rad",
                           "X_EN_translation_error_m", "X_EN_rotation_error_rad", "X_WO_translation_error_m",
-                          "X_WO_rotation_error_rad", "closed_form_tip_error_m", "plain_icp_tip_error_m"})
+                          "X_WO_rotation_error_rad", "closed_form_tip_error_m", "plain_icp_tip_error_m",
+                          "translation_magnification"})
       keys.push_back("m" + std::to_string(mv) + "_" + k);
   csv << "trial,seed,ok,message,views_used,poses_replaced,jogs";
   for (const std::string& k : keys) csv << ',' << k;
@@ -159,6 +161,7 @@ void Run(const Args& a) {
       m["X_EN_rotation_error_rad"] = RotationError(f.X_EN, truth.X_EN);
       m["X_WO_translation_error_m"] = TranslationError(f.X_WO, truth.X_WO);
       m["X_WO_rotation_error_rad"] = RotationError(f.X_WO, truth.X_WO);
+      m["translation_magnification"] = run.translation_magnification;
       std::vector<double> tv, icp_tip, icp_plain;
       for (const CalibrationViewRecord& r : run.views) {
         const auto it = X_WE_true.find({r.stage, r.index});
@@ -192,6 +195,7 @@ void Run(const Args& a) {
         m[p + "X_EN_rotation_error_rad"] = RotationError(c.X_EN, truth.X_EN);
         m[p + "X_WO_translation_error_m"] = TranslationError(c.X_WO, truth.X_WO);
         m[p + "X_WO_rotation_error_rad"] = RotationError(c.X_WO, truth.X_WO);
+        m[p + "translation_magnification"] = TranslationMagnification(sub);
         const CalibrationResult cf = ClosedFormCalibration(sub);
         m[p + "closed_form_tip_error_m"] = cf.ok ? validation_tip(cf.X_EN, cf.X_WO) : NAN;
         std::vector<CalibrationView> sub_plain = UsedViews(run, false, mv);

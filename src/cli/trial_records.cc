@@ -21,6 +21,8 @@ json EstimatesJson(const ProcedureRecord& r) {
   j["calibration"] = {{"ok", r.calibration.ok}, {"message", r.calibration.message}, {"X_EN", PoseJson(c.X_EN)},
                       {"X_WO", PoseJson(c.X_WO)}, {"residual_m", c.residuals.translation_rmse_m},
                       {"residual_rad", c.residuals.rotation_rmse_rad}};
+  if (std::isfinite(r.calibration.translation_magnification))  // (0 where no final solve was reached)
+    j["calibration"]["translation_magnification"] = r.calibration.translation_magnification;
   const WoundAnalysis& w = r.wound;
   j["wound_analysis"] = {{"ok", w.ok}, {"message", w.message}, {"search", LayerSearchName(w.search)},
                          {"start_O", Vec(w.start.p_O)}, {"end_O", Vec(w.end.p_O)}, {"deepest_O", Vec(w.deepest.p_O)},

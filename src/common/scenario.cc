@@ -365,6 +365,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
            "every view's orientation: the nominal one turned by this roll, pitch, yaw in O (rad)");
     vis.Real("calibration.view_spread_rad", c.view_spread_rad, Between(0.0, 1.0),
              "the desired poses' orientations: up to this far from the view orientation (rad)");
+    f.Int("calibration.view_candidates", c.view_candidates, 1, 1000,
+          "orientations drawn per desired pose; the one that spreads the views' turns most is tried first");
     vis.Real("calibration.min_tip_angle_rad", c.min_tip_angle_rad, Between(0.0, 1.6), "the tip's axis at least this far from the beam (rad)");
     vis.Real("calibration.fov_margin_m", c.fov_margin_m, mm, "the tip this far inside the volume's lateral edges (m)");
     vis.Real("calibration.top_margin_m", c.top_margin_m, mm, "the needle's highest point this far below zero delay (m)");

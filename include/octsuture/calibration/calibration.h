@@ -10,6 +10,8 @@
 #include <string>
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "octsuture/calibration/calibration_options.h"
 #include "octsuture/kinematics/se3.h"
 
@@ -45,6 +47,23 @@ struct CalibrationResult {
 // about at least two distinct axes (rotations about one axis leave the
 // grasp's translation along it undetermined).
 std::string CalibrationViewsProblem(const std::vector<CalibrationView>& views);
+
+// How well views of these needle orientations R_i (X_ON,i's rotations, or
+// equally the flange's) tell the grasp's translation apart from the
+// scanner's: with the rotations known, each view's translation is linear in
+// t_EN and t_WO, and once t_WO is eliminated the information on t_EN (per
+// unit variance of a view's translation error, in the needle's frame up to
+// a fixed rotation) is n·I − (Σ R_i)ᵀ(Σ R_i)/n.  Views that all turn about
+// one axis leave it singular along that axis; X_WO's translation has the
+// same eigenvalues.
+Eigen::Matrix3d TranslationInformation(const std::vector<Eigen::Matrix3d>& R);
+
+// The most a view's translation error (σ per axis) is magnified in the
+// grasp's translation estimate by the views' orientations: 1/√λ_min of
+// TranslationInformation; infinity where it is singular.
+double TranslationMagnification(const std::vector<Eigen::Matrix3d>& R);
+// The same for views, from their flange rotations.
+double TranslationMagnification(const std::vector<CalibrationView>& views);
 
 // Levenberg–Marquardt (Ceres) over X_EN and X_WO on SE(3) from the initial
 // guesses, minimising Σ |r_i|² with r_i = [p error; rotation_length · rotation

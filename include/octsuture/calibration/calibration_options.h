@@ -33,6 +33,10 @@ struct CalibrationSettings {
   // fits the volume's depth), then by up to view_spread_rad about a random axis
   Eigen::Vector3d view_rpy_rad{-0.5, 0.0, -0.6};
   double view_spread_rad = 0.3;
+  // orientations drawn for each desired pose's tip place: the one that
+  // spreads the views' turns most (the grasp's translation told best from
+  // the scanner's: TranslationInformation) is tried first; 1: the first drawn
+  int view_candidates = 16;
   double min_tip_angle_rad = 0.55;   // the tip's axis at least this far from the beam
   double fov_margin_m = 1.5e-3;      // the tip this far inside the volume's lateral edges
   double top_margin_m = 0.5e-3;      // the needle's highest point this far below zero delay

@@ -57,6 +57,7 @@ struct CalibrationRun {
   CalibrationResult closed_form;  // the closed form alone on the m views
   std::vector<CalibrationViewRecord> views;  // rough ones first
   int poses_replaced = 0;         // desired poses drawn again (unreachable, colliding, outside the volume)
+  double translation_magnification = 0.0;  // the final views' (TranslationMagnification)
   int jogs = 0;                   // scans taken to bring the tip to the volume's centre first
   long long jog_ascans = 0;       // their A-scans (after the first, regions; a widened one's region and volume)
   int jog_regions_widened = 0;    // jogs whose region was scanned again over the volume
