@@ -2,6 +2,7 @@
 // (volumes of 400 × 1327 × 360, all artefacts on, grasp and scanner errors
 // drawn): it succeeds, and the calibrated tip lands where the needle is.
 #include <cmath>
+#include <string>
 
 #include <gtest/gtest.h>
 
@@ -30,7 +31,10 @@ TEST(CalibrationProcedure, CalibratesTheNeedleTipAtTestResolution) {
   const CalibrationProcedureOptions o = CalibrationProcedureOptions::FromScenario(bs);
   const CalibrationRun run = RunCalibration(world.arm(), world.scanner(), bw, bs, o);
   ASSERT_TRUE(run.ok) << run.message;
-  EXPECT_EQ(UsedViews(run).size(), 6u);
+  std::string unused;
+  for (const CalibrationViewRecord& r : run.views)
+    if (!r.used) unused += " " + r.stage + " " + std::to_string(r.index) + ": " + r.message + ";";
+  EXPECT_EQ(UsedViews(run).size(), 6u) << "not used:" << unused;
   EXPECT_LT(run.final_result.residuals.translation_rmse_m, kResidualTranslation_m);
   // the tip where the calibration believes it, at poses across the volume,
   // against where it is

@@ -128,7 +128,7 @@ class LoadedPlant : public FakeEgmPlant {
   void Follow(const JointVector& reference, double dt) override {
     std::lock_guard<std::mutex> lock(m_);
     q_ += 0.5 * (reference - q_);
-    q_[0] += creeping_ ? push_ * ++cycles_ : push_;
+    q_[0] += creeping_ ? push_ * static_cast<double>(++cycles_) : push_;
     time_s_ += dt;
   }
   double time_s() {
@@ -186,7 +186,9 @@ TEST(FakeEgm, APlantIsSteppedUntilItRestsOrItsReferenceHasLongBeenHeld) {
       EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1)), 5e-12) << c.name;
       EXPECT_LT(after_s, kFakePlantHoldS) << c.name << ": came to rest, yet was held on";
     } else {
-      if (!c.creeping) EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1 + 2.0 * c.push)), 5e-12) << c.name;
+      if (!c.creeping) {
+        EXPECT_LT(std::abs(plant.Measured()[0] - (kStart[0] + 0.1 + 2.0 * c.push)), 5e-12) << c.name;
+      }
       // (a few cycles either way: the first setpoint, where the plant already is, and the controller's latency)
       EXPECT_GE(after_s, kFakePlantHoldS - 3 * kCycle) << c.name << ": let go before its reference had been held";
       EXPECT_LE(after_s, kFakePlantHoldS + 3 * kCycle) << c.name << ": stepped on after its reference had been held";
@@ -266,7 +268,7 @@ TEST(EgmMotion, TheStreamFollowsThePathFromKnotToKnotWithinTheAcceleration) {
     EXPECT_TRUE(supervisor.CheckStream(kStart, turning, &why)) << why;
     EXPECT_EQ(turning.back(), path->q_rad.back());
     // never faster than the path's own times: at least as long
-    EXPECT_GE((turning.size() - 1) * kCycle, path->t_s.back() - 1e-12);
+    EXPECT_GE(static_cast<double>(turning.size() - 1) * kCycle, path->t_s.back() - 1e-12);
   }
   // the corner's stream on its two legs: joint 1 moving with joint 5 at its start, or joint 5 with joint 1 at the knot
   for (const JointVector& q : EgmMotionSetpoints(t, kCycle, kAccel))

@@ -876,12 +876,15 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // 2. the desired poses around the centre view's orientation, each reachable and collision-free from where the
     // previous one leaves the arm (checked again before each move)
     int rejected = 0;
+    JointVector q_previous = arm.JointPositions();
     const std::vector<Pose> desired = SampleCalibrationPoses(
         s, o, o.views,
         [&](const Pose& X_ON) {
           JointVector q, via;
           std::string why;
-          return plan(X_ON, &q, &why, nullptr, nullptr, &via);
+          if (!plan(X_ON, &q, &why, nullptr, &q_previous, &via)) return false;
+          q_previous = q;
+          return true;
         },
         &rejected, &R_views);
     run.poses_replaced = rejected;

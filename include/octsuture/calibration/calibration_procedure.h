@@ -73,11 +73,15 @@ struct CalibrationRun {
 // Desired needle poses in O for the calibration: tip positions from a
 // shifted Halton sequence over the volume's lateral area (any prefix covers
 // it evenly), orientations drawn around R_centre (default: the view
-// orientation), depth chosen
-// so the whole needle lies between zero delay and the volume's bottom.
-// Candidates that break a constraint are drawn again; accept(X_ON) lets the
-// caller refuse more (reachability, collisions).  Throws when max_attempts
-// draws do not give `count` poses.
+// orientation), view_candidates of them per tip place, tried in order of how
+// well they spread the turns of the poses so far (TranslationInformation:
+// a greedy A-optimal design, so any prefix is as good as greedy makes it),
+// depth chosen so the whole needle lies between zero delay and the volume's
+// bottom.  Candidates that break a constraint are passed over; accept(X_ON)
+// lets the caller refuse more (reachability, collisions), and sees the
+// poses in the order they are returned, each accepted one after the last
+// (a caller may plan each move from the pose it accepted before).  Throws
+// when max_attempts tries do not give `count` poses.
 std::vector<Pose> SampleCalibrationPoses(const Scenario& s, const CalibrationProcedureOptions& o, int count,
                                          const std::function<bool(const Pose&)>& accept, int* rejected = nullptr,
                                          const Eigen::Matrix3d* R_centre = nullptr);
