@@ -59,7 +59,11 @@ void RunFive(const std::string& material) {
     const ProcedureRecord& p = r.estimates;
     const TrialEvaluation& e = r.evaluation;
     std::cout << material << " trial " << i << ": " << TrialOutcomeName(r.outcome)
-              << (r.complete() ? std::string() : ": " + r.message) << "\n";
+              << (r.complete() ? std::string() : ": " + r.message);
+    if (e.has_calibration)
+      std::cout << " (X_EN off by " << e.X_EN_error_m * 1e6 << " µm, X_WO by " << e.X_WO_error_m * 1e6
+                << " µm; views' magnification " << p.calibration.translation_magnification << ")";
+    std::cout << "\n";
     if (!r.complete()) {
       EXPECT_FALSE(r.message.empty()) << TrialOutcomeName(r.outcome);
     }
