@@ -137,10 +137,7 @@ std::string CycleLogCsv(const std::vector<CycleRecord>& records) {
       << int(r.motors) << ',' << int(r.mci) << ',' << int(r.rapid);
     for (const double v : r.measured_deg) o << ',' << v;
     for (const double v : r.commanded_deg) o << ',' << v;
-    std::string reason = r.reason;
-    std::string quoted = "\"";
-    for (const char c : reason) quoted += c == '"' ? std::string("\"\"") : std::string(1, c);
-    o << ',' << quoted << "\"\n";
+    o << ',' << CsvField(r.reason) << '\n';
   }
   return o.str();
 }

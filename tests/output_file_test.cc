@@ -87,5 +87,16 @@ TEST_F(OutputFiles, AFailedWriteNamesTheFileAndTheReason) {
   }
 }
 
+// RFC 4180: a field with a comma, a quote or a line break is quoted, its
+// quotes doubled; any other is written as it is.
+TEST(CsvField, QuotesOnlyWhatNeedsQuoting) {
+  EXPECT_EQ(CsvField("plain text; 1.5 mm"), "plain text; 1.5 mm");
+  EXPECT_EQ(CsvField(""), "");
+  EXPECT_EQ(CsvField("a,b"), "\"a,b\"");
+  EXPECT_EQ(CsvField("say \"stop\""), "\"say \"\"stop\"\"\"");
+  EXPECT_EQ(CsvField("two\nlines"), "\"two\nlines\"");
+  EXPECT_EQ(CsvField("cr\r"), "\"cr\r\"");
+}
+
 }  // namespace
 }  // namespace octsuture

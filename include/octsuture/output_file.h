@@ -46,4 +46,7 @@ class OutputFile {
 // the whole content at once, through an OutputFile
 void WriteFileAtomically(const std::string& path, const std::string& content);
 
+// one CSV field: as it is, or quoted (RFC 4180) when it holds a comma, a quote or a line break
+std::string CsvField(const std::string& text);
+
 }  // namespace octsuture

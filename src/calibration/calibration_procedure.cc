@@ -275,6 +275,9 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
   // (via: where not null, a move that collides may go by a via pose first,
   // the needle as it stands lifted toward the scanner; *via is then that
   // pose's joints, else the start's)
+  // (while > 0: the arm kept this much farther from the scanner's head than
+  // from the other obstacles, over the pose and the move there)
+  double head_margin_m = 0.0;
   auto plan = [&](const Pose& X_ON, JointVector* q, std::string* why, double* clearance = nullptr,
                   const JointVector* from = nullptr, JointVector* via = nullptr) {
     const AddElapsed clock{run.plan_s};
@@ -373,6 +376,21 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     if (!clear) {
       *why = "the move there collides (" + bodies + ")";
       return false;
+    }
+    if (head_margin_m > 0.0) {
+      Workcell head = w;
+      std::erase_if(head.obstacles, [](const Obstacle& ob) { return ob.name != "scanner_head"; });
+      CollisionOptions ch = co;
+      ch.arm_padding_m += head_margin_m;
+      std::vector<JointVector> path = {here};
+      if (via && *via != here) path.push_back(*via);
+      path.push_back(*q);
+      const PathCollisionReport hr = head.MakeChecker(X_EN, ch).CheckPath(path);
+      if (hr.collision) {
+        *why = "the move there passes within " + std::to_string(static_cast<int>(std::lround(ch.arm_padding_m * 1e6))) +
+               " µm of the scanner's head (" + hr.at_first.closest.body_a + ")";
+        return false;
+      }
     }
     // (where the model errs at the start, the path's least clearance is the
     // start's: the candidates are compared by their poses')
@@ -876,6 +894,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // 2. the desired poses around the centre view's orientation, each reachable and collision-free from where the
     // previous one leaves the arm (checked again before each move)
     int rejected = 0;
+    head_margin_m = o.head_clearance_m;
     JointVector q_previous = arm.JointPositions();
     const std::vector<Pose> desired = SampleCalibrationPoses(
         s, o, o.views,

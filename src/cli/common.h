@@ -8,6 +8,7 @@
 #include <vector>
 
 #include "octsuture/kinematics/arm.h"
+#include "octsuture/output_file.h"
 #include "octsuture/scenario.h"
 
 namespace CLI {
@@ -76,8 +77,7 @@ void ApplyReduced(bool reduced, Scenario* s);
 
 // root mean square of the values; NaN when there are none
 double Rms(const std::vector<double>& v);
-// one CSV field: as it is, or quoted (RFC 4180) when it holds a comma, a quote or a line break
-std::string CsvField(const std::string& text);
+using ::octsuture::CsvField;  // (octsuture/output_file.h)
 
 // The operator's stop on the bench: while one lives, Ctrl-C (SIGINT) or
 // SIGTERM stops the arm's motion (Arm::Stop: the link holds and latches)

@@ -135,13 +135,6 @@ void ApplyReduced(bool reduced, Scenario* s) {
   s->calibration.views = std::min(s->calibration.views, 6);
 }
 
-std::string CsvField(const std::string& text) {
-  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
-  std::string q = "\"";
-  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
-  return q + "\"";
-}
-
 std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, const Scenario& s,
                           const std::vector<std::string>& inputs) {
   const std::string dir = !a.out_dir.empty()

@@ -119,4 +119,11 @@ void WriteFileAtomically(const std::string& path, const std::string& content) {
   f.Commit();
 }
 
+std::string CsvField(const std::string& text) {
+  if (text.find_first_of(",\"\n\r") == std::string::npos) return text;
+  std::string q = "\"";
+  for (char c : text) q += c == '"' ? std::string("\"\"") : std::string(1, c);
+  return q + "\"";
+}
+
 }  // namespace octsuture

@@ -374,6 +374,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
     f.Int("calibration.max_attempts", c.max_attempts, 1, 100000, "desired poses drawn before giving up");
     vis.Real("calibration.speed_fraction", c.speed_fraction, Between(0.01, 1.0), "moves at this fraction of the joint speed limits");
     vis.Real("calibration.needle_clearance_m", c.needle_clearance_m, mm, "needle–obstacle clearance of every planned pose and move (m)");
+    vis.Real("calibration.head_clearance_m", c.head_clearance_m, mm,
+             "more clearance between the arm and the scanner's head for the desired views' poses and moves (m)");
     vis.Real("calibration.grasp_tilt_uncertainty_rad", c.grasp_tilt_uncertainty_rad, Between(0.0, 0.5),
              "until the first view has shown the grasp, poses and moves are checked with the needle tilted this far either way in the jaws (rad)");
     vis.Real("calibration.grasp_arc_uncertainty_m", c.grasp_arc_uncertainty_m, Between(0.0, 5e-3),

@@ -46,6 +46,11 @@ struct CalibrationSettings {
   // clearance between the needle and the obstacles demanded of every
   // planned pose and move
   double needle_clearance_m = 0.2e-3;
+  // and more between the arm and the scanner's head, for the desired views'
+  // poses and moves: the head stands where the rough calibration puts the
+  // scanner, whose turn's error of some mrad moves the head's edges, tens
+  // of mm from the volume, by tenths of a mm beside the arm's own accuracy
+  double head_clearance_m = 1.0e-3;
   // the grasp's uncertainty before the first rough view has been registered
   // (half-widths about the nominal grasp): every pose and move is checked
   // with the needle at each extreme of it; the defaults are the ±10° and

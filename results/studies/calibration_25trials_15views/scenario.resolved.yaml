@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: 1ed7f3a5bb4d432d06745df058a702f7b4796910-dirty
-# At: 2026-12-24 08:59:42 UTC
+# From commit: daea3c449fbffabfa875b3c1f7b20ae5e1acd36c-dirty
+# At: 2026-12-25 06:26:43 UTC
 
 name: default
 seed: 1
@@ -13,11 +13,24 @@ robot:
     rpy_rad: [0.0, 0.0, 0.0]
   q_home_rad: [-0.347018448, 0.755048451, 0.612280613, -1.91120174, -1.63957237, -2.22496722]
   repeatability_m: 1e-05
+  accuracy:
+    origin_shift_m: 5e-05
+    zero_offset_rad: 3e-04
+    axis_tilt_rad: 3e-04
+  servo:
+    latency_s: 0.02
+    filter_time_s: 0.01
 needle:
   arc_length_m: 0.013
   width_m: 0.000448
   tip_length_m: 0.001
   cloud_spacing_m: 4e-05
+needle_manufacture:
+  radius_fraction: 0.02
+  arc_length_fraction: 0.02
+needle_load:
+  youngs_modulus_pa: 2e+11
+  grip_torque_n_m: 0.005
 grasp:
   arc_position_m: 0.01
   tilt_rad: 0.0
@@ -53,7 +66,7 @@ oct:
     shot_noise_counts: 2.0
   optics:
     geometry: telecentric
-    fan_pivot_m: 0.05
+    fan_pivot_m: 0.26
     beam_start_m: 0.03
     numerical_aperture: 0.05
     metal_reflectance: 0.6
@@ -62,6 +75,9 @@ oct:
     backscatter_per_m: 0.1
     suture_reflectance: 2e-04
     suture_attenuation_per_m: 20000.0
+  galvo:
+    nonlinearity: 0.001
+    axis_skew_rad: 0.001
   processing:
     background: bscan_mean
     window: hann
@@ -87,6 +103,9 @@ tissue:
   roughness_rms_m: 3e-06
   roughness_length_m: 3e-04
   residual_deformation: 0.05
+  settling:
+    sink_m: 3e-05
+    shift_m: 1e-05
   mesh:
     fine_spacing_m: 2e-04
     coarse_spacing_m: 0.001
@@ -100,6 +119,10 @@ wound:
   offset_m: 0.0
   perturbation: 0.15
   notch_floor: 0.4
+  variation:
+    centre_m: 5e-05
+    width_fraction: 0.05
+    wavelength_m: 0.002
 materials:
   phantom:
     youngs_modulus_pa: 1e+05
@@ -123,6 +146,7 @@ materials:
     dermis_attenuation_per_m: 2000.0
     epidermis_backscatter: 1.5
     dermis_backscatter: 1.0
+  group_index_error: 0.02
 grading:
   group_index:
     phantom: 1.41
@@ -193,12 +217,22 @@ errors:
   grasp: true
   repeatability: true
   tissue_deformation: true
+  servo_tracking: true
+  robot_accuracy: true
+  needle_manufacture: true
+  needle_load: true
+  tissue_settling: true
+  wound_variation: true
+  group_index: true
+  scanner_geometry: true
 calibration:
+  enabled: true
   views: 9
   rough_turn_rad: 0.15
   rough_shift_m: 5e-04
   view_rpy_rad: [-0.5, 0.0, -0.6]
   view_spread_rad: 0.3
+  view_candidates: 16
   min_tip_angle_rad: 0.55
   fov_margin_m: 0.0015
   top_margin_m: 5e-04
@@ -250,6 +284,7 @@ calibration:
     robust_scale_m: 0.0
 collision:
   padding_m: 0.0
+  arm_padding_m: 5e-04
   path_resolution_m: 2e-04
   allow_needle_in_tissue: false
 ik:
@@ -261,3 +296,37 @@ ik:
   restart_spread_rad: 0.5
   restart_seed: 1
   wrist_flip: true
+hil:
+  world: none
+  yes: false
+  egm:
+    host: 0.0.0.0
+    port: 6510
+    connect_timeout_s: 10.0
+    start_tolerance_rad: 0.01
+    rest_speed_rad_s: 0.001
+    settle_s: 0.1
+    settle_timeout_s: 2.0
+    realtime_priority: 40
+    fake: process
+    world_port: 0
+    fake_latency_cycles: 0
+    fake_filter_s: 0.0
+  safety:
+    joint_margin_rad: 0.035
+    speed_fraction: 1.0
+    max_accel_rad_s2: 40.0
+    max_tracking_error_rad: 0.05
+    tracking_lag_cycles: 10
+    watchdog_s: 0.04
+    tip_box_half_m: [0.1, 0.1, 0.1]
+  digitizer:
+    board: alazar
+    system_id: 1
+    board_id: 1
+    trigger_level: 160
+    buffer_timeout_s: 2.0
+    posted_buffers: 4
+    replay: none
+  galvo:
+    margin_m: 0.005
