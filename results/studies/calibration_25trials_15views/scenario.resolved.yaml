@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: daea3c449fbffabfa875b3c1f7b20ae5e1acd36c-dirty
-# At: 2026-12-25 06:26:43 UTC
+# From commit: 804e1a6243e1bc925f568f5acfd0a39ae73d4fc3-dirty
+# At: 2026-12-25 06:52:35 UTC
 
 name: default
 seed: 1
@@ -240,6 +240,7 @@ calibration:
   max_attempts: 400
   speed_fraction: 0.5
   needle_clearance_m: 2e-04
+  head_clearance_m: 0.001
   grasp_tilt_uncertainty_rad: 0.17453292519943295
   grasp_arc_uncertainty_m: 0.001
   centre_clearance_m: 0.0015
