@@ -19,13 +19,7 @@ EgmLinkOptions LinkOptionsFromScenario(const Scenario& s, const std::string& log
   o.settle_timeout_s = h.egm.settle_timeout_s;
   o.realtime_priority = h.egm.realtime_priority;
   o.log_path = log_path;
-  SafetyLimits& l = o.safety;
-  l.joint_margin_rad = h.safety.joint_margin_rad;
-  l.speed_fraction = h.safety.speed_fraction;
-  l.max_accel_rad_s2 = h.safety.max_accel_rad_s2;
-  l.max_tracking_error_rad = h.safety.max_tracking_error_rad;
-  l.tracking_lag_cycles = h.safety.tracking_lag_cycles;
-  l.watchdog_s = h.safety.watchdog_s;
+  static_cast<SafetySettings&>(o.safety) = h.safety;
   return o;
 }
 

@@ -51,12 +51,14 @@ std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& tr, double cy
   // what the limit allows over a cycle.  Where a cycle still breaks the
   // limit (a turn within a ramp: both in one cycle), the knots about it are
   // slowed further and the clock made again.
-  const double alpha = max_accel / vpeak;
+  // (the clock planned 0.1 % under the limit: sampled, a ramp through a
+  // turning knot comes out a few ppm over what it was planned to)
+  const double alpha = max_accel * (1.0 - 1e-3) / vpeak;
   std::vector<double> cap(n, 1.0);
   cap.front() = cap.back() = 0.0;
   for (size_t i = 1; i + 1 < n; ++i) {
     const double jump = (v[i] - v[i - 1]).cwiseAbs().maxCoeff();
-    if (jump > 0.0) cap[i] = std::min(1.0, max_accel * cycle_s / jump);
+    if (jump > 0.0) cap[i] = std::min(1.0, max_accel * (1.0 - 1e-3) * cycle_s / jump);
   }
   const double T = tr.t_s.back();
   std::vector<JointVector> out;

@@ -24,16 +24,11 @@
 #include <Eigen/Core>
 
 #include "octsuture/kinematics/robot_model.h"
+#include "octsuture/scenario.h"
 
 namespace octsuture::hil {
 
-struct SafetyLimits {
-  double joint_margin_rad = 0.035;  // inside the URDF's joint limits by this (2°)
-  double speed_fraction = 1.0;      // of the URDF's joint speed limits
-  double max_accel_rad_s2 = 40.0;   // any joint's change of speed per second
-  double max_tracking_error_rad = 0.05;  // |measured − commanded|, any joint
-  int tracking_lag_cycles = 10;     // measured compared with the command this many cycles before (the servo's latency)
-  double watchdog_s = 0.04;         // no valid controller message for this long (10 cycles): hold and stop
+struct SafetyLimits : SafetySettings {
   // the needle tip's workspace in W (m): a box; empty (lo > hi) checks nothing
   Eigen::Vector3d tip_box_lo_W = Eigen::Vector3d::Constant(1.0), tip_box_hi_W = Eigen::Vector3d::Constant(-1.0);
   double cycle_s = 0.004;

@@ -25,12 +25,15 @@ class IkTest : public ::testing::Test {
 TEST_F(IkTest, ReachesRandomNeedlePosesInTheOctWorkspace) {
   // 1,000 needle poses in the 10 mm cube at the scanner's focus, within ±30°
   // of the nominal orientation, seeded from the home configuration
+  // (over the whole joint ranges: the margin's own test is below)
   const auto poses = SampleWorkspaceX_ON(s, 1000, 10e-3, 30.0 * std::numbers::pi / 180.0, 2024);
+  IkOptions whole = s.ik;
+  whole.joint_margin_rad = 0.0;
   int ok = 0;
   for (const Pose& X_ON : poses) {
     const Pose X_WN = w.X_WO * X_ON;
     JointVector q;
-    const IkSummary r = SolveIk(w.robot, w.tool_link, w.X_EN_nominal, X_WN, s.robot.q_home_rad, &q, s.ik);
+    const IkSummary r = SolveIk(w.robot, w.tool_link, w.X_EN_nominal, X_WN, s.robot.q_home_rad, &q, whole);
     if (!r.converged) continue;
     ++ok;
     // independent check of the residuals: forward kinematics of the answer
@@ -41,6 +44,41 @@ TEST_F(IkTest, ReachesRandomNeedlePosesInTheOctWorkspace) {
     EXPECT_TRUE(w.robot.WithinLimits(q));
   }
   EXPECT_GE(ok, static_cast<int>(kRequiredSuccess * static_cast<double>(poses.size()))) << ok << " of " << poses.size();
+}
+
+// With the default margin every solution lies that far inside each joint's
+// limits, and a pose whose only nearby solution lies within the margin is
+// not reached there: joint 3 a degree from its upper limit.
+TEST_F(IkTest, SolutionsKeepTheMarginFromTheJointLimits) {
+  const double m = s.ik.joint_margin_rad;
+  ASSERT_GT(m, 0.0);
+  const auto poses = SampleWorkspaceX_ON(s, 300, 10e-3, 30.0 * std::numbers::pi / 180.0, 77);
+  int ok = 0;
+  for (const Pose& X_ON : poses) {
+    JointVector q;
+    if (!SolveIk(w.robot, w.tool_link, w.X_EN_nominal, w.X_WO * X_ON, s.robot.q_home_rad, &q, s.ik).converged) continue;
+    ++ok;
+    for (int j = 0; j < 6; ++j) {
+      EXPECT_GE(q[j], w.robot.limits()[j].lower_rad + m - 1e-12) << "joint " << j + 1;
+      EXPECT_LE(q[j], w.robot.limits()[j].upper_rad - m + 1e-12) << "joint " << j + 1;
+    }
+  }
+  EXPECT_GT(ok, 290);
+  JointVector q_edge = s.robot.q_home_rad;
+  q_edge[2] = w.robot.limits()[2].upper_rad - 0.5 * m;
+  const Pose X_WE = w.robot.FramePose(q_edge, w.tool_link);
+  JointVector q;
+  IkOptions local = s.ik;
+  local.max_restarts = 0;  // from the seed alone: no other branch of the arm
+  IkOptions whole = local;
+  whole.joint_margin_rad = 0.0;
+  EXPECT_TRUE(SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q_edge, &q, whole).converged);
+  EXPECT_FALSE(SolveIk(w.robot, w.tool_link, Pose::Identity(), X_WE, q_edge, &q, local).converged);
+  std::string why;
+  IkOptions bad = s.ik;
+  bad.joint_margin_rad = -0.01;
+  EXPECT_FALSE(bad.IsValid(&why));
+  EXPECT_NE(why.find("ik.joint_margin_rad"), std::string::npos) << why;
 }
 
 TEST_F(IkTest, RecoversConfigurationsFromTheirOwnForwardKinematics) {

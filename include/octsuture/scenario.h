@@ -39,6 +39,18 @@ struct BoxParam {
   Eigen::Vector3d size_m = Eigen::Vector3d::Zero();
 };
 
+// The bench's safety limits that a scenario sets (hil.safety.*; each
+// default here only): the safety supervisor's SafetyLimits (hil/) adds to
+// them the tip's workspace box in W and the cycle.
+struct SafetySettings {
+  double joint_margin_rad = 0.035;  // inside the URDF's joint limits by this (2°)
+  double speed_fraction = 1.0;      // of the URDF's joint speed limits
+  double max_accel_rad_s2 = 40.0;   // any joint's change of speed per second
+  double max_tracking_error_rad = 0.05;  // |measured − commanded|, any joint
+  int tracking_lag_cycles = 10;     // measured compared with the command this many cycles before (the servo's latency)
+  double watchdog_s = 0.04;         // no valid controller message for this long (10 cycles): hold and stop
+};
+
 struct Scenario {
   std::string name = "default";
   std::uint64_t seed = 1;      // seeds every random draw of a trial
@@ -352,13 +364,7 @@ struct Scenario {
       int fake_latency_cycles = 0;
       double fake_filter_s = 0.0;
     } egm;
-    struct Safety {
-      double joint_margin_rad = 0.035;
-      double speed_fraction = 1.0;
-      double max_accel_rad_s2 = 40.0;
-      double max_tracking_error_rad = 0.05;
-      int tracking_lag_cycles = 10;
-      double watchdog_s = 0.04;
+    struct Safety : SafetySettings {
       // the needle tip's workspace: a box this half-size (W axes) about the
       // scanner's nominal origin
       Eigen::Vector3d tip_box_half_m{0.1, 0.1, 0.1};

@@ -446,6 +446,8 @@ void VisitScenario(Scenario& s, Visitor& vis) {
   vis.Real("ik.restart_spread_rad", s.ik.restart_spread_rad, Between(0.0, 3.2), "seed perturbation on IK restart (rad)");
   f.Unsigned("ik.restart_seed", s.ik.restart_seed, "random seed of the IK restarts");
   vis.Flag("ik.wrist_flip", s.ik.wrist_flip, "restarts also try the flipped spherical wrist (q4 ± π, −q5, q6 ± π)");
+  vis.Real("ik.joint_margin_rad", s.ik.joint_margin_rad, Between(0.0, 0.5),
+           "IK solutions this far inside the joint limits (rad; at least hil.safety.joint_margin_rad for the bench)");
 
   {
     Scenario::Hil& h = s.hil;
@@ -688,6 +690,10 @@ void Validate(const Scenario& s, const std::string& file, const std::map<std::st
     fail("hil.digitizer.board", "'simulated' is the board fed by the simulated scanner: it needs hil.world: simulated");
   if (s.hil.digitizer.board == "replay" && s.hil.digitizer.replay == "none")
     fail("hil.digitizer.replay", "the board 'replay' plays a recording: name its .octraw here");
+  if (s.backend == "hil" && s.ik.joint_margin_rad < s.hil.safety.joint_margin_rad)
+    fail("ik.joint_margin_rad", "the planner's margin (" + std::to_string(s.ik.joint_margin_rad) +
+                                    " rad) is less than the bench's supervisor refuses within (hil.safety.joint_margin_rad, " +
+                                    std::to_string(s.hil.safety.joint_margin_rad) + " rad): planned poses would be refused");
   // the name is a folder's name under results/: it may not leave it
   if (s.name.empty() || s.name.size() > 64 || s.name[0] == '.' ||
       s.name.find_first_not_of("ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789._-") != std::string::npos)

@@ -1,5 +1,6 @@
 #include "octsuture/kinematics/ik.h"
 
+#include <algorithm>
 #include <cmath>
 #include <random>
 
@@ -18,6 +19,7 @@ bool IkOptions::IsValid(std::string* error) const {
   if (!(rotation_tolerance_rad > 0.0)) return bad("ik.rotation_tolerance_rad must be positive");
   if (!(rotation_weight_m > 0.0)) return bad("ik.rotation_weight_m must be positive");
   if (!(restart_spread_rad >= 0.0)) return bad("ik.restart_spread_rad must not be negative");
+  if (!(joint_margin_rad >= 0.0 && joint_margin_rad < 0.5)) return bad("ik.joint_margin_rad must be in [0, 0.5) rad");
   return true;
 }
 
@@ -60,7 +62,17 @@ IkSummary SolveIk(const RobotModel& model, int link_F, const Pose& X_FT, const P
   std::mt19937 rng(opt.restart_seed);
   std::uniform_real_distribution<double> spread(-opt.restart_spread_rad, opt.restart_spread_rad);
 
-  JointVector best_q = model.Clamp(q_seed);
+  // the limits less the margin (a joint's whole range where it is narrower than twice the margin)
+  const auto clamp = [&](const JointVector& q) {
+    JointVector c = model.Clamp(q);
+    for (int j = 0; j < c.size(); ++j) {
+      const JointLimits& lim = model.limits()[j];
+      const double m = std::min(opt.joint_margin_rad, 0.5 * (lim.upper_rad - lim.lower_rad));
+      c[j] = std::clamp(c[j], lim.lower_rad + m, lim.upper_rad - m);
+    }
+    return c;
+  };
+  JointVector best_q = clamp(q_seed);
   double best_cost = INFINITY;
   Error best_err{};
 
@@ -70,7 +82,7 @@ IkSummary SolveIk(const RobotModel& model, int link_F, const Pose& X_FT, const P
     if (opt.wrist_flip && attempt % 2 == 1) q = FlipWrist(model, q);
     if (attempt > 1)
       for (int i = 0; i < q.size(); ++i) q[i] += spread(rng);
-    q = model.Clamp(q);
+    q = clamp(q);
     Pose X_WF;
     Jacobian6 J = model.PointJacobian(q, link_F, p_FT, &X_WF);
     Error err = Evaluate(X_WF * X_FT, X_WT_target, w2);
@@ -88,7 +100,7 @@ IkSummary SolveIk(const RobotModel& model, int link_F, const Pose& X_FT, const P
         Jacobian6 A = H;
         A.diagonal() += lambda * (H.diagonal().array() + 1e-9).matrix();
         const JointVector dq = A.ldlt().solve(g);
-        const JointVector q_try = model.Clamp(q + dq);
+        const JointVector q_try = clamp(q + dq);
         Pose X_WF_try;
         const Jacobian6 J_try = model.PointJacobian(q_try, link_F, p_FT, &X_WF_try);
         const Error err_try = Evaluate(X_WF_try * X_FT, X_WT_target, w2);
@@ -119,7 +131,7 @@ IkSummary SolveIk(const RobotModel& model, int link_F, const Pose& X_FT, const P
   summary.rotation_residual_rad = best_err.rotation_rad;
   summary.message = summary.converged
                         ? "converged"
-                        : "no solution within the joint limits after " + std::to_string(summary.restarts + 1) +
+                        : "no solution within the joint limits (less " + std::to_string(opt.joint_margin_rad) + " rad) after " + std::to_string(summary.restarts + 1) +
                               " attempts (best residual " + std::to_string(best_err.position_m * 1e3) + " mm, " +
                               std::to_string(best_err.rotation_rad) + " rad)";
   return summary;

@@ -19,6 +19,11 @@ struct IkOptions {
   // point, as on the IRB 120), (q4 ± π, −q5, q6 ± π) gives the same flange
   // pose: restarts alternate between the seed's wrist and the flipped one.
   bool wrist_flip = true;
+  // solutions this far inside every joint's limits: the bench's safety
+  // supervisor refuses a setpoint within hil.safety.joint_margin_rad (2°)
+  // of a limit, so that a pose the simulated arm reaches the bench refuses
+  // unless the planner keeps at least that clear of them
+  double joint_margin_rad = 0.035;
   bool IsValid(std::string* error) const;
 };
 
