@@ -17,6 +17,8 @@ declare -A study
 study[calibration_25trials_15views]="calibrate $sc --trials 25 --views 15"
 # the same with every view scanning the whole volume (no region about the predicted needle)
 study[calibration_25trials_15views_whole_volume]="calibrate $sc --trials 25 --views 15 --set calibration.region_margin_m=0"
+# the same trials on the simulated backend and over the bench's path, compared (a script of its own)
+study[bench_vs_sim]="@scripts/bench_vs_sim.sh"
 # the same with each desired pose's orientation the first drawn (not chosen among 16 for the views' spread)
 study[calibration_25trials_15views_first_draws]="calibrate $sc --trials 25 --views 15 --set calibration.view_candidates=1"
 study[wound_analysis_590]="wound-analysis $sc --random-wounds --trials 1000 --bscans 10 --total 590 --pictures 6"
