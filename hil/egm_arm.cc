@@ -53,12 +53,13 @@ std::vector<JointVector> EgmMotionSetpoints(const JointTrajectory& tr, double cy
   // slowed further and the clock made again.
   // (the clock planned 0.1 % under the limit: sampled, a ramp through a
   // turning knot comes out a few ppm over what it was planned to)
-  const double alpha = max_accel * (1.0 - 1e-3) / vpeak;
+  const double planned_accel = max_accel * (1.0 - 1e-3);
+  const double alpha = planned_accel / vpeak;
   std::vector<double> cap(n, 1.0);
   cap.front() = cap.back() = 0.0;
   for (size_t i = 1; i + 1 < n; ++i) {
     const double jump = (v[i] - v[i - 1]).cwiseAbs().maxCoeff();
-    if (jump > 0.0) cap[i] = std::min(1.0, max_accel * (1.0 - 1e-3) * cycle_s / jump);
+    if (jump > 0.0) cap[i] = std::min(1.0, planned_accel * cycle_s / jump);
   }
   const double T = tr.t_s.back();
   std::vector<JointVector> out;
