@@ -50,7 +50,7 @@ for t in "${targets[@]}"; do
   log="$build/fuzz_$t.log"
   echo "== fuzz_$t: $seconds s"
   if [ "$(cat "$build/fuzz_$t.status" 2>/dev/null)" = 0 ]; then
-    grep -E "stat::number_of_executed_units|stat::peak_rss_mb" "$log" | sed 's/^/   /'
+    grep -E "stat::number_of_executed_units|stat::slowest_unit_time_sec|stat::peak_rss_mb" "$log" | sed 's/^/   /'
     echo "   corpus: $(ls "$build/corpus/$t" | wc -l) inputs; no crash, leak, timeout or over-allocation"
   else
     status=1
