@@ -230,8 +230,16 @@ SegmentationResult SegmentNeedle(const Volume8& v, const SegmentationOptions& o,
       // line_min long that starts or ends within `edge` of the B-scan's ends?
       std::fill(run.begin(), run.end(), 0);
       std::fill(line.begin(), line.end(), 0);
+      bool open = false;  // a run may be under way (some run[d] > 0)
       for (int a = 0; a < cols; ++a) {
         const std::uint8_t* col = &v.voxels[(static_cast<size_t>(b) * cols + a) * v.depth];
+        // most columns of a B-scan hold nothing bright: with no run under
+        // way such a column changes nothing (a cheap maximum finds them)
+        std::uint8_t top = 0;
+        for (int d = 0; d < v.depth; ++d) top = std::max(top, col[d]);
+        const bool bright_here = top >= T;
+        if (!bright_here && !open) continue;
+        open = bright_here;
         for (int d = 0; d < v.depth; ++d) {
           if (col[d] >= T) {
             if (run[d] == 0) start[d] = a;
