@@ -4,6 +4,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <mutex>
 #include <stdexcept>
 #include <string>
 
@@ -14,8 +15,26 @@
 #include <Eigen/CholmodSupport>
 #endif
 
+#ifdef OCTSUTURE_HAVE_OPENBLAS
+extern "C" void openblas_set_num_threads(int);
+#endif
+
 namespace octsuture::sim {
 namespace {
+
+// CHOLMOD's dense kernels (OpenBLAS's) on the calling thread alone. OpenBLAS
+// otherwise takes a thread per core (or OPENBLAS_NUM_THREADS), and its idle
+// threads spin, taking the core the OCT's and the factorisation's threads
+// want: a trial on a loaded machine ran its stitch several times slower. The
+// factors here are small enough that one thread loses nothing. (The same
+// bytes on every machine also need OpenBLAS set up for one thread as it
+// loads: the command line sees to that.)
+void SerialBlas() {
+#ifdef OCTSUTURE_HAVE_OPENBLAS
+  static std::once_flag once;
+  std::call_once(once, [] { openblas_set_num_threads(1); });
+#endif
+}
 
 // natural coordinates of corner c
 inline Eigen::Vector3d Corner(int c) { return {(c & 1) ? 1.0 : -1.0, (c & 2) ? 1.0 : -1.0, (c & 4) ? 1.0 : -1.0}; }
@@ -171,6 +190,7 @@ struct ElasticSolver::Factor {
 ElasticSolver::ElasticSolver(const HexGrid& grid, std::vector<ElasticMaterial> layers, std::vector<int> fixed)
     : grid_(&grid), factor_(std::make_unique<Factor>()) {
   UseLargeAllocForCholmod();
+  SerialBlas();
   for (const auto& m : layers)
     if (!(m.youngs_modulus_pa > 0.0) || !(m.poisson_ratio > -1.0 && m.poisson_ratio < 0.5))
       throw std::invalid_argument("tissue FEM: Young's modulus must be positive and Poisson's ratio in (−1, 0.5)");

@@ -381,15 +381,19 @@ std::string WithoutTimes(const std::string& text, bool csv) {
   return out;
 }
 
+// (and whatever OPENBLAS_NUM_THREADS says: OpenBLAS, under the tissue's
+// sparse solves, would otherwise take a thread per core, and the last digits
+// of the stitch's forces and crossings would follow the machine's core count)
 TEST(Cli, ScanAndRunGiveTheSameBytesOnOneAndTwoThreads) {
   const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_threads";
   std::filesystem::remove_all(out);
   for (int n : {1, 2}) {
     const std::string d = out + "/" + std::to_string(n);
+    const std::string blas = "OPENBLAS_NUM_THREADS=" + std::to_string(n == 1 ? 1 : 4) + " ";
     const Result scan = RunCli("scan " + kDefault + " --reduced --threads " + std::to_string(n) + " --out " + d + "/scan");
     ASSERT_EQ(scan.status, 0) << scan.output;
-    const Result run = RunCli("run " + kDefault + " --reduced --trials 1 --no-pictures --threads " + std::to_string(n) +
-                              " --out " + d + "/run");
+    const Result run = RunShell(blas + OCTSUTURE_CLI + " run " + kDefault + " --reduced --trials 1 --no-pictures --threads " +
+                                std::to_string(n) + " --out " + d + "/run 2>&1");
     ASSERT_EQ(run.status, 0) << run.output;
   }
   for (const char* f : {"scan/volume.nrrd", "scan/mip.png", "scan/bscan.png", "run/summary.json"}) {

@@ -7,10 +7,14 @@
 #include <atomic>
 #include <csignal>
 #include <cmath>
+#include <cstdlib>
+#include <cstring>
 #include <ctime>
 #include <filesystem>
 #include <iostream>
 #include <new>
+
+#include <unistd.h>
 
 #include "common.h"
 #include "octsuture/oct/oct.h"
@@ -185,6 +189,18 @@ std::string PrepareOutDir(const CommonArgs& a, const std::string& subcommand, co
 }  // namespace octsuture::cli
 
 int main(int argc, char** argv) {
+#ifdef __linux__
+  // OpenBLAS (the tissue's sparse solves) sets itself up, as it loads, for
+  // OPENBLAS_NUM_THREADS threads or one per core, and the last digits of the
+  // stitch's forces and crossings depend on that set-up even where it then
+  // runs on one thread: the same seed would give other bytes on a machine
+  // with another core count. So the program starts again, once, with
+  // OPENBLAS_NUM_THREADS=1 (as every campaign's trial always has; where the
+  // restart fails it goes on as it is).
+  if (const char* blas = std::getenv("OPENBLAS_NUM_THREADS"); !blas || std::strcmp(blas, "1") != 0) {
+    if (setenv("OPENBLAS_NUM_THREADS", "1", 1) == 0) execv("/proc/self/exe", argv);
+  }
+#endif
   using namespace octsuture::cli;
   CLI::App app{
       "octsuture: autonomous robotic micro-suturing under OCT guidance (simulated and real bench).\n"
