@@ -129,11 +129,12 @@ OCTSUTURE_CLONES void Digitize(float offset, float dc, const float* env, const f
 }
 
 // the same without a fringe (a beam that met nothing): the same sums, as
-// dc + 0 is dc
-OCTSUTURE_CLONES void DigitizeNoFringe(float offset, float dc, const float* env, const float* sigma, const float* noise,
-                                       int full, int n, std::uint16_t* out) {
+// dc + 0 is dc, their first part (bare = offset + env · dc, the same
+// rounding: no contraction in ISO C++) made once for every such beam
+OCTSUTURE_CLONES void DigitizeNoFringe(const float* bare, const float* sigma, const float* noise, int full, int n,
+                                       std::uint16_t* out) {
   for (int i = 0; i < n; ++i) {
-    const float v = offset + env[i] * dc + sigma[i] * noise[i];
+    const float v = bare[i] + sigma[i] * noise[i];
     int c = static_cast<int>(v + 65536.5f) - 65536;
     c = c < 0 ? 0 : c;
     c = c > full ? full : c;
@@ -183,10 +184,13 @@ SpectrumSynthesizer::SpectrumSynthesizer(const SweepModel& sweep, const Scenario
   const int n = sweep.k_samples;
   envelope_.resize(n);
   shot_sigma_.resize(n);
+  bare_counts_.resize(n);
+  const float offset = static_cast<float>(p_.adc_offset_counts), dc = static_cast<float>(p_.dc_residual_counts);
   for (int i = 0; i < n; ++i) {
     const double e = sweep.Envelope(i);
     envelope_[i] = static_cast<float>(e);
     shot_sigma_[i] = static_cast<float>(std::hypot(p.thermal_noise_counts, p.shot_noise_counts * std::sqrt(e)));
+    bare_counts_[i] = offset + envelope_[i] * dc;
   }
   rolloff_bin_.resize(n / 2 + 1);
   for (int m = 0; m <= n / 2; ++m) rolloff_bin_[m] = static_cast<float>(Rolloff(m * sweep.depth_pixel_m));
@@ -327,8 +331,7 @@ bool SpectrumSynthesizer::Synthesize(const BeamEvents& ev, std::uint64_t seed, S
     Digitize(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(), fringe,
              shot_sigma_.data(), noise, full, n, out);
   else
-    DigitizeNoFringe(static_cast<float>(p_.adc_offset_counts), static_cast<float>(p_.dc_residual_counts), envelope_.data(),
-                     shot_sigma_.data(), noise, full, n, out);
+    DigitizeNoFringe(bare_counts_.data(), shot_sigma_.data(), noise, full, n, out);
   return fringe_set;
 }
 

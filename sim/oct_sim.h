@@ -86,6 +86,7 @@ class SpectrumSynthesizer {
   SweepModel sweep_;
   Scenario::Oct::Sweep p_;
   std::vector<float> envelope_, shot_sigma_;  // source spectrum (peak 1), noise rms, per sample
+  std::vector<float> bare_counts_;  // offset + envelope · DC per sample: a beam's counts before the noise, where it met nothing
   std::vector<float> rolloff_bin_;  // Rolloff at each depth bin
   struct Plans;
   std::unique_ptr<Plans> plans_;

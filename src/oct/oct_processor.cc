@@ -249,11 +249,7 @@ OCTSUTURE_CLONES void PowerToDb(const float* spectrum, int nd, float* out) {
   }
 }
 
-// acc += x and, for a flagged A-scan, sum += x (and, for those its noise's
-// variance is taken from, sum_v += x, sum_sq += x²)
-OCTSUTURE_CLONES void AccumulateFlagged(const std::uint16_t* x, int n, std::uint32_t* acc, std::uint32_t* sum) {
-  for (int i = 0; i < n; ++i) acc[i] += x[i], sum[i] += x[i];
-}
+// for the A-scans whose noise's variance is taken from: sum_v += x, sum_sq += x²
 OCTSUTURE_CLONES void AccumulateSquares(const std::uint16_t* x, int n, std::uint64_t* sum_v, std::uint64_t* sum_sq) {
   for (int i = 0; i < n; ++i) {
     const std::uint64_t v = x[i];
@@ -535,14 +531,19 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
       int seen = 0;  // flagged A-scans so far
       for (int a = 0; a < ascans; ++a) {
         const std::uint16_t* x = spectra + static_cast<size_t>(a) * n + i0;
+        // (a flagged A-scan into the flagged sum alone, the others into acc:
+        // the B-scan's sum is the two together, exact integers)
         if (gather && noise_only[a]) {
-          AccumulateFlagged(x, i1 - i0, acc.data(), I.flagged_sum.data() + i0);
+          AccumulateU16(x, i1 - i0, I.flagged_sum.data() + i0);
           if (seen++ < I.var_count) AccumulateSquares(x, i1 - i0, I.var_sum.data() + i0, I.var_sum_sq.data() + i0);
         } else {
           AccumulateU16(x, i1 - i0, acc.data());
         }
       }
-      for (int i = i0; i < i1; ++i) I.background[i] = static_cast<float>(static_cast<double>(acc[i - i0]) / ascans);
+      for (int i = i0; i < i1; ++i) {
+        const std::uint32_t total = acc[i - i0] + (gather ? I.flagged_sum[i] : 0u);
+        I.background[i] = static_cast<float>(static_cast<double>(total) / ascans);
+      }
     });
   } else {
     std::fill(I.background.begin(), I.background.end(), static_cast<float>(1 << (sweep_.adc_bits - 1)));
