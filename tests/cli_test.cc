@@ -381,9 +381,10 @@ std::string WithoutTimes(const std::string& text, bool csv) {
   return out;
 }
 
-// (and whatever OPENBLAS_NUM_THREADS says: OpenBLAS, under the tissue's
-// sparse solves, would otherwise take a thread per core, and the last digits
-// of the stitch's forces and crossings would follow the machine's core count)
+// The same bytes on one and two threads, and whatever OPENBLAS_NUM_THREADS
+// says (OpenBLAS, under the tissue's sparse solves, would otherwise set
+// itself up for a thread per core, and the last digits of the stitch's
+// forces and crossings would follow the machine's core count)
 TEST(Cli, ScanAndRunGiveTheSameBytesOnOneAndTwoThreads) {
   const std::string out = std::string(OCTSUTURE_BINARY_DIR) + "/cli_test_threads";
   std::filesystem::remove_all(out);
