@@ -12,10 +12,7 @@ B="${OCTSUTURE_CLI:-$root/build/octsuture}"
 out="${1:?usage: scripts/bench_vs_sim.sh OUT_DIR}"
 mkdir -p "$out"
 sc="$root/scenarios/default.yaml"
-EB=""
-for e in robot_accuracy servo_tracking scanner_geometry group_index needle_manufacture needle_load tissue_settling wound_variation; do
-  EB="$EB --set errors.$e=false"
-done
+EB="$("$root/scripts/exact_bench.sh")"
 H="--set backend=hil --set hil.world=simulated --set hil.safety.watchdog_s=30 --yes"
 # shellcheck disable=SC2086
 {

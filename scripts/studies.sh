@@ -22,10 +22,7 @@ study[bench_vs_sim]="@scripts/bench_vs_sim.sh"
 # the same on the exact bench (the error sources beyond the grasp, the arm's repeatability and the
 # tissue's deformation off), with the region scans and with whole volumes: the calibration's accuracy
 # as it was measured before those sources came in
-EB=""
-for e in robot_accuracy servo_tracking scanner_geometry group_index needle_manufacture needle_load tissue_settling wound_variation; do
-  EB="$EB --set errors.$e=false"
-done
+EB="$("$root/scripts/exact_bench.sh")"
 study[calibration_25trials_15views_exact_bench]="calibrate $sc --trials 25 --views 15$EB"
 study[calibration_25trials_15views_exact_bench_whole_volume]="calibrate $sc --trials 25 --views 15$EB --set calibration.region_margin_m=0"
 # the same with each desired pose's orientation the first drawn (not chosen among 16 for the views' spread)
