@@ -44,7 +44,10 @@ Result RunShell(const std::string& cmd) {
   return r;
 }
 
-Result RunCli(const std::string& args) { return RunShell(std::string(OCTSUTURE_CLI) + " " + args + " 2>&1"); }
+// (env: variable assignments for the command, e.g. "OPENBLAS_NUM_THREADS=4 ")
+Result RunCli(const std::string& args, const std::string& env = "") {
+  return RunShell(env + OCTSUTURE_CLI + " " + args + " 2>&1");
+}
 
 const std::string kDefault = std::string(OCTSUTURE_SOURCE_DIR) + "/scenarios/default.yaml";
 // the exact bench (octsuture::ExactBench) as --set options, for the default scenario
@@ -53,6 +56,13 @@ const std::string kExactBench = [] {
   for (const std::string& name : octsuture::AddedErrorSources()) options += " --set errors." + name + "=false";
   return options;
 }();
+
+// the study scripts' exact bench (scripts/exact_bench.sh) is the scenario's
+TEST(Cli, TheScriptsExactBenchIsTheScenariosAddedErrorSourcesOff) {
+  const Result r = RunShell(std::string(OCTSUTURE_SOURCE_DIR) + "/scripts/exact_bench.sh");
+  ASSERT_EQ(r.status, 0) << r.output;
+  EXPECT_EQ(r.output, kExactBench);
+}
 
 // an empty folder of this name under the build tree, for one test's outputs
 std::string FreshFolder(const std::string& name) {
@@ -393,8 +403,8 @@ TEST(Cli, ScanAndRunGiveTheSameBytesOnOneAndTwoThreads) {
     const std::string blas = "OPENBLAS_NUM_THREADS=" + std::to_string(n == 1 ? 1 : 4) + " ";
     const Result scan = RunCli("scan " + kDefault + " --reduced --threads " + std::to_string(n) + " --out " + d + "/scan");
     ASSERT_EQ(scan.status, 0) << scan.output;
-    const Result run = RunShell(blas + OCTSUTURE_CLI + " run " + kDefault + " --reduced --trials 1 --no-pictures --threads " +
-                                std::to_string(n) + " --out " + d + "/run 2>&1");
+    const Result run = RunCli("run " + kDefault + " --reduced --trials 1 --no-pictures --threads " + std::to_string(n) +
+                              " --out " + d + "/run", blas);
     ASSERT_EQ(run.status, 0) << run.output;
   }
   for (const char* f : {"scan/volume.nrrd", "scan/mip.png", "scan/bscan.png", "run/summary.json"}) {
