@@ -874,7 +874,16 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         --k;
       }
     }
-    const Eigen::Matrix3d R_views = X0.linear();  // the desired poses turn about the centre view's orientation
+    // The desired poses turn about the needle's orientation as the first
+    // rough view saw it, for the reason the turned rough views do: with the
+    // grasp estimated, that orientation is the driver's at the centre view,
+    // which was planned clear of the scanner's head; the centre view's own
+    // orientation, asked of the estimated grasp, turns the driver by the
+    // grasp's error first (its tilt in the jaws alone is uncertain by 10°),
+    // and where that tilts the driver's shank up toward the head, the turns
+    // about it mostly put the shank through the head (one trial of the
+    // 25-trial exact-bench study: 342 of 396 draws, and no 15 poses in 400).
+    const Eigen::Matrix3d R_views = X_seen.linear();
     std::vector<CalibrationView> rv;
     for (const CalibrationViewRecord& r : run.views)
       if (r.used) rv.push_back({r.X_WE, r.icp.X_ON});
@@ -891,7 +900,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     X_EN = run.rough.X_EN, X_WO = run.rough.X_WO;
     X_EN_region = X_EN, X_WO_region = X_WO;
 
-    // 2. the desired poses around the centre view's orientation, each reachable and collision-free from where the
+    // 2. the desired poses around the needle's orientation at the centre view, each reachable and collision-free from where the
     // previous one leaves the arm (checked again before each move)
     int rejected = 0;
     head_margin_m = o.head_clearance_m;
