@@ -874,16 +874,6 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
         --k;
       }
     }
-    // The desired poses turn about the needle's orientation as the first
-    // rough view saw it, for the reason the turned rough views do: with the
-    // grasp estimated, that orientation is the driver's at the centre view,
-    // which was planned clear of the scanner's head; the centre view's own
-    // orientation, asked of the estimated grasp, turns the driver by the
-    // grasp's error first (its tilt in the jaws alone is uncertain by 10°),
-    // and where that tilts the driver's shank up toward the head, the turns
-    // about it mostly put the shank through the head (one trial of the
-    // 25-trial exact-bench study: 342 of 396 draws, and no 15 poses in 400).
-    const Eigen::Matrix3d R_views = X_seen.linear();
     std::vector<CalibrationView> rv;
     for (const CalibrationViewRecord& r : run.views)
       if (r.used) rv.push_back({r.X_WE, r.icp.X_ON});
@@ -904,6 +894,30 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // previous one leaves the arm (checked again before each move)
     int rejected = 0;
     head_margin_m = o.head_clearance_m;
+    // They turn about the centre view's orientation, the one the workcell is
+    // laid out for. Where that pose, asked of the estimated grasp, does not
+    // plan, they turn about the needle's orientation as the first rough view
+    // saw it (X_seen), for the reason the turned rough views do: with the
+    // grasp estimated, that is the driver's orientation at the centre view,
+    // which was planned clear. The centre view's own orientation turns the
+    // driver by the grasp's error first (its tilt in the jaws alone is
+    // uncertain by 10°), and where that tilts the driver's shank up into the
+    // scanner's head, the turns about it mostly do too (one trial of the
+    // exact-bench study: 342 of 396 draws refused so, and 15 poses not found
+    // in 400). Where the centre view's pose plans, the turns about it spread
+    // the views better than those about X_seen (the same study about X_seen
+    // throughout: translation magnification at m = 9 2.50 against 2.07 RMS,
+    // a quarter more draws refused).
+    Eigen::Matrix3d R_views = X0.linear();
+    {
+      JointVector q, via;
+      std::string why;
+      if (!plan(X0, &q, &why, nullptr, nullptr, &via)) {
+        R_views = X_seen.linear();
+        run.views_about_seen = true;
+        run.centre_refused = why;
+      }
+    }
     JointVector q_previous = arm.JointPositions();
     const std::vector<Pose> desired = SampleCalibrationPoses(
         s, o, o.views,

@@ -133,7 +133,8 @@ void Run(const Args& a) {
     });
     progress.Update(t - a.study.start + 1);
     json rec = {{"trial", t}, {"seed", s.seed}, {"ok", run.ok}, {"message", run.message}, {"wall_s", run.wall_s}, {"jog_s", run.jog_s}, {"plan_s", run.plan_s}, {"move_s", run.move_s},
-                {"poses_replaced", run.poses_replaced}, {"jogs", run.jogs}, {"jog_ascans", run.jog_ascans},
+                {"poses_replaced", run.poses_replaced}, {"views_about_seen", run.views_about_seen},
+                {"centre_refused", run.centre_refused}, {"jogs", run.jogs}, {"jog_ascans", run.jog_ascans},
                 {"jog_regions_widened", run.jog_regions_widened},
                 {"jog_scout_rescanned", run.jog_scout_rescanned}, {"true_X_EN", PoseJson(truth.X_EN)},
                 {"true_X_WO", PoseJson(truth.X_WO)}};

@@ -63,6 +63,11 @@ struct CalibrationRun {
   int jog_regions_widened = 0;    // jogs whose region was scanned again over the volume
   bool jog_scout_rescanned = false;  // the first jog's coarse volume found no needle and was scanned again at full sampling
   int rough_restarts = 0;         // rough views started again from another centre view (0 or 1)
+  // the desired poses turned about the needle's orientation as the first
+  // rough view saw it, the centre view's pose not planning with the rough
+  // calibration (why: centre_refused); else about the centre view's
+  bool views_about_seen = false;
+  std::string centre_refused;
   double wall_s = 0.0;
   // of wall_s: the jog's scans and segmentation, the planning of poses and
   // moves (IK, collision checks), the arm's moves (the views' scans,
