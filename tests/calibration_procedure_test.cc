@@ -56,5 +56,28 @@ TEST(CalibrationProcedure, CalibratesTheNeedleTipAtTestResolution) {
   EXPECT_GT(TranslationError(bw.X_WO, world.truth().X_WO), 10 * kTipError_m);
 }
 
+// A workcell state where the centre view's pose, asked of the estimated
+// grasp, puts the driver's shank through the scanner's head (trial 8 of the
+// 25-trial exact-bench calibration study, seed 1 · 1000003 + 8, here at test
+// resolution): the desired poses turn about the needle as the first rough
+// view saw it, and all 15 are found. Turned about the centre view's
+// orientation, the full-resolution trial found 4 in 400 draws; about the
+// seen one, this one found 14 in 400 (the draws' budget is now 1000).
+TEST(CalibrationProcedure, ACentreViewThatNoLongerPlansTurnsTheViewsAboutTheSeenNeedle) {
+  Scenario s = octsuture::testing::ExactBench({});
+  s.oct.samples = Eigen::Vector3i(400, 1327, 360);
+  s.calibration.views = 15;
+  s.seed = 1 * 1000003ULL + 8;
+  WorldOptions wo;
+  wo.tissue_placed = false;
+  World world(WithCoarseTissue(s), "(test)", wo);
+  const CalibrationProcedureOptions o = CalibrationProcedureOptions::FromScenario(world.scenario());
+  const CalibrationRun run = RunCalibration(world.arm(), world.scanner(), world.workcell(), world.scenario(), o);
+  ASSERT_TRUE(run.ok) << run.message;
+  EXPECT_TRUE(run.views_about_seen);
+  EXPECT_NE(run.centre_refused.find("scanner_head"), std::string::npos) << run.centre_refused;
+  EXPECT_EQ(UsedViews(run).size(), 15u);
+}
+
 }  // namespace
 }  // namespace octsuture::sim

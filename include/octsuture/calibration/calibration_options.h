@@ -41,7 +41,7 @@ struct CalibrationSettings {
   double fov_margin_m = 1.5e-3;      // the tip this far inside the volume's lateral edges
   double top_margin_m = 0.5e-3;      // the needle's highest point this far below zero delay
   double bottom_margin_m = 0.5e-3;   // its lowest this far above the volume's bottom
-  int max_attempts = 400;            // desired poses drawn before giving up
+  int max_attempts = 1000;           // desired poses drawn before giving up (a refused draw: IK and a collision check, a few ms)
   double speed_fraction = 0.5;       // moves at this fraction of the joint speed limits
   // clearance between the needle and the obstacles demanded of every
   // planned pose and move
