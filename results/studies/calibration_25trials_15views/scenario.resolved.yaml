@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --out /work/main/results/studies/calibration_25trials_15views --force
-# From commit: 804e1a6243e1bc925f568f5acfd0a39ae73d4fc3-dirty
-# At: 2026-12-25 06:52:35 UTC
+# From commit: 6994e184a30115df31622297b27796ebf3bb15c8
+# At: 2026-12-25 13:18:45 UTC
 
 name: default
 seed: 1
@@ -237,7 +237,7 @@ calibration:
   fov_margin_m: 0.0015
   top_margin_m: 5e-04
   bottom_margin_m: 5e-04
-  max_attempts: 400
+  max_attempts: 1000
   speed_fraction: 0.5
   needle_clearance_m: 2e-04
   head_clearance_m: 0.001
@@ -297,6 +297,7 @@ ik:
   restart_spread_rad: 0.5
   restart_seed: 1
   wrist_flip: true
+  joint_margin_rad: 0.035
 hil:
   world: none
   yes: false

@@ -1,7 +1,7 @@
 # Resolved scenario: every key, defaults included.
 # Made by: octsuture calibrate /work/main/scenarios/default.yaml --trials 25 --views 15 --set errors.robot_accuracy=false --set errors.servo_tracking=false --set errors.scanner_geometry=false --set errors.group_index=false --set errors.needle_manufacture=false --set errors.needle_load=false --set errors.tissue_settling=false --set errors.wound_variation=false --set calibration.region_margin_m=0 --out /work/main/results/studies/calibration_25trials_15views_exact_bench_whole_volume --force
-# From commit: 631a35813b324a07d8944b407b9c044963619b4d-dirty
-# At: 2026-12-25 10:20:54 UTC
+# From commit: 6994e184a30115df31622297b27796ebf3bb15c8
+# At: 2026-12-25 12:50:31 UTC
 
 name: default
 seed: 1
@@ -237,7 +237,7 @@ calibration:
   fov_margin_m: 0.0015
   top_margin_m: 5e-04
   bottom_margin_m: 5e-04
-  max_attempts: 400
+  max_attempts: 1000
   speed_fraction: 0.5
   needle_clearance_m: 2e-04
   head_clearance_m: 0.001
