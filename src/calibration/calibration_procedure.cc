@@ -907,7 +907,7 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     // in 400). Where the centre view's pose plans, the turns about it spread
     // the views better than those about X_seen (the same study about X_seen
     // throughout: translation magnification at m = 9 2.50 against 2.07 RMS,
-    // a quarter more draws refused).
+    // and over the other 24 trials 1,477 draws refused against 1,256).
     Eigen::Matrix3d R_views = X0.linear();
     {
       JointVector q, via;
