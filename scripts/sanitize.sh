@@ -30,7 +30,9 @@ core=(se3_test robot_model_test ik_test collision_test needle_test scenario_test
 case "${1:-}" in
   --all)
     cmake --build "$build" -j "$jobs" >/dev/null
-    ctest --test-dir "$build" --output-on-failure -j "$jobs" ;;
+    # (an hour a test: under the sanitizers the five-wound trials take
+    # 950-1,010 s two at a time, near ctest's default of 1,500 s)
+    ctest --test-dir "$build" --output-on-failure -j "$jobs" --timeout 3600 ;;
   --unit)
     cmake --build "$build" -j "$jobs" --target "${core[@]}" calibration_test wound_analysis_test suture_planner_test >/dev/null
     ctest --test-dir "$build" --output-on-failure -j "$jobs" -L unit ;;
