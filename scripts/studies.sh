@@ -53,6 +53,8 @@ for m in phantom porcine_skin; do
   study[trials_${m}_seed35963]="run $sc --random-wounds --trials 50 --seed 35963 --no-pictures --volumes --set tissue.material=$m"
   # the stitch plane turned about the outer holes where the joint path refuses it flat (fresh seed)
   study[trials_${m}_seed44021]="run $sc --random-wounds --trials 50 --seed 44021 --no-pictures --volumes --set tissue.material=$m"
+  # (trials_${m}_seed44021_at_829c494 and the folder of the build after it hold the same command's
+  # records with every error source on, before and after the desired poses about the seen needle)
   # graded again from their saved volumes with the side's plane started from the planned one (run trials_${m}_seed44021 first)
   study[trials_${m}_seed44021_regraded]="regrade $sc --from $out/trials_${m}_seed44021"
   # the grader's exposed tops read only near the guide circle's hole (fresh seed)
