@@ -890,8 +890,8 @@ CalibrationRun RunCalibration(Arm& arm, OctScanner& scanner, const Workcell& w_i
     X_EN = run.rough.X_EN, X_WO = run.rough.X_WO;
     X_EN_region = X_EN, X_WO_region = X_WO;
 
-    // 2. the desired poses around the needle's orientation at the centre view, each reachable and collision-free from where the
-    // previous one leaves the arm (checked again before each move)
+    // 2. the desired poses around the centre view's orientation (or the seen needle's, below), each reachable and
+    // collision-free from where the previous one leaves the arm (checked again before each move)
     int rejected = 0;
     head_margin_m = o.head_clearance_m;
     // They turn about the centre view's orientation, the one the workcell is
