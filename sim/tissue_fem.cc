@@ -1,8 +1,11 @@
 #include "sim/tissue_fem.h"
 
+#include "octsuture/oct/oct.h"
 #include "sim/large_alloc.h"
 
 #include <algorithm>
+#include <array>
+#include <functional>
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
@@ -152,6 +155,117 @@ GridPoint LocatePoint(const HexGrid& grid, const Eigen::Vector3d& X_in, bool cla
   return {};
 }
 
+#ifdef OCTSUTURE_HAVE_CHOLMOD
+namespace {
+
+// The dense part of the supernodal solves, on a supernode's block of L
+// (column-major, nsrow × nscol, the lower triangle of its diagonal block on
+// top) and its rows g of k right-hand sides (nsrow each, one after another).
+// Each column of L is read once for all k, from the cache after the first.
+#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
+#define OCTSUTURE_CLONES __attribute__((target_clones("avx2", "default")))
+#else
+#define OCTSUTURE_CLONES
+#endif
+
+// four doubles, loaded and stored at any alignment (lane by lane the same
+// sums on every CPU: two SSE halves without AVX)
+typedef double V4 __attribute__((vector_size(32), aligned(8)));
+// how far ahead of its reads a column is fetched (doubles): L is read
+// once a solve, from memory, faster fetched ahead than found by the CPU
+constexpr int kPrefetch = 512;
+
+// g_i −= l_i · gj_r, rows i0 … i1 − 1, for R right-hand sides (stride apart)
+template <int R>
+inline __attribute__((always_inline)) void Axpys(const double* l, int i0, int i1, const double* gj, double* g, int stride) {
+  int i = i0;
+  for (; i + 4 <= i1; i += 4) {
+    __builtin_prefetch(l + i + kPrefetch);
+    const V4 li = *reinterpret_cast<const V4*>(l + i);
+    for (int r = 0; r < R; ++r) *reinterpret_cast<V4*>(g + static_cast<size_t>(r) * stride + i) -= li * gj[r];
+  }
+  for (; i < i1; ++i)
+    for (int r = 0; r < R; ++r) g[static_cast<size_t>(r) * stride + i] -= l[i] * gj[r];
+}
+
+// the dot products of rows i0 … i1 − 1 of a column l of L with R right-hand
+// sides (stride apart), each in eight interleaved parts
+template <int R>
+inline __attribute__((always_inline)) void Dots(const double* l, int i0, int i1, const double* g, int stride, double* out) {
+  V4 acc[R][2];
+  for (int r = 0; r < R; ++r) acc[r][0] = acc[r][1] = V4{0, 0, 0, 0};
+  int i = i0;
+  for (; i + 8 <= i1; i += 8) {
+    __builtin_prefetch(l + i + kPrefetch);
+    const V4 l0 = *reinterpret_cast<const V4*>(l + i), l1 = *reinterpret_cast<const V4*>(l + i + 4);
+    for (int r = 0; r < R; ++r) {
+      const double* gr = g + static_cast<size_t>(r) * stride + i;
+      acc[r][0] += l0 * *reinterpret_cast<const V4*>(gr);
+      acc[r][1] += l1 * *reinterpret_cast<const V4*>(gr + 4);
+    }
+  }
+  for (int r = 0; r < R; ++r) {
+    const double* gr = g + static_cast<size_t>(r) * stride;
+    const V4 a = acc[r][0] + acc[r][1];
+    double sum = (a[0] + a[2]) + (a[1] + a[3]);
+    for (int t = i; t < i1; ++t) sum += l[t] * gr[t];
+    out[r] = sum;
+  }
+}
+
+// the column's work for all k right-hand sides, four at a time, while the
+// column is in the cache
+#define OCTSUTURE_EACH_BLOCK(F, ...)                                       \
+  do {                                                                     \
+    int c = 0;                                                             \
+    for (; c + 4 <= k; c += 4) F<4>(__VA_ARGS__);                          \
+    if (k - c == 3) F<3>(__VA_ARGS__);                                     \
+    if (k - c == 2) F<2>(__VA_ARGS__);                                     \
+    if (k - c == 1) F<1>(__VA_ARGS__);                                     \
+  } while (0)
+
+// forward: for each column j, g_j /= L_jj, then g_i −= L_ij g_j below it
+OCTSUTURE_CLONES void SupernodeForward(const double* L, int nsrow, int nscol, int k, double* g, double* gj) {
+  for (int j = 0; j < nscol; ++j) {
+    const double* l = L + static_cast<size_t>(j) * nsrow;
+    for (int r = 0; r < k; ++r) {
+      double* gr = g + static_cast<size_t>(r) * nsrow;
+      gj[r] = gr[j] = gr[j] / l[j];
+    }
+    OCTSUTURE_EACH_BLOCK(Axpys, l, j + 1, nsrow, gj + c, g + static_cast<size_t>(c) * nsrow, nsrow);
+  }
+}
+
+// back (Lᵀ): for each column j from the last, g_j = (g_j − Σ_{i>j} L_ij g_i) / L_jj.
+// The rows below the diagonal block hold the ancestors' values, known
+// already: their part of every column's sum is taken first, the block read
+// front to back, then the triangle's from the last column (t: k × nscol of
+// work space, d: k)
+OCTSUTURE_CLONES void SupernodeBack(const double* L, int nsrow, int nscol, int k, double* g, double* t, double* d) {
+  for (int j = 0; j < nscol; ++j) {
+    double* tj = t + static_cast<size_t>(j) * k;
+    if (nsrow > nscol) {
+      OCTSUTURE_EACH_BLOCK(Dots, L + static_cast<size_t>(j) * nsrow, nscol, nsrow, g + static_cast<size_t>(c) * nsrow, nsrow, tj + c);
+    } else {
+      for (int r = 0; r < k; ++r) tj[r] = 0.0;
+    }
+  }
+  for (int j = nscol - 1; j >= 0; --j) {
+    const double* l = L + static_cast<size_t>(j) * nsrow;
+    OCTSUTURE_EACH_BLOCK(Dots, l, j + 1, nscol, g + static_cast<size_t>(c) * nsrow, nsrow, d + c);
+    const double* tj = t + static_cast<size_t>(j) * k;
+    for (int r = 0; r < k; ++r) {
+      double* gr = g + static_cast<size_t>(r) * nsrow;
+      gr[j] = (gr[j] - (d[r] + tj[r])) / l[j];
+    }
+  }
+}
+
+#undef OCTSUTURE_EACH_BLOCK
+
+}  // namespace
+#endif
+
 struct ElasticSolver::Factor {
 #ifdef OCTSUTURE_HAVE_CHOLMOD
   struct LLT : Eigen::CholmodSupernodalLLT<Eigen::SparseMatrix<double>> {
@@ -162,6 +276,61 @@ struct ElasticSolver::Factor {
   // the supernode of each permuted column, each supernode's parent (−1 at a
   // root), and the inverse of the fill-reducing permutation
   std::vector<int> col_super, parent, iperm;
+  int max_nsrow = 0, max_nscol = 0;
+  // the back solve's order: the supernodes from the roots down (top, each
+  // before its children), then two groups of whole subtrees, one a thread,
+  // of about the same size (each group's supernodes from the last)
+  std::vector<int> top;
+  std::array<std::vector<int>, 2> group;
+  void Schedule() {
+    const cholmod_factor* L = llt.factor();
+    const int ns = static_cast<int>(parent.size());
+    const int* super = static_cast<const int*>(L->super);
+    const int* pi = static_cast<const int*>(L->pi);
+    std::vector<double> subtree(ns);
+    std::vector<std::vector<int>> children(ns);
+    double total = 0.0;
+    for (int q = 0; q < ns; ++q) {  // (a supernode's children come before it)
+      const double own = static_cast<double>(pi[q + 1] - pi[q]) * (super[q + 1] - super[q]);
+      subtree[q] += own;
+      total += own;
+      if (parent[q] >= 0) subtree[parent[q]] += subtree[q], children[parent[q]].push_back(q);
+    }
+    std::vector<int> cand;
+    for (int q = 0; q < ns; ++q)
+      if (parent[q] < 0) cand.push_back(q);
+    std::array<std::vector<int>, 2> bins;
+    double top_work = 0.0;
+    for (;;) {
+      // the largest subtrees first, each to the lighter group
+      std::sort(cand.begin(), cand.end(), [&](int a, int b) { return subtree[a] != subtree[b] ? subtree[a] > subtree[b] : a < b; });
+      double w[2] = {0.0, 0.0};
+      bins[0].clear(), bins[1].clear();
+      for (int q : cand) {
+        const int b = w[1] < w[0] ? 1 : 0;
+        w[b] += subtree[q];
+        bins[b].push_back(q);
+      }
+      // balanced to 5 % of the whole, or the rest too small to split further
+      if (std::abs(w[0] - w[1]) <= 0.05 * total || cand.empty() || children[cand[0]].empty() || top_work > 0.5 * total) break;
+      const int q = cand[0];
+      cand.erase(cand.begin());
+      top.push_back(q);
+      top_work += subtree[q];
+      for (int c : children[q]) top_work -= subtree[c], cand.push_back(c);
+    }
+    std::sort(top.begin(), top.end(), std::greater<int>());
+    for (int b = 0; b < 2; ++b) {
+      std::vector<int> stack = bins[b];
+      while (!stack.empty()) {
+        const int q = stack.back();
+        stack.pop_back();
+        group[b].push_back(q);
+        for (int c : children[q]) stack.push_back(c);
+      }
+      std::sort(group[b].begin(), group[b].end(), std::greater<int>());
+    }
+  }
   void IndexSupernodes() {
     const cholmod_factor* L = llt.factor();
     if (!L || !L->is_super || L->itype != CHOLMOD_INT || L->xtype != CHOLMOD_REAL || !L->Perm) return;
@@ -181,6 +350,9 @@ struct ElasticSolver::Factor {
       if (pi[q + 1] - pi[q] > nscol) parent[q] = col_super[rows[pi[q] + nscol]];
     }
     for (int k = 0; k < n; ++k) iperm[perm[k]] = k;
+    for (int q = 0; q < ns; ++q)
+      max_nsrow = std::max(max_nsrow, pi[q + 1] - pi[q]), max_nscol = std::max(max_nscol, super[q + 1] - super[q]);
+    Schedule();
   }
 #else
   Eigen::SimplicialLDLT<Eigen::SparseMatrix<double>> llt;
@@ -237,52 +409,75 @@ ElasticSolver::ElasticSolver(const HexGrid& grid, std::vector<ElasticMaterial> l
 
 Eigen::MatrixXd ElasticSolver::SolveSparse(const Eigen::SparseMatrix<double>& B) const {
 #ifdef OCTSUTURE_HAVE_CHOLMOD
-  cholmod_factor* L = factor_->llt.factor();
+  const cholmod_factor* L = factor_->llt.factor();
   if (!factor_->parent.empty() && B.cols() > 0) {
     // K = Pᵀ L Lᵀ P, so K⁻¹ B = Pᵀ L⁻ᵀ L⁻¹ P B. The forward solve L y = P b of
     // a sparse b is nonzero only on the supernodes that b's rows reach in the
     // elimination tree (each supernode's and its ancestors'): those alone are
-    // solved, a fifth of the factor for a load at a point; the back solve
-    // fills every row and is CHOLMOD's.
+    // solved, a fifth of the factor for a load at a point. The back solve
+    // fills every row: the supernodes from the roots down to two groups of
+    // whole subtrees, then each group on a thread of its own (a supernode
+    // reads only its ancestors' rows, so the groups do not meet; each
+    // supernode's sums are the same on any number of threads).
     const int n = static_cast<int>(L->n), k = static_cast<int>(B.cols());
     const int* super = static_cast<const int*>(L->super);
     const int* pi = static_cast<const int*>(L->pi);
     const int* px = static_cast<const int*>(L->px);
     const int* rows = static_cast<const int*>(L->s);
     const double* x = static_cast<const double*>(L->x);
-    const std::vector<int>& col_super = factor_->col_super;
-    const std::vector<int>& parent = factor_->parent;
+    const Factor& F = *factor_;
     Eigen::MatrixXd Y = Eigen::MatrixXd::Zero(n, k);
-    std::vector<char> reached(parent.size(), 0);
+    std::vector<char> reached(F.parent.size(), 0);
     for (int c = 0; c < k; ++c)
       for (Eigen::SparseMatrix<double>::InnerIterator it(B, c); it; ++it) {
-        const int r = factor_->iperm[it.row()];
+        const int r = F.iperm[it.row()];
         Y(r, c) += it.value();
-        for (int q = col_super[r]; q >= 0 && !reached[q]; q = parent[q]) reached[q] = 1;
+        for (int q = F.col_super[r]; q >= 0 && !reached[q]; q = F.parent[q]) reached[q] = 1;
       }
+    double* y = Y.data();
+    // supernode q's rows of Y (its own columns, then the rows below its
+    // diagonal block) into g, nsrow a right-hand side, and back
+    auto gather = [&](int q, double* g) {
+      const int nsrow = pi[q + 1] - pi[q];
+      const int* r = rows + pi[q];
+      for (int c = 0; c < k; ++c)
+        for (int i = 0; i < nsrow; ++i) g[static_cast<size_t>(c) * nsrow + i] = y[static_cast<size_t>(c) * n + r[i]];
+    };
+    // work space of a thread: a supernode's rows, the sums below its block, one column's sums
+    struct Work {
+      std::vector<double> g, t, d;
+    };
+    std::array<Work, 2> work;
+    for (Work& w : work) w = {std::vector<double>(static_cast<size_t>(F.max_nsrow) * k), std::vector<double>(static_cast<size_t>(F.max_nscol) * k), std::vector<double>(k)};
     // (a supernode's columns come before its parent's)
-    for (int q = 0; q < static_cast<int>(parent.size()); ++q) {
+    for (int q = 0; q < static_cast<int>(F.parent.size()); ++q) {
       if (!reached[q]) continue;
-      const int c0 = super[q], nscol = super[q + 1] - c0, nsrow = pi[q + 1] - pi[q];
-      const Eigen::Map<const Eigen::MatrixXd> Lq(x + px[q], nsrow, nscol);  // column-major, diagonal block on top
-      auto Yq = Y.middleRows(c0, nscol);
-      Lq.topRows(nscol).triangularView<Eigen::Lower>().solveInPlace(Yq);
-      if (nsrow > nscol) {
-        const Eigen::MatrixXd E = Lq.bottomRows(nsrow - nscol) * Yq;
-        const int* below = rows + pi[q] + nscol;
-        for (int i = 0; i < nsrow - nscol; ++i) Y.row(below[i]) -= E.row(i);
-      }
+      const int nscol = super[q + 1] - super[q], nsrow = pi[q + 1] - pi[q];
+      double* g = work[0].g.data();
+      gather(q, g);
+      SupernodeForward(x + px[q], nsrow, nscol, k, g, work[0].d.data());
+      const int* r = rows + pi[q];
+      for (int c = 0; c < k; ++c)
+        for (int i = 0; i < nsrow; ++i) y[static_cast<size_t>(c) * n + r[i]] = g[static_cast<size_t>(c) * nsrow + i];
     }
-    cholmod_common& common = factor_->llt.cholmod();
-    cholmod_dense Yc = Eigen::viewAsCholmod(Y);
-    cholmod_dense* X = cholmod_solve(CHOLMOD_Lt, L, &Yc, &common);
-    if (!X) throw std::runtime_error("tissue FEM: back-substitution failed (CHOLMOD status " + std::to_string(common.status) + ")");
+    auto back = [&](int q, Work& w) {
+      const int c0 = super[q], nscol = super[q + 1] - c0, nsrow = pi[q + 1] - pi[q];
+      double* g = w.g.data();
+      gather(q, g);
+      SupernodeBack(x + px[q], nsrow, nscol, k, g, w.t.data(), w.d.data());
+      for (int c = 0; c < k; ++c)
+        for (int i = 0; i < nscol; ++i) y[static_cast<size_t>(c) * n + c0 + i] = g[static_cast<size_t>(c) * nsrow + i];
+    };
+    for (int q : F.top) back(q, work[0]);
+    const int threads = std::min(2, OctThreads());
+    RunOnThreads(threads, [&](int t) {
+      for (int grp = t; grp < 2; grp += threads)
+        for (int q : F.group[grp]) back(q, work[grp]);
+    });
     const int* perm = static_cast<const int*>(L->Perm);
-    const double* xv = static_cast<const double*>(X->x);
     Eigen::MatrixXd out(n, k);
     for (int c = 0; c < k; ++c)
-      for (int i = 0; i < n; ++i) out(perm[i], c) = xv[static_cast<size_t>(c) * X->d + i];
-    cholmod_free_dense(&X, &common);
+      for (int i = 0; i < n; ++i) out(perm[i], c) = Y(i, c);
     return out;
   }
 #endif
@@ -290,6 +485,15 @@ Eigen::MatrixXd ElasticSolver::SolveSparse(const Eigen::SparseMatrix<double>& B)
 }
 
 ElasticSolver::~ElasticSolver() = default;
+
+std::array<int, 3> ElasticSolver::BackSolveSplit() const {
+#ifdef OCTSUTURE_HAVE_CHOLMOD
+  return {static_cast<int>(factor_->top.size()), static_cast<int>(factor_->group[0].size()),
+          static_cast<int>(factor_->group[1].size())};
+#else
+  return {0, 0, 0};
+#endif
+}
 
 ElasticSolver::Row ElasticSolver::PointRow(const GridPoint& p, const Eigen::Vector3d& n, double value) const {
   Row r;

@@ -10,6 +10,7 @@
 // with m constraints costs m back-substitutions, not a new factorisation.
 #pragma once
 
+#include <array>
 #include <memory>
 #include <utility>
 #include <vector>
@@ -74,6 +75,11 @@ class ElasticSolver {
   Eigen::MatrixXd UnitResponses(const std::vector<Row>& loads) const;
   // the value of a row's left side on a displacement field
   static double Apply(const Row& row, const Eigen::VectorXd& u);
+
+  // the back substitution's split: supernodes solved before the threads
+  // start, and in each of the two groups of subtrees (all 0 without
+  // CHOLMOD's supernodal factor)
+  std::array<int, 3> BackSolveSplit() const;
 
   int num_dofs() const { return 3 * grid_->num_nodes(); }
   int num_free_dofs() const { return static_cast<int>(free_to_full_.size()); }

@@ -1,4 +1,5 @@
 // The tissue's finite elements against analytic elasticity.
+#include <array>
 #include <cmath>
 #include <cstdint>
 #include <cstdlib>
@@ -7,6 +8,7 @@
 
 #include <gtest/gtest.h>
 
+#include "octsuture/oct/oct.h"
 #include "sim/large_alloc.h"
 #include "sim/tissue_fem.h"
 #include "sim/tissue_mesh.h"
@@ -243,6 +245,32 @@ TEST(TissueFem, SparseLoadResponsesMatchDenseSolves) {
     for (size_t p = 0; p < loads.size(); ++p)
       EXPECT_NEAR(S(p, l), ElasticSolver::Apply(loads[p], u), kSolveAgreement * scale) << p << ", " << l;
   }
+}
+
+// the back substitution runs two groups of subtrees on two threads: the
+// same bits on one
+TEST(TissueFem, SparseLoadResponsesAreTheSameOnOneThreadAndTwo) {
+  const Quarter q(3e-3, 2e-3, 1.0e-3, 0.2e-3, 0.8e-3, 1.3);
+  const ElasticSolver solver(q.grid, {{100e3, 0.49}}, q.fixed);
+  const std::array<int, 3> split = solver.BackSolveSplit();
+  if (split == std::array<int, 3>{0, 0, 0}) GTEST_SKIP() << "built without CHOLMOD: no supernodal back substitution";
+  ASSERT_GT(split[1], 0);
+  ASSERT_GT(split[2], 0);
+  std::vector<ElasticSolver::Row> loads;
+  for (const Eigen::Vector3d& X : {Eigen::Vector3d(0.35e-3, -0.05e-3, 0.62e-3), Eigen::Vector3d(2.9e-3, -1.9e-3, 2.6e-3)}) {
+    const GridPoint p = LocatePoint(q.grid, X);
+    ASSERT_GE(p.hex, 0);
+    for (int a = 0; a < 3; ++a) loads.push_back(solver.PointRow(p, Eigen::Vector3d::Unit(a), 0.0));
+  }
+  const int threads = OctThreads();
+  SetOctThreads(1);
+  const Eigen::MatrixXd one = solver.UnitResponses(loads);
+  SetOctThreads(2);
+  const Eigen::MatrixXd two = solver.UnitResponses(loads);
+  SetOctThreads(threads);
+  ASSERT_EQ(one.cols(), static_cast<int>(loads.size()));
+  EXPECT_GT(one.cwiseAbs().maxCoeff(), 0.0);
+  EXPECT_TRUE(one == two) << "largest difference " << (one - two).cwiseAbs().maxCoeff();
 }
 
 TEST(TissueFem, SphereIndentationMatchesHertz) {
