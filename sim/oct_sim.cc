@@ -142,6 +142,11 @@ OCTSUTURE_CLONES void DigitizeNoFringe(const float* bare, const float* sigma, co
   }
 }
 
+// acc_i += x_i (a spectrum into a B-scan's sums, from the cache)
+OCTSUTURE_CLONES void AddSpectrum(const std::uint16_t* x, int n, std::uint32_t* acc) {
+  for (int i = 0; i < n; ++i) acc[i] += x[i];
+}
+
 double Fresnel(double cos_i, double n1, double n2) {
   // unpolarised reflectance
   const double sin_t = n1 / n2 * std::sqrt(std::max(0.0, 1.0 - cos_i * cos_i));
@@ -790,15 +795,33 @@ void SimOctScanner::Acquire(const ScanPattern& pattern, const RawSink& sink) {
   std::vector<std::unique_ptr<SpectrumSynthesizer::Scratch>> scratch;
   for (int t = 0; t < threads; ++t) scratch.push_back(synth_.NewScratch());
   std::vector<BeamEvents> events(threads);  // per thread, reused (their lists keep their storage)
+  // per thread, the sums of its A-scans' spectra, the flagged and the others
+  // apart, each added as it is made (exact integers: any order, any thread)
+  std::vector<std::uint32_t> part(static_cast<size_t>(threads) * 2 * n), all(n), flagged(n);
+  const RawSums sums{all.data(), flagged.data()};
   for (int b = 0; b < pattern.bscans; ++b) {
+    std::fill(part.begin(), part.end(), 0u);
     ParallelChunks(threads, pattern.ascans, 16, [&](int t, int a0, int a1) {
       BeamEvents& ev = events[t];
+      std::uint32_t* acc = part.data() + static_cast<size_t>(t) * 2 * n;
       for (int a = a0; a < a1; ++a) {
         TraceInto(pattern.Lateral(a, b), &ev);
+        std::uint16_t* spectrum = buf.data() + static_cast<size_t>(a) * n;
         noise_only[a] = !synth_.Synthesize(ev, scan_seed ^ (static_cast<std::uint64_t>(b) << 32 | static_cast<std::uint64_t>(a)),
-                                           *scratch[t], buf.data() + static_cast<size_t>(a) * n);
+                                           *scratch[t], spectrum);
+        AddSpectrum(spectrum, n, acc + (noise_only[a] ? n : 0));
       }
     });
+    for (int i = 0; i < n; ++i) {
+      std::uint32_t f = 0, o = 0;
+      for (int t = 0; t < threads; ++t) o += part[static_cast<size_t>(t) * 2 * n + i], f += part[(static_cast<size_t>(t) * 2 + 1) * n + i];
+      flagged[i] = f, all[i] = o + f;
+    }
+    delivered_ = &sums;
+    struct Clear {
+      const RawSums*& p;
+      ~Clear() { p = nullptr; }
+    } clear{delivered_};
     sink(b, buf.data(), pattern.ascans, noise_only.data());
   }
 }

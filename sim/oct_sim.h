@@ -99,6 +99,8 @@ class SimOctScanner : public OctScanner {
   ~SimOctScanner() override;
   const SweepModel& sweep() const override { return sweep_; }
   void Acquire(const ScanPattern& pattern, const RawSink& sink) override;
+  // each B-scan's sums, made as its spectra are (see RawSums)
+  const RawSums* DeliveredSums() const override { return delivered_; }
   // traces one beam at lateral position (x_O, z_O) in the world as last
   // taken in (Acquire takes in the world — deformed tissue, arm, suture —
   // when it starts; Refresh does it on demand)
@@ -127,6 +129,7 @@ class SimOctScanner : public OctScanner {
   std::uint64_t scans_ = 0;
   bool fresh_ = false;
   bool image_tissue_ = true;
+  const RawSums* delivered_ = nullptr;  // (during a sink call)
 };
 
 }  // namespace octsuture::sim

@@ -119,6 +119,7 @@ class SimulatedBench::LockedScanner : public OctScanner {
     std::lock_guard<std::mutex> lock(m_);
     inner_.Acquire(p, sink);
   }
+  const RawSums* DeliveredSums() const override { return inner_.DeliveredSums(); }
 
  private:
   OctScanner& inner_;

@@ -4,7 +4,9 @@
 #include <algorithm>
 #include <cmath>
 #include <filesystem>
+#include <cstdint>
 #include <string>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -154,6 +156,49 @@ TEST(OctScene, RecordedSpectraReplayToTheSameVolume) {
   EXPECT_EQ(back.bscans, live.bscans);
   EXPECT_TRUE(back.voxels == live.voxels);
   EXPECT_LT((back.X_WO.matrix() - live.X_WO.matrix()).cwiseAbs().maxCoeff(), 1e-15);
+}
+
+// the simulated scanner hands each B-scan's sums over with it (RawSums):
+// they are the sums of the spectra it delivers, and the processor makes the
+// same bytes with them as it does reading the spectra itself, over the
+// needle in air (most A-scans flagged noise-only) and over the tissue
+TEST(OctScene, TheScannersSumsAreItsSpectrasAndLeaveTheImageAsItIs) {
+  NeedleWorld world;
+  SimOctScanner scanner(world.s, world.scene, world.tissue, world.truth.X_WO);
+  const ProcessorConfig pc = ProcessorConfig::FromScenario(world.s.oct);
+  const int n = scanner.sweep().k_samples;
+  for (bool tissue : {false, true}) {
+    scanner.set_image_tissue(tissue);
+    const ScanPattern p = ScanPattern::Region(2e-3, 8e-3, 4e-3, 5e-3, 200, 3);
+    AscanProcessor with(scanner.sweep(), pc), without(scanner.sweep(), pc);
+    long flagged = 0;
+    int bscans = 0;
+    scanner.Acquire(p, [&](int, const std::uint16_t* spectra, int ascans, const std::uint8_t* noise_only) {
+      ++bscans;
+      const RawSums* sums = scanner.DeliveredSums();
+      ASSERT_NE(sums, nullptr);
+      std::vector<std::uint32_t> all(n, 0), fl(n, 0);
+      for (int a = 0; a < ascans; ++a) {
+        flagged += noise_only[a] != 0;
+        for (int i = 0; i < n; ++i) {
+          all[i] += spectra[static_cast<size_t>(a) * n + i];
+          if (noise_only[a]) fl[i] += spectra[static_cast<size_t>(a) * n + i];
+        }
+      }
+      EXPECT_TRUE(std::equal(all.begin(), all.end(), sums->all));
+      EXPECT_TRUE(std::equal(fl.begin(), fl.end(), sums->flagged));
+      std::vector<std::uint8_t> a(static_cast<size_t>(ascans) * pc.depth_samples), b(a.size());
+      with.Process(spectra, ascans, a.data(), noise_only, sums);
+      without.Process(spectra, ascans, b.data(), noise_only);
+      EXPECT_TRUE(a == b) << (tissue ? "over the tissue" : "in air");
+    });
+    EXPECT_EQ(bscans, p.bscans);
+    EXPECT_EQ(scanner.DeliveredSums(), nullptr);  // (only while the sink has a B-scan)
+    if (!tissue) {
+      EXPECT_GT(flagged, 3 * AscanProcessor::kMinNoiseOnly) << "the air's A-scans are flagged";
+      EXPECT_GT(with.noise_floor_ascans(), 0);
+    }
+  }
 }
 
 TEST(OctScene, FanBeamsMeetAFlatSurfaceAtTheirSlantDistance) {

@@ -505,7 +505,8 @@ bool AscanProcessor::PrepareNoiseFloor() {
 AscanProcessor::~AscanProcessor() = default;
 
 template <class Out>
-void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, const std::uint8_t* noise_only) {
+void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, const std::uint8_t* noise_only,
+                         const RawSums* sums) {
   Impl& I = *impl_;
   const int n = I.n;
   // the flagged A-scans' statistics are gathered in the background's pass
@@ -525,8 +526,24 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
   if (config_.subtract_bscan_mean) {
     // exact integer sums (up to 65,537 A-scans of 16-bit samples), each thread a stretch of the sweep
     if (ascans > 65537) throw std::invalid_argument("A-scan processor: more than 65,537 A-scans in one B-scan");
+    // the scanner's own sums where it gives them (the same integers): then
+    // only the variance's flagged A-scans are read here
+    const bool given = sums && sums->all && (!gather || sums->flagged);
     RunOnThreads(threads, [&](int t) {
       const int i0 = n * t / threads, i1 = n * (t + 1) / threads;
+      if (given) {
+        if (gather) {
+          std::copy(sums->flagged + i0, sums->flagged + i1, I.flagged_sum.begin() + i0);
+          for (int a = 0, seen = 0; a < ascans && seen < I.var_count; ++a)
+            if (noise_only[a]) {
+              const std::uint16_t* x = spectra + static_cast<size_t>(a) * n + i0;
+              AccumulateSquares(x, i1 - i0, I.var_sum.data() + i0, I.var_sum_sq.data() + i0);
+              ++seen;
+            }
+        }
+        for (int i = i0; i < i1; ++i) I.background[i] = static_cast<float>(static_cast<double>(sums->all[i]) / ascans);
+        return;
+      }
       std::vector<std::uint32_t> acc(i1 - i0, 0);
       int seen = 0;  // flagged A-scans so far
       for (int a = 0; a < ascans; ++a) {
@@ -634,11 +651,13 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
   ParallelChunks(threads, ascans, 16, work);
 }
 
-void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out, const std::uint8_t* noise_only) {
-  Run(spectra, ascans, out, noise_only);
+void AscanProcessor::Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out, const std::uint8_t* noise_only,
+                             const RawSums* sums) {
+  Run(spectra, ascans, out, noise_only, sums);
 }
-void AscanProcessor::ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db, const std::uint8_t* noise_only) {
-  Run(spectra, ascans, out_db, noise_only);
+void AscanProcessor::ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db, const std::uint8_t* noise_only,
+                               const RawSums* sums) {
+  Run(spectra, ascans, out_db, noise_only, sums);
 }
 
 Volume8 ScanVolume(OctScanner& scanner, const ScanPattern& pattern, const ProcessorConfig& config, const Pose& X_WO,
@@ -702,7 +721,8 @@ void ScanVolumeInto(OctScanner& scanner, const ScanPattern& pattern, const Proce
       throw std::runtime_error("scan: the scanner delivered B-scan " + std::to_string(b) + " with " +
                                std::to_string(ascans) + " A-scans; the pattern has " + std::to_string(v.bscans) +
                                " B-scans of " + std::to_string(v.ascans));
-    proc.Process(spectra, ascans, v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth, noise_only);
+    proc.Process(spectra, ascans, v.voxels.data() + static_cast<size_t>(b) * v.ascans * v.depth, noise_only,
+                 scanner.DeliveredSums());
     if (progress) progress(done + 1, v.bscans);
     ++done;
   });

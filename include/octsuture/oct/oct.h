@@ -79,6 +79,15 @@ struct ScanPattern {
 using RawSink =
     std::function<void(int bscan, const std::uint16_t* spectra, int ascans, const std::uint8_t* noise_only)>;
 
+// Exact sums, per sample, over the spectra of a B-scan: a scanner that makes
+// its spectra (the simulated one, each as it is made, from the cache) can
+// hand them over with the B-scan, sparing the processor a pass over every
+// spectrum to sum them; the processor's numbers are the same either way.
+struct RawSums {
+  const std::uint32_t* all = nullptr;      // over every A-scan
+  const std::uint32_t* flagged = nullptr;  // over the A-scans flagged noise-only (see RawSink)
+};
+
 // The one interface through which the core acquires OCT data; the
 // simulated scanner (sim/) and the digitizer (hil/) implement it.
 class OctScanner {
@@ -87,6 +96,8 @@ class OctScanner {
   virtual const SweepModel& sweep() const = 0;
   // acquires the pattern, delivering each B-scan's spectra as it is ready
   virtual void Acquire(const ScanPattern& pattern, const RawSink& sink) = 0;
+  // while the sink has a B-scan: that B-scan's sums, or null (a digitizer has none)
+  virtual const RawSums* DeliveredSums() const { return nullptr; }
 };
 
 // Passes a scanner's B-scans through while writing them to a raw spectra file.
@@ -96,6 +107,7 @@ class RecordingScanner : public OctScanner {
   RecordingScanner(OctScanner* inner, RawWriter* raw) : inner_(inner), raw_(raw) {}  // raw may be null
   const SweepModel& sweep() const override { return inner_->sweep(); }
   void Acquire(const ScanPattern& pattern, const RawSink& sink) override;
+  const RawSums* DeliveredSums() const override { return inner_->DeliveredSums(); }
 
  private:
   OctScanner* inner_;
@@ -159,16 +171,20 @@ class AscanProcessor {
   // flagged is computed as without the flags.
   static constexpr int kMinNoiseOnly = 64;
   static constexpr int kVarianceAscans = 128;  // the flagged A-scans (the first) whose spectra give the noise's variance
-  void Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out, const std::uint8_t* noise_only = nullptr);
+  // sums (null, or the scanner's for these spectra, with the flagged sum
+  // where noise_only is given) spare the background's pass over the spectra.
+  void Process(const std::uint16_t* spectra, int ascans, std::uint8_t* out, const std::uint8_t* noise_only = nullptr,
+               const RawSums* sums = nullptr);
   // the same in dB (10 log10 of the FFT's power), before the 8-bit scaling
-  void ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db, const std::uint8_t* noise_only = nullptr);
+  void ProcessDb(const std::uint16_t* spectra, int ascans, float* out_db, const std::uint8_t* noise_only = nullptr,
+                 const RawSums* sums = nullptr);
   // A-scans whose noise floor was drawn rather than transformed, since construction
   long noise_floor_ascans() const { return noise_floor_ascans_; }
 
  private:
   struct Impl;
   template <class Out>
-  void Run(const std::uint16_t* spectra, int ascans, Out* out, const std::uint8_t* noise_only);
+  void Run(const std::uint16_t* spectra, int ascans, Out* out, const std::uint8_t* noise_only, const RawSums* sums);
   // the noise floor's model for this B-scan's flagged A-scans; false where it cannot be made
   bool PrepareNoiseFloor();
   SweepModel sweep_;
