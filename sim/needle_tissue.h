@@ -108,7 +108,7 @@ class NeedleTissue {
     bool pressed = false;
     Eigen::Vector3d n_T = Eigen::Vector3d::Zero();  // rest outward normal of a body point
     Eigen::Vector3d offset_T = Eigen::Vector3d::Zero();  // from the patch's centre, rest
-    Eigen::MatrixXd G;        // (ndof x 3) displacement fields of unit forces along x, y, z at the point
+    Eigen::Matrix<double, Eigen::Dynamic, 3> G;  // (ndof x 3) displacement fields of unit forces along x, y, z at the point
     Eigen::Vector3d f = Eigen::Vector3d::Zero();  // force on the tissue at the point, T
     Eigen::Vector3d x_T = Eigen::Vector3d::Zero();  // where it is now (after the last solve), T
   };
