@@ -1,6 +1,7 @@
 #include "sim/needle_tissue.h"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <numbers>
 
@@ -16,15 +17,20 @@ void Normals(const Eigen::Vector3d& t, Eigen::Vector3d* n1, Eigen::Vector3d* n2)
   *n2 = t.cross(*n1);
 }
 
+// a grid point's hex corners and their shape functions (made once for
+// every field interpolated there)
+struct Corners {
+  std::array<int, 8> nodes;
+  std::array<double, 8> N;
+  Corners(const HexGrid& grid, const GridPoint& gp) : nodes(grid.HexNodes(gp.hex)), N(HexShape(gp.xi)) {}
+};
+
 // rows 3n..3n+2 of M interpolated at a grid point: Σ_c N_c M[3 node_c + 0..2, :]
 template <class Matrix>
-Eigen::Matrix<double, 3, Matrix::ColsAtCompileTime> InterpolateAt(const HexGrid& grid, const GridPoint& gp,
-                                                                   const Matrix& M) {
-  const auto nodes = grid.HexNodes(gp.hex);
-  const auto N = HexShape(gp.xi);
+Eigen::Matrix<double, 3, Matrix::ColsAtCompileTime> InterpolateAt(const Corners& at, const Matrix& M) {
   Eigen::Matrix<double, 3, Matrix::ColsAtCompileTime> out =
       Eigen::Matrix<double, 3, Matrix::ColsAtCompileTime>::Zero(3, M.cols());
-  for (int c = 0; c < 8; ++c) out += N[c] * M.template middleRows<3>(3 * nodes[c]);
+  for (int c = 0; c < 8; ++c) out += at.N[c] * M.template middleRows<3>(3 * at.nodes[c]);
   return out;
 }
 
@@ -72,11 +78,11 @@ bool NeedleTissue::InsideRest(const Eigen::Vector3d& X) const {
 Eigen::Vector3d NeedleTissue::DisplacementAt(const Eigen::Vector3d& X) const {
   if (!params_.deformable) return Eigen::Vector3d::Zero();
   // evaluate on the block: outside it, at the nearest mesh point in X's column
-  const GridPoint gp = LocatePoint(tissue_->grid(), X, true);
-  if (track_.empty() || withdrawn_) return InterpolateAt(tissue_->grid(), gp, tissue_->displacement());
+  const Corners at(tissue_->grid(), LocatePoint(tissue_->grid(), X, true));
+  if (track_.empty() || withdrawn_) return InterpolateAt(at, tissue_->displacement());
   Eigen::Vector3d u = Eigen::Vector3d::Zero();
   for (const Point& p : track_)
-    if (p.G.size()) u += InterpolateAt(tissue_->grid(), gp, p.G) * p.f;  // (a point just made holds no force yet)
+    if (p.G.size()) u += InterpolateAt(at, p.G) * p.f;  // (a point just made holds no force yet)
   return u;
 }
 
@@ -146,10 +152,6 @@ Eigen::Vector3d NeedleTissue::BoundaryBetween(const Eigen::Vector3d& in, const E
     (InsideRest(m) ? a : b) = m;
   }
   return 0.5 * (a + b);
-}
-
-Eigen::Matrix3d NeedleTissue::Flex(const Point& at, const Point& load) const {
-  return InterpolateAt(tissue_->grid(), at.gp, load.G);
 }
 
 double NeedleTissue::ProjectOntoNeedle(const Eigen::Vector3d& x, double sigma) const {
@@ -249,8 +251,10 @@ void NeedleTissue::SolveForces() {
   const Eigen::Vector3d tip = Centreline_T(0.0);
   // flexibility blocks S_kj
   std::vector<Eigen::Matrix3d> S(static_cast<size_t>(m) * m);
-  for (int k = 0; k < m; ++k)
-    for (int j = 0; j < m; ++j) S[k * m + j] = Flex(track_[k], track_[j]);
+  for (int k = 0; k < m; ++k) {
+    const Corners at(tissue_->grid(), track_[k].gp);
+    for (int j = 0; j < m; ++j) S[k * m + j] = InterpolateAt(at, track_[j].G);
+  }
   auto position = [&](int k, const auto& force_of) {
     Eigen::Vector3d x = track_[k].X_T;
     for (int j = 0; j < m; ++j) x += S[k * m + j] * force_of(j);

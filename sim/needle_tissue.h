@@ -137,7 +137,6 @@ class NeedleTissue {
   bool OnBlockSide(const Eigen::Vector3d& X) const;
   // the rest surface point over a rest point inside, along the surface's normal (X itself if outside)
   Eigen::Vector3d SurfacePointOver(const Eigen::Vector3d& X) const;
-  Eigen::Matrix3d Flex(const Point& at, const Point& load) const;  // displacement at `at` per unit force at `load`
 
   Tissue* tissue_;
   double mesh_step_m_ = 0.0;        // the mesh's finest lateral node spacing
