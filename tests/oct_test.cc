@@ -293,6 +293,22 @@ TEST_P(NoiseFloor, NoiseOnlyAscansGetTheTransformedNoiseFloorsStatistics) {
   // an eighth of the mirror's fringe) stands above the floor in both
   EXPECT_GT(a.ghost_db, a.mean_db + 10.0);
   EXPECT_NEAR(b.ghost_db, a.ghost_db, kGhostTol_db);
+  // 8-bit output: the bins that the bound shows cannot rise above the
+  // scale's 0 set so without drawing them, the same bytes as drawn
+  auto bytes = [&](bool zero_bins, long* zeroed) {
+    ProcessorConfig pc = c.pc;
+    pc.noise_floor_zero_bins = zero_bins;
+    AscanProcessor proc(c.sweep, pc);
+    std::vector<std::uint8_t> u8(static_cast<size_t>(ascans) * depth);
+    proc.Process(raw.data(), ascans, u8.data(), noise_only.data());
+    *zeroed = proc.noise_floor_zero_bins();
+    return u8;
+  };
+  long zeroed = -1, zeroed_off = -1;
+  const std::vector<std::uint8_t> set = bytes(true, &zeroed), drawn_u8 = bytes(false, &zeroed_off);
+  EXPECT_TRUE(set == drawn_u8);
+  EXPECT_EQ(zeroed_off, 0);
+  EXPECT_GT(zeroed, 700L * depth / 2);  // (the default floor: about 16 dB below the scale's 0; 86-93 % here)
   // too few flagged A-scans in a B-scan: all transformed
   std::vector<std::uint8_t> few(ascans, 0);
   std::fill(few.begin(), few.begin() + AscanProcessor::kMinNoiseOnly - 1, 1);

@@ -1,5 +1,6 @@
 #include <algorithm>
 #include <atomic>
+#include <bit>
 #include <condition_variable>
 #include <exception>
 #include <mutex>
@@ -14,6 +15,8 @@
 #include <sstream>
 #include <stdexcept>
 #include <thread>
+#include <tuple>
+#include <utility>
 
 #include <fftw3.h>
 #ifdef __linux__
@@ -208,8 +211,13 @@ ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
 
 namespace {
 
+// log2 m for m in [1, 2), a least-squares quartic
+inline float Log2Mantissa(float m) {
+  return -2.50561465f + m * (4.04961687f + m * (-2.09940225f + m * (0.63551110f + m * -0.08001087f)));
+}
+
 // 10 log10(x) for x > 0, to 3e-4 dB, branch-free so that loops of it
-// vectorise: x = 2^e · m, m in [1, 2), log2 m by a least-squares quartic
+// vectorise: x = 2^e · m, m in [1, 2), log2 m by Log2Mantissa
 inline float FastDb(float x) {
   x = x > 1e-30f ? x : 1e-30f;
   std::uint32_t bits;
@@ -218,8 +226,7 @@ inline float FastDb(float x) {
   bits = (bits & 0x007fffffu) | 0x3f800000u;
   float m;
   std::memcpy(&m, &bits, 4);
-  const float l2 = -2.50561465f + m * (4.04961687f + m * (-2.09940225f + m * (0.63551110f + m * -0.08001087f)));
-  return 3.01029996f * (static_cast<float>(e) + l2);
+  return 3.01029996f * (static_cast<float>(e) + Log2Mantissa(m));
 }
 
 // The per-sample kernels, compiled for AVX2 and for the baseline and picked
@@ -341,6 +348,61 @@ OCTSUTURE_CLONES void PowerToU8(const float* spectrum, int nd, float lo, float s
   }
 }
 
+// The least power that maps to more than 0 on the 8-bit scale (lo, scale),
+// with every positive float below it mapping to 0: each exponent's largest
+// value of FastDb bounded through its mantissas' largest logarithm (the
+// operations are monotonic), then the first exponent not all 0 searched
+// from its smallest mantissa. Cached: the scale is a scenario's.
+float ZeroBelowPower(float lo, float scale) {
+  auto level = [&](float p) {
+    const int v = static_cast<int>((FastDb(p) - lo) * scale + 256.5f) - 256;
+    return v < 0 ? 0 : v;
+  };
+  static const float l2_max = [] {
+    float mx = -INFINITY;
+    for (std::uint32_t m = 0; m < (1u << 23); ++m) mx = std::max(mx, Log2Mantissa(std::bit_cast<float>(m | 0x3f800000u)));
+    return mx;
+  }();
+  static std::mutex mutex;
+  static std::vector<std::tuple<float, float, float>> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  for (const auto& [l, sc, p] : cache)
+    if (l == lo && sc == scale) return p;
+  float p0 = 0.0f;
+  for (int e = -126; e < 127; ++e) {
+    // the exponent's largest value: 3.01·(e + the largest logarithm of a mantissa)
+    // (the clamp at 1e-30 only raises powers below it, within the exponents passed over)
+    const float top = 3.01029996f * (static_cast<float>(e) + l2_max);
+    const int v = static_cast<int>((top - lo) * scale + 256.5f) - 256;
+    if (v <= 0) continue;
+    const std::uint32_t first = static_cast<std::uint32_t>(e + 127) << 23;
+    std::uint32_t b = first;
+    while (b < first + (1u << 23) && level(std::bit_cast<float>(b)) == 0) ++b;
+    p0 = std::bit_cast<float>(b);
+    break;
+  }
+  cache.emplace_back(lo, scale, p0);
+  return p0;
+}
+
+// the largest sum of squares of any len consecutive numbers of the noise
+// floor's table (cached for each len)
+double LargestStretchSquares(int len) {
+  static std::mutex mutex;
+  static std::vector<double> cache;
+  const std::lock_guard<std::mutex> lock(mutex);
+  if (static_cast<int>(cache.size()) <= len) cache.resize(len + 1, -1.0);
+  if (cache[len] >= 0.0) return cache[len];
+  const std::vector<float>& t = NoiseFloorNormals();
+  double best = 0.0;
+  for (size_t i = 0; i + len <= t.size(); ++i) {
+    double sum = 0.0;
+    for (int j = 0; j < len; ++j) sum += static_cast<double>(t[i + j]) * t[i + j];
+    best = std::max(best, sum);
+  }
+  return cache[len] = best;
+}
+
 }  // namespace
 
 struct AscanProcessor::Impl {
@@ -362,6 +424,10 @@ struct AscanProcessor::Impl {
   std::vector<std::complex<float>> kernel;  // taps −J … J of the transform of window × σ, over √n
   int half = 0;                             // J
   std::vector<float> common_re, common_im;  // the flagged A-scans' common part, the kept bins
+  // the kept bins that must be drawn in 8-bit output ([first, last) runs);
+  // the others are 0 for every draw (noise_floor_zero_bins)
+  std::vector<std::pair<int, int>> drawn_bins;
+  int zero_bins = 0;
   struct Scratch {
     float* in = nullptr;
     fftwf_complex* cin = nullptr;
@@ -499,6 +565,35 @@ bool AscanProcessor::PrepareNoiseFloor() {
   fftwf_execute_dft(I.plan_model, I.model_in, I.model_out);
   I.common_re.resize(depth), I.common_im.resize(depth);
   for (int d = 0; d < depth; ++d) I.common_re[d] = I.model_out[c0 + d][0], I.common_im[d] = I.model_out[c0 + d][1];
+  // The bins that cannot show: bin d's draws are g_d … g_{d+2J}, each part
+  // a table number over √2 (where the stretch lies within the half-spectrum's
+  // bins 1 … n/2 − 1; the rest mirrored, always drawn), so the noise's norm
+  // is at most |kernel| · √(the table's largest stretch of squares)
+  // (Cauchy–Schwarz), and the bin's at most |common| more; 0.1 % spare for
+  // the sums' rounding
+  I.drawn_bins.clear();
+  I.zero_bins = 0;
+  if (config_.noise_floor_zero_bins) {
+    const float lo = static_cast<float>(config_.db_min), scale = static_cast<float>(255.0 / (config_.db_max - config_.db_min));
+    const double p0 = ZeroBelowPower(lo, scale);
+    double k2 = 0.0;
+    for (const std::complex<float>& k : I.kernel) k2 += std::norm(std::complex<double>(k));
+    const double noise = std::sqrt(k2 * LargestStretchSquares(2 * half + 1));
+    const int first_plain = std::max(0, 1 - (c0 - half)), end_plain = n / 2 - (c0 - half) - 2 * half;  // d's stretch within 1 … n/2 − 1
+    for (int d = 0; d < depth; ++d) {
+      const double bound = (std::abs(std::complex<double>(I.common_re[d], I.common_im[d])) + noise) * 1.001;
+      const bool zero = d >= first_plain && d < end_plain && bound * bound < p0;
+      if (zero) {
+        ++I.zero_bins;
+      } else if (!I.drawn_bins.empty() && I.drawn_bins.back().second == d) {
+        ++I.drawn_bins.back().second;
+      } else {
+        I.drawn_bins.emplace_back(d, d + 1);
+      }
+    }
+  } else {
+    I.drawn_bins.emplace_back(0, depth);
+  }
   return true;
 }
 
@@ -569,12 +664,20 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
   const float db0 = static_cast<float>(config_.db_min), per_db = static_cast<float>(255.0 / (config_.db_max - config_.db_min));
   const bool floor = gather && PrepareNoiseFloor();
   if (floor) noise_floor_ascans_ += I.flagged;
+  if (floor && !std::is_same_v<Out, float>) noise_floor_zero_bins_ += static_cast<long>(I.flagged) * I.zero_bins;
   const std::vector<float>& normals = NoiseFloorNormals();
   auto work = [&](int t, int a0, int a1) {
     Impl::Scratch& s = I.scratch[t];
     for (int a = a0; a < a1; ++a) {
       const std::uint16_t* raw = spectra + static_cast<size_t>(a) * n;
       if (floor && noise_only[a]) {
+        Out* o = out + static_cast<size_t>(a) * depth;
+        if constexpr (!std::is_same_v<Out, float>) {
+          if (I.drawn_bins.empty()) {  // (no bin can show)
+            std::memset(o, 0, static_cast<size_t>(depth));
+            continue;
+          }
+        }
         // white unit draws for the bins c0 − J … c0 + depth − 1 + J: bin m
         // from the half-spectrum's bin |m| (conjugated for m < 0, and past
         // n/2 as the transform of a real sequence is), from a stretch of
@@ -608,14 +711,16 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
             s.g_re[i] = kInvSqrt2 * g_re[m], s.g_im[i] = sign * kInvSqrt2 * g_im[m];
           }
         }
-        Out* o = out + static_cast<size_t>(a) * depth;
         if constexpr (std::is_same_v<Out, float>) {
           FilterNoise(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common_re.data(), I.common_im.data(), depth, s.o_re.data(),
                       s.o_im.data(), &s.out[c0][0]);
           PowerToDb(&s.out[c0][0], depth, o);
         } else {
-          FilterNoiseToU8(s.g_re.data(), s.g_im.data(), I.kernel.data(), half, I.common_re.data(), I.common_im.data(),
-                          depth, db0, per_db, o);
+          // the bins that can show, each as the whole A-scan's would be; the rest 0
+          if (I.zero_bins > 0) std::memset(o, 0, static_cast<size_t>(depth));
+          for (const auto& [d0, d1] : I.drawn_bins)
+            FilterNoiseToU8(s.g_re.data() + d0, s.g_im.data() + d0, I.kernel.data(), half, I.common_re.data() + d0,
+                            I.common_im.data() + d0, d1 - d0, db0, per_db, o + d0);
         }
         continue;
       }

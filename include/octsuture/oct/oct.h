@@ -143,6 +143,10 @@ struct ProcessorConfig {
   // A-scans flagged noise-only: their noise floor drawn from its statistics
   // rather than transformed (see AscanProcessor); false: every A-scan transformed
   bool noise_floor_shortcut = true;
+  // and in 8-bit output, the depth bins whose drawn floor the scale cannot
+  // show (bounded below its zero for every draw) set to 0 without drawing:
+  // the same bytes (see AscanProcessor)
+  bool noise_floor_zero_bins = true;
   static ProcessorConfig FromScenario(const Scenario::Oct& oct);
 };
 
@@ -168,7 +172,12 @@ class AscanProcessor {
   // kVarianceAscans of them, smoothed along the sweep) give (drawn in the depth
   // domain as white noise filtered by the transform of window × σ, which
   // is what transforming white noise of that σ makes).  Every A-scan not
-  // flagged is computed as without the flags.
+  // flagged is computed as without the flags.  In 8-bit output, a bin whose
+  // common part plus the largest noise the draws can give (the filter's norm
+  // times the largest norm of any stretch of the draws' table) lies below the
+  // power that maps to 1 is 0 for every draw: with noise_floor_zero_bins it
+  // is set so without drawing, and an A-scan all of whose bins are is not
+  // drawn at all.
   static constexpr int kMinNoiseOnly = 64;
   static constexpr int kVarianceAscans = 128;  // the flagged A-scans (the first) whose spectra give the noise's variance
   // sums (null, or the scanner's for these spectra, with the flagged sum
@@ -180,6 +189,8 @@ class AscanProcessor {
                  const RawSums* sums = nullptr);
   // A-scans whose noise floor was drawn rather than transformed, since construction
   long noise_floor_ascans() const { return noise_floor_ascans_; }
+  // of their bins, those set to 0 by the bound without being drawn
+  long noise_floor_zero_bins() const { return noise_floor_zero_bins_; }
 
  private:
   struct Impl;
@@ -190,7 +201,7 @@ class AscanProcessor {
   SweepModel sweep_;
   ProcessorConfig config_;
   std::unique_ptr<Impl> impl_;
-  long noise_floor_ascans_ = 0;
+  long noise_floor_ascans_ = 0, noise_floor_zero_bins_ = 0;
 };
 
 // Leaves new elements uninitialised (every voxel is written by the
