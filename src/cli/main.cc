@@ -61,7 +61,7 @@ void AddCommonOptions(CLI::App* sub, CommonArgs* a) {
   AddForceOption(sub, &a->force);
   sub->add_option("--set", a->sets, "override a scenario key, e.g. --set robot.repeatability_m=2e-5 (repeatable)");
   sub->add_option_function<int>("--threads", [](int n) { SetOctThreads(n); },
-                                "threads for the OCT's synthesis and processing and the needle's segmentation and registration (default: every core; the results do not depend on it)")
+                                "threads for the OCT's synthesis and processing, the needle's segmentation and registration and the tissue's back substitutions (default: every core; the results do not depend on it)")
       ->check(CLI::Range(1, 256));
 }
 
