@@ -15,6 +15,7 @@ export OPENBLAS_NUM_THREADS=1
 
 declare -A study
 study[calibration_25trials_15views]="calibrate $sc --trials 25 --views 15"
+# (calibration_25trials_15views_at_c47a21d: the same command's records after the noise floor's zero bins)
 # the same with every view scanning the whole volume (no region about the predicted needle)
 study[calibration_25trials_15views_whole_volume]="calibrate $sc --trials 25 --views 15 --set calibration.region_margin_m=0"
 # the same trials on the simulated backend and over the bench's path, compared (a script of its own)
@@ -54,7 +55,8 @@ for m in phantom porcine_skin; do
   # the stitch plane turned about the outer holes where the joint path refuses it flat (fresh seed)
   study[trials_${m}_seed44021]="run $sc --random-wounds --trials 50 --seed 44021 --no-pictures --volumes --set tissue.material=$m"
   # (trials_${m}_seed44021_at_829c494 and the folder of the build after it hold the same command's
-  # records with every error source on, before and after the desired poses about the seen needle)
+  # records with every error source on, before and after the desired poses about the seen needle;
+  # trials_${m}_seed44021_at_c557f60 the same after the tissue's own back substitutions)
   # graded again from their saved volumes with the side's plane started from the planned one (run trials_${m}_seed44021 first)
   study[trials_${m}_seed44021_regraded]="regrade $sc --from $out/trials_${m}_seed44021"
   # the grader's exposed tops read only near the guide circle's hole (fresh seed)
