@@ -1,5 +1,7 @@
 #include "sim/oct_sim.h"
 
+#include "octsuture/clones.h"
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -51,12 +53,6 @@ const Tables& T() {
 
 // speckle of the material: one complex amplitude per 3 µm cell (T), hashed
 constexpr double kSpeckleCell_m = 3e-6;
-
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
-#define OCTSUTURE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define OCTSUTURE_CLONES
-#endif
 
 // The speckle table index of the cells under cnt bins, from cell
 // coordinates f + j·df (loop fission: this part vectorises, the lookups
@@ -140,11 +136,6 @@ OCTSUTURE_CLONES void DigitizeNoFringe(const float* bare, const float* sigma, co
     c = c > full ? full : c;
     out[i] = static_cast<std::uint16_t>(c);
   }
-}
-
-// acc_i += x_i (a spectrum into a B-scan's sums, from the cache)
-OCTSUTURE_CLONES void AddSpectrum(const std::uint16_t* x, int n, std::uint32_t* acc) {
-  for (int i = 0; i < n; ++i) acc[i] += x[i];
 }
 
 double Fresnel(double cos_i, double n1, double n2) {

@@ -1,5 +1,6 @@
 #include "sim/tissue_fem.h"
 
+#include "octsuture/clones.h"
 #include "octsuture/oct/oct.h"
 #include "sim/large_alloc.h"
 
@@ -161,12 +162,8 @@ namespace {
 // The dense part of the supernodal solves, on a supernode's block of L
 // (column-major, nsrow × nscol, the lower triangle of its diagonal block on
 // top) and its rows g of k right-hand sides (nsrow each, one after another).
-// Each column of L is read once for all k, from the cache after the first.
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
-#define OCTSUTURE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define OCTSUTURE_CLONES
-#endif
+// Each column of L is read once for all k, from the cache after the first
+// (OCTSUTURE_CLONES).
 
 // four doubles, loaded and stored at any alignment (lane by lane the same
 // sums on every CPU: two SSE halves without AVX)

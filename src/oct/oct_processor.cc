@@ -26,6 +26,7 @@
 #endif
 
 #include "octsuture/oct/oct.h"
+#include "octsuture/clones.h"
 
 namespace octsuture {
 
@@ -209,6 +210,10 @@ ProcessorConfig ProcessorConfig::FromScenario(const Scenario::Oct& oct) {
   return c;
 }
 
+OCTSUTURE_CLONES void AddSpectrum(const std::uint16_t* x, int n, std::uint32_t* acc) {
+  for (int i = 0; i < n; ++i) acc[i] += x[i];
+}
+
 namespace {
 
 // log2 m for m in [1, 2), a least-squares quartic
@@ -229,17 +234,7 @@ inline float FastDb(float x) {
   return 3.01029996f * (static_cast<float>(e) + Log2Mantissa(m));
 }
 
-// The per-sample kernels, compiled for AVX2 and for the baseline and picked
-// at load time by the CPU (GCC's function multi-versioning).
-#if defined(__GNUC__) && defined(__x86_64__) && !defined(__clang__)
-#define OCTSUTURE_CLONES __attribute__((target_clones("avx2", "default")))
-#else
-#define OCTSUTURE_CLONES
-#endif
-
-OCTSUTURE_CLONES void AccumulateU16(const std::uint16_t* x, int n, std::uint32_t* acc) {
-  for (int i = 0; i < n; ++i) acc[i] += x[i];
-}
+// The per-sample kernels (OCTSUTURE_CLONES)
 
 OCTSUTURE_CLONES void SubtractAndWindow(const std::uint16_t* raw, const float* bg, const float* window, float* out, int n) {
   for (int i = 0; i < n; ++i) out[i] = (static_cast<float>(raw[i]) - bg[i]) * window[i];
@@ -646,10 +641,10 @@ void AscanProcessor::Run(const std::uint16_t* spectra, int ascans, Out* out, con
         // (a flagged A-scan into the flagged sum alone, the others into acc:
         // the B-scan's sum is the two together, exact integers)
         if (gather && noise_only[a]) {
-          AccumulateU16(x, i1 - i0, I.flagged_sum.data() + i0);
+          AddSpectrum(x, i1 - i0, I.flagged_sum.data() + i0);
           if (seen++ < I.var_count) AccumulateSquares(x, i1 - i0, I.var_sum.data() + i0, I.var_sum_sq.data() + i0);
         } else {
-          AccumulateU16(x, i1 - i0, acc.data());
+          AddSpectrum(x, i1 - i0, acc.data());
         }
       }
       for (int i = i0; i < i1; ++i) {

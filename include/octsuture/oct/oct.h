@@ -87,6 +87,8 @@ struct RawSums {
   const std::uint32_t* all = nullptr;      // over every A-scan
   const std::uint32_t* flagged = nullptr;  // over the A-scans flagged noise-only (see RawSink)
 };
+// acc_i += x_i, i < n: one spectrum into per-sample sums
+void AddSpectrum(const std::uint16_t* x, int n, std::uint32_t* acc);
 
 // The one interface through which the core acquires OCT data; the
 // simulated scanner (sim/) and the digitizer (hil/) implement it.
