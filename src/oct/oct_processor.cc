@@ -234,6 +234,15 @@ inline float FastDb(float x) {
   return 3.01029996f * (static_cast<float>(e) + Log2Mantissa(m));
 }
 
+// the 8-bit level of db on the scale (lo, scale): the nearest step
+// (floor(x + 0.5) for x ≥ −256), clipped to 0 … 255
+inline std::uint8_t Level8(float db, float lo, float scale) {
+  int v = static_cast<int>((db - lo) * scale + 256.5f) - 256;
+  v = v < 0 ? 0 : v;
+  v = v > 255 ? 255 : v;
+  return static_cast<std::uint8_t>(v);
+}
+
 // The per-sample kernels (OCTSUTURE_CLONES)
 
 OCTSUTURE_CLONES void SubtractAndWindow(const std::uint16_t* raw, const float* bg, const float* window, float* out, int n) {
@@ -296,12 +305,7 @@ OCTSUTURE_CLONES void FilterNoiseToU8(const float* g_re, const float* g_im, cons
         im[i] += kr * gi[i] + ki * gr[i];
       }
     }
-    for (int i = 0; i < nb; ++i) {
-      int v = static_cast<int>((FastDb(re[i] * re[i] + im[i] * im[i]) - lo) * scale + 256.5f) - 256;
-      v = v < 0 ? 0 : v;
-      v = v > 255 ? 255 : v;
-      out[b0 + i] = static_cast<std::uint8_t>(v);
-    }
+    for (int i = 0; i < nb; ++i) out[b0 + i] = Level8(FastDb(re[i] * re[i] + im[i] * im[i]), lo, scale);
   }
 }
 
@@ -336,23 +340,16 @@ const std::vector<float>& NoiseFloorNormals() {
 OCTSUTURE_CLONES void PowerToU8(const float* spectrum, int nd, float lo, float scale, std::uint8_t* out) {
   for (int d = 0; d < nd; ++d) {
     const float re = spectrum[2 * d], im = spectrum[2 * d + 1];
-    int v = static_cast<int>((FastDb(re * re + im * im) - lo) * scale + 256.5f) - 256;  // floor(x + 0.5) for x ≥ −256
-    v = v < 0 ? 0 : v;
-    v = v > 255 ? 255 : v;
-    out[d] = static_cast<std::uint8_t>(v);
+    out[d] = Level8(FastDb(re * re + im * im), lo, scale);
   }
 }
 
 // The least power that maps to more than 0 on the 8-bit scale (lo, scale),
-// with every positive float below it mapping to 0: each exponent's largest
-// value of FastDb bounded through its mantissas' largest logarithm (the
-// operations are monotonic), then the first exponent not all 0 searched
+// with every positive float below it mapping to 0 (Level8 of FastDb, as the
+// output is made): each exponent's largest value of FastDb bounded through
+// its mantissas' largest logarithm (the operations are monotonic), then the first exponent not all 0 searched
 // from its smallest mantissa. Cached: the scale is a scenario's.
 float ZeroBelowPower(float lo, float scale) {
-  auto level = [&](float p) {
-    const int v = static_cast<int>((FastDb(p) - lo) * scale + 256.5f) - 256;
-    return v < 0 ? 0 : v;
-  };
   static const float l2_max = [] {
     float mx = -INFINITY;
     for (std::uint32_t m = 0; m < (1u << 23); ++m) mx = std::max(mx, Log2Mantissa(std::bit_cast<float>(m | 0x3f800000u)));
@@ -368,11 +365,10 @@ float ZeroBelowPower(float lo, float scale) {
     // the exponent's largest value: 3.01·(e + the largest logarithm of a mantissa)
     // (the clamp at 1e-30 only raises powers below it, within the exponents passed over)
     const float top = 3.01029996f * (static_cast<float>(e) + l2_max);
-    const int v = static_cast<int>((top - lo) * scale + 256.5f) - 256;
-    if (v <= 0) continue;
+    if (Level8(top, lo, scale) == 0) continue;
     const std::uint32_t first = static_cast<std::uint32_t>(e + 127) << 23;
     std::uint32_t b = first;
-    while (b < first + (1u << 23) && level(std::bit_cast<float>(b)) == 0) ++b;
+    while (b < first + (1u << 23) && Level8(FastDb(std::bit_cast<float>(b)), lo, scale) == 0) ++b;
     p0 = std::bit_cast<float>(b);
     break;
   }
