@@ -239,14 +239,9 @@ OCTSUTURE_CLONES void SupernodeForward(const double* L, int nsrow, int nscol, in
 // front to back, then the triangle's from the last column (t: k × nscol of
 // work space, d: k)
 OCTSUTURE_CLONES void SupernodeBack(const double* L, int nsrow, int nscol, int k, double* g, double* t, double* d) {
-  for (int j = 0; j < nscol; ++j) {
-    double* tj = t + static_cast<size_t>(j) * k;
-    if (nsrow > nscol) {
-      OCTSUTURE_EACH_BLOCK(Dots, L + static_cast<size_t>(j) * nsrow, nscol, nsrow, g + static_cast<size_t>(c) * nsrow, nsrow, tj + c);
-    } else {
-      for (int r = 0; r < k; ++r) tj[r] = 0.0;
-    }
-  }
+  for (int j = 0; j < nscol; ++j)  // (0 where no rows lie below the block)
+    OCTSUTURE_EACH_BLOCK(Dots, L + static_cast<size_t>(j) * nsrow, nscol, nsrow, g + static_cast<size_t>(c) * nsrow, nsrow,
+                         t + static_cast<size_t>(j) * k + c);
   for (int j = nscol - 1; j >= 0; --j) {
     const double* l = L + static_cast<size_t>(j) * nsrow;
     OCTSUTURE_EACH_BLOCK(Dots, l, j + 1, nscol, g + static_cast<size_t>(c) * nsrow, nsrow, d + c);
@@ -433,12 +428,19 @@ Eigen::MatrixXd ElasticSolver::SolveSparse(const Eigen::SparseMatrix<double>& B)
       }
     double* y = Y.data();
     // supernode q's rows of Y (its own columns, then the rows below its
-    // diagonal block) into g, nsrow a right-hand side, and back
+    // diagonal block) into g, nsrow a right-hand side, and the first count
+    // of them back
     auto gather = [&](int q, double* g) {
       const int nsrow = pi[q + 1] - pi[q];
       const int* r = rows + pi[q];
       for (int c = 0; c < k; ++c)
         for (int i = 0; i < nsrow; ++i) g[static_cast<size_t>(c) * nsrow + i] = y[static_cast<size_t>(c) * n + r[i]];
+    };
+    auto scatter = [&](int q, const double* g, int count) {
+      const int nsrow = pi[q + 1] - pi[q];
+      const int* r = rows + pi[q];
+      for (int c = 0; c < k; ++c)
+        for (int i = 0; i < count; ++i) y[static_cast<size_t>(c) * n + r[i]] = g[static_cast<size_t>(c) * nsrow + i];
     };
     // work space of a thread: a supernode's rows, the sums below its block, one column's sums
     struct Work {
@@ -453,17 +455,14 @@ Eigen::MatrixXd ElasticSolver::SolveSparse(const Eigen::SparseMatrix<double>& B)
       double* g = work[0].g.data();
       gather(q, g);
       SupernodeForward(x + px[q], nsrow, nscol, k, g, work[0].d.data());
-      const int* r = rows + pi[q];
-      for (int c = 0; c < k; ++c)
-        for (int i = 0; i < nsrow; ++i) y[static_cast<size_t>(c) * n + r[i]] = g[static_cast<size_t>(c) * nsrow + i];
+      scatter(q, g, nsrow);
     }
-    auto back = [&](int q, Work& w) {
-      const int c0 = super[q], nscol = super[q + 1] - c0, nsrow = pi[q + 1] - pi[q];
+    auto back = [&](int q, Work& w) {  // (only its own rows change)
+      const int nscol = super[q + 1] - super[q], nsrow = pi[q + 1] - pi[q];
       double* g = w.g.data();
       gather(q, g);
       SupernodeBack(x + px[q], nsrow, nscol, k, g, w.t.data(), w.d.data());
-      for (int c = 0; c < k; ++c)
-        for (int i = 0; i < nscol; ++i) y[static_cast<size_t>(c) * n + c0 + i] = g[static_cast<size_t>(c) * nsrow + i];
+      scatter(q, g, nscol);
     };
     for (int q : F.top) back(q, work[0]);
     const int threads = std::min(2, OctThreads());
